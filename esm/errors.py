@@ -1,0 +1,123 @@
+"""Diagnostics: every input problem is reported as file:line:col with the line and a caret."""
+from __future__ import annotations
+
+import difflib
+from dataclasses import dataclass, field
+from typing import Iterable, Sequence
+
+
+@dataclass(frozen=True)
+class Pos:
+    """A position in a source file (1-based line and column)."""
+
+    line: int = 0
+    column: int = 0
+    end_line: int = 0
+    end_column: int = 0
+
+    def __bool__(self) -> bool:
+        return self.line > 0
+
+
+NOWHERE = Pos()
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    """One error or warning about an input file."""
+
+    severity: str  # "error" or "warning"
+    message: str
+    pos: Pos = NOWHERE
+    hint: str | None = None
+    filename: str = "<input>"
+
+    def render(self, source: str | None = None) -> str:
+        """Format as `file:line:col: severity: message`, then the line and a caret, then the hint."""
+        where = f"{self.filename}:{self.pos.line}:{self.pos.column}" if self.pos else self.filename
+        lines = [f"{where}: {self.severity}: {self.message}"]
+        if source is not None and self.pos:
+            text_lines = source.splitlines()
+            if 0 < self.pos.line <= len(text_lines):
+                text = text_lines[self.pos.line - 1].expandtabs(1)
+                shown = text if len(text) <= 200 else text[max(0, self.pos.column - 100):][:200]
+                offset = self.pos.column - 1 if len(text) <= 200 else min(self.pos.column - 1, 99)
+                width = 1
+                if self.pos.end_line == self.pos.line and self.pos.end_column > self.pos.column:
+                    width = min(self.pos.end_column - self.pos.column, max(1, len(shown) - offset))
+                lines.append(f"    {shown}")
+                lines.append("    " + " " * offset + "^" + "~" * (width - 1))
+        if self.hint:
+            lines.append(f"    hint: {self.hint}")
+        return "\n".join(lines)
+
+    def as_dict(self) -> dict:
+        return {
+            "severity": self.severity,
+            "message": self.message,
+            "file": self.filename,
+            "line": self.pos.line,
+            "column": self.pos.column,
+            "hint": self.hint,
+        }
+
+
+class EsmError(Exception):
+    """Base class of the errors the tool reports to users (never as a traceback)."""
+
+    exit_code = 2
+
+
+class SpecError(EsmError):
+    """A spec (or gait, or trace) file has one or more errors; carries every diagnostic found."""
+
+    def __init__(self, diagnostics: Sequence[Diagnostic], source: str | None = None):
+        self.diagnostics = list(diagnostics)
+        self.source = source
+        errors = [d for d in self.diagnostics if d.severity == "error"]
+        first = errors[0] if errors else (self.diagnostics[0] if self.diagnostics else None)
+        super().__init__(first.message if first else "invalid input")
+
+    def render(self) -> str:
+        return "\n".join(d.render(self.source) for d in self.diagnostics)
+
+
+class InputError(EsmError):
+    """An input that cannot be read at all (missing file, not UTF-8, a bad option value)."""
+
+
+def did_you_mean(name: str, candidates: Iterable[str]) -> str | None:
+    """Suggest the closest known name, phrased as a hint, or None."""
+    close = difflib.get_close_matches(name, sorted(set(candidates)), n=1, cutoff=0.6)
+    return f"did you mean `{close[0]}`?" if close else None
+
+
+@dataclass
+class Diagnostics:
+    """Collects diagnostics for one file, so that all errors are reported in one run."""
+
+    filename: str
+    source: str
+    items: list[Diagnostic] = field(default_factory=list)
+
+    def error(self, message: str, pos: Pos = NOWHERE, hint: str | None = None) -> None:
+        self.items.append(Diagnostic("error", message, pos, hint, self.filename))
+
+    def warning(self, message: str, pos: Pos = NOWHERE, hint: str | None = None) -> None:
+        self.items.append(Diagnostic("warning", message, pos, hint, self.filename))
+
+    @property
+    def errors(self) -> list[Diagnostic]:
+        return [d for d in self.items if d.severity == "error"]
+
+    @property
+    def warnings(self) -> list[Diagnostic]:
+        return [d for d in self.items if d.severity == "warning"]
+
+    def raise_if_errors(self) -> None:
+        if self.errors:
+            raise SpecError(sorted(self.items, key=_order), self.source)
+
+
+def _order(d: Diagnostic) -> tuple:
+    return (d.pos.line, d.pos.column, d.severity != "error")
