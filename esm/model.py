@@ -181,6 +181,7 @@ class Action:
     assignments: tuple[tuple[int, Expr], ...] = ()
     channel: str | None = None
     term: Expr | None = None
+    term_type: "Type | None" = None
     target: int | None = None
     text: str = ""  # as written, for reports and diagrams
     guard_text: str = ""  # the guard as written ("" when omitted)

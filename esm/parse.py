@@ -218,7 +218,7 @@ class _ToSyntax(Transformer):
 
     def assignment(self, meta, children):
         target, value = children
-        return (str(target), value, _pos(target))
+        return (target, value, target.pos)
 
     def assign_op(self, meta, children):
         ident, *rest = children
@@ -269,7 +269,7 @@ class _ToSyntax(Transformer):
                          children[2] if len(children) > 2 else None, _pos(meta))
 
     def data_decl(self, meta, children):
-        return S.VarDecl("data", str(children[0]), children[1],
+        return S.VarDecl("data", children[0], children[1],
                          children[2] if len(children) > 2 else None, _pos(meta))
 
     def channels_decl(self, meta, children):

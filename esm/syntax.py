@@ -148,7 +148,7 @@ class Operation:
 
     kind: str
     label: Optional[Name] = None
-    assignments: list[tuple[str, Node, Pos]] = field(default_factory=list)
+    assignments: list[tuple[Name, Node, Pos]] = field(default_factory=list)
     channel: Optional[Name] = None
     message: Optional[Node] = None
     target: Optional[Name] = None
@@ -188,7 +188,7 @@ class ForActions:
 @dataclass
 class VarDecl:
     kind: str  # "activity" or "data"
-    name: str
+    name: Union[str, Name]  # a data variable may be indexed: `data y[0..5] : …`
     type: TypeExpr
     init: Optional[Node]
     pos: Pos = NOWHERE

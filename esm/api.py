@@ -1,0 +1,71 @@
+"""The Python API that the command line is built on.
+
+    >>> import esm
+    >>> spec = esm.load("specs/biped.esm")
+    >>> result = spec.check()
+    >>> result.ok, result.states
+    (True, 14)
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import Diagnostic, InputError
+from .files import read_text
+from .model import System
+from .parse import parse
+from .resolve import Resolver
+
+
+@dataclass
+class Spec:
+    """A checked spec file: its systems (by name), and the warnings the static rules gave."""
+
+    filename: str
+    source: str
+    systems: dict[str, System]
+    warnings: list[Diagnostic] = field(default_factory=list)
+
+    def system(self, name: str | None = None) -> System:
+        """The system called `name`; without a name, the file's only (or last declared) system."""
+        if name is None:
+            return list(self.systems.values())[-1]
+        if name not in self.systems:
+            from .errors import did_you_mean
+            hint = did_you_mean(name, self.systems)
+            known = ", ".join(self.systems)
+            raise InputError(f"{self.filename}: no system `{name}` (systems: {known})"
+                             + (f"; {hint}" if hint else ""))
+        return self.systems[name]
+
+    def check(self, system: str | None = None, **options):
+        """Explore the product of a system and check its properties; see `esm.check.check`."""
+        from .check import check
+
+        return check(self.system(system), **options)
+
+    def _repr_svg_(self) -> str | None:
+        try:
+            from .diagram import machines_svg
+        except ImportError:
+            return None
+        return machines_svg(self.system())
+
+
+def loads(source: str, filename: str = "<input>") -> Spec:
+    """Parse and check ESM text; raises SpecError with every error found."""
+    tree = parse(source, filename)
+    resolver = Resolver(tree)
+    systems = resolver.resolve()
+    warnings = sorted(resolver.diag.warnings, key=lambda d: (d.pos.line, d.pos.column))
+    for s in systems.values():
+        s.warnings = warnings
+    return Spec(filename, source, systems, warnings)
+
+
+def load(path: str | os.PathLike) -> Spec:
+    """Read, parse and check a `.esm` file."""
+    text = read_text(path)
+    return loads(text, str(path))
