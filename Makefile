@@ -1,0 +1,24 @@
+# The two commands of the README: `make walk` (the main job) and `make test` (the suite).
+# Both set everything up first (tools/setup is idempotent).
+
+.PHONY: setup walk test bench examples
+
+setup:
+	@tools/setup
+
+walk: setup
+	.venv/bin/esm check specs/biped.esm
+	mkdir -p out
+	.venv/bin/esm animate specs/biped.esm --gait gaits/biped.toml -o out/biped-walk.gif
+	@echo "wrote out/biped-walk.gif"
+
+test: setup
+	.venv/bin/python -m pytest
+
+bench: setup
+	.venv/bin/python bench/bench_explore.py
+	.venv/bin/python bench/bench_animate.py
+
+examples: setup
+	.venv/bin/python examples/make_examples.py
+	.venv/bin/python examples/make_diagrams.py
