@@ -93,7 +93,7 @@ def evaluate_many(expr: Expr, states):
         a, b = walk(e.left), walk(e.right)
         op = e.op
         if op == "and":
-            return (a != 0) & (b != 0)
+            return ((a != 0) & (b != 0)).astype(np.int64)
         if op == "or":
             return ((a != 0) | (b != 0)).astype(np.int64)
         if op == "implies":
