@@ -119,6 +119,8 @@ def explore(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: b
                         search.trace_to(i), {"kind": "invariant", "property": p.name}))
 
     def all_found() -> bool:
+        if not checks and not deadlock:
+            return False  # nothing to check: explore everything, for the statistics
         return len(result.violations) == len(checks) and (not deadlock or result.deadlock is not None)
 
     search.add(product.initial(), -1, None)
