@@ -362,7 +362,8 @@ def _describe(tok_type: str, parser: Lark) -> str:
 
 
 def _expected_text(expected: set[str], parser: Lark) -> str:
-    words = sorted({_describe(t, parser) for t in expected if not t.startswith("__IGNORE")})
+    words = sorted({_describe(t, parser) for t in expected
+                    if not t.startswith("__IGNORE") and t != "NEWLINE"})
     if len(words) > 8:
         words = words[:8] + ["…"]
     return ", ".join(words)
@@ -395,9 +396,17 @@ def _syntax_error(exc: UnexpectedInput, source: str, filename: str) -> Diagnosti
     hint = f"expected {expected}"
     if tok.type == "NAME" and "COMMA" in exc.expected:
         hint += "; is a `,` missing?"
-    if tok.value == "==":
+    pos = _pos(tok)
+    start = tok.start_pos or 0
+    if tok.value == "==" or (tok.value == "=" and start > 0 and source[start - 1] == "="):
         hint = "equality is a single `=`"
-    return Diagnostic("error", f"unexpected {found}", _pos(tok), hint, filename)
+        if tok.value == "=":  # the lexer split `==`: point at its first `=`
+            found, pos = "`==`", Pos(pos.line, pos.column - 1, pos.end_line, pos.end_column)
+    elif tok.value in ("||", "&&"):
+        hint = "write `and` / `or`; `||` only joins the machines of a system"
+    elif tok.value == "!":
+        hint = "`!` sends on a channel (`c!m`); for inequality write `!=`, for negation `not`"
+    return Diagnostic("error", f"unexpected {found}", pos, hint, filename)
 
 
 def _nesting_error(source: str, filename: str) -> Diagnostic | None:
