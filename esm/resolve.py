@@ -697,6 +697,10 @@ class Resolver:
         known = [*scope.variables, *scope.env, *self.consts]
         if isinstance(expected, M.EnumType):
             known += list(expected.values)
+            if scope.where == "initial value":
+                self.error(f"initial value `{name}` is not in the type {expected}", node.pos,
+                           did_you_mean(name, expected.values) or f"the values are {expected}")
+                raise _Bail
         what = "variable" if scope.where != "property" else "variable or machine"
         self.error(f"unknown {what} `{name}` in {scope.where}", node.pos, did_you_mean(name, known)
                    or ("a guard sees only its own machine's variables; the other machines' state comes by "
@@ -750,10 +754,12 @@ class Resolver:
         if node.kind == "count":
             return M.Count(tuple(parts)), INT
         op = "and" if node.kind == "forall" else "or"
-        result: M.Expr = M.Const(1 if op == "and" else 0)
-        for p in parts:
-            result = _fold(M.Binary(op, result, p))
-        return result, M.BOOL
+        # A balanced tree, so that the interpreters' recursion stays shallow over wide ranges.
+        level: list[M.Expr] = parts or [M.Const(1 if op == "and" else 0)]
+        while len(level) > 1:
+            paired = [_fold(M.Binary(op, a, b)) for a, b in zip(level[::2], level[1::2])]
+            level = paired + ([level[-1]] if len(level) % 2 else [])
+        return _fold(level[0]) if isinstance(level[0], M.Binary) else level[0], M.BOOL
 
     def _compile_count_family(self, node: S.CountFamily, scope: _Scope):
         if scope.families is None:
@@ -776,7 +782,7 @@ class Resolver:
         decls = list(self.spec.systems)
         systems: dict[str, M.System] = {}
         if not decls:
-            if not self.instances:
+            if not self.spec.machines:
                 self.error("the file declares no machine", Pos(1, 1), "declare one: `esm NAME { … }`")
                 return {}
             name = "main"
@@ -876,6 +882,15 @@ class Resolver:
                 if _matches(s, r, variables):
                     result.append(M.Handshake(s, r))
                     matched.update((id(s), id(r)))
+        for s in sends:
+            data_receives = [r for r in by_channel.get(s.channel, [])  # type: ignore[arg-type]
+                             if r.target is not None and r.machine != s.machine]
+            if id(s) not in matched and s.term is not None and data_receives:
+                r = data_receives[0]
+                self.error(f"type mismatch in message: `{s.op_text}` sends {_kind(s.term_type)}, but "
+                           f"`{r.op_text}` in `{r.machine}` receives {_kind(variables[r.target].type)}",
+                           s.pos, "a send matches a receive into a variable of the message's type")
+                matched.add(id(s))
         for a in [*sends, *receives]:
             if id(a) not in matched:
                 self.warning(_unmatched_message(a, system), a.pos,
