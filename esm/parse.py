@@ -460,5 +460,28 @@ def parse(source: str, filename: str = "<input>") -> S.SpecFile:
                                     "simplify the expression", filename)], source) from None
     finally:
         sys.setrecursionlimit(old_limit)
+    deep = _depth_error(spec, filename)
+    if deep:
+        raise SpecError([deep], source)
     spec.filename, spec.source = filename, source
     return spec
+
+
+def _depth_error(spec: S.SpecFile, filename: str) -> Diagnostic | None:
+    """Refuse expressions nested deeper than MAX_NESTING (`not not …`, long `and` chains): the
+    resolver and the interpreters walk them recursively. Iterative, so any depth is safe here."""
+    stack: list[tuple[object, int]] = [(spec, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if isinstance(node, (list, tuple)):
+            stack.extend((child, depth) for child in node)
+            continue
+        if not hasattr(node, "__dataclass_fields__") or isinstance(node, Pos):
+            continue
+        if depth > MAX_NESTING:
+            return Diagnostic("error", f"expression nested more than {MAX_NESTING} deep",
+                              getattr(node, "pos", Pos()), "simplify the expression: split it, or use "
+                              "a quantifier (`forall i in 0..N : …`)", filename)
+        stack.extend((getattr(node, f), depth + 1) for f in node.__dataclass_fields__
+                     if f not in ("pos", "source", "filename", "text"))
+    return None
