@@ -105,7 +105,7 @@ def machines_graph(system: System, trace: Trace | None = None) -> graphviz.Digra
     the steps that used them."""
     g = graphviz.Digraph(name=_dot_name(system.name), comment=f"machines of system {system.name}")
     g.attr(compound="true", rankdir="TB", fontname="Helvetica", newrank="true",
-           label=_lines(f"system {system.name}: {len(system.machines)} machines"), labelloc="t")
+           label=_lines(f"system {system.name}: {_plural(len(system.machines), 'machine')}"), labelloc="t")
     g.attr("node", shape="ellipse", fontname="Helvetica", fontsize="12")
     g.attr("edge", fontname="Helvetica", fontsize="10")
     used = _actions_used(trace)
@@ -371,12 +371,15 @@ def _state_lines(system: System, graph: StateGraph, key: Hashable, node: _Node,
         lines = [" ".join(system.activity_of(state, m.name) for m in system.machines),
                  _data_line(system, state)]
     else:
-        count = len(node.states)
-        lines = [" ".join(key), f"{count} state{'s' if count != 1 else ''}"]  # type: ignore[arg-type]
+        lines = [" ".join(key), _plural(len(node.states), "state")]  # type: ignore[arg-type]
     if node.deadlock:
         lines.append("deadlock")
     lines.extend(f"✗ {p}" for p in node.violates)
     return lines
+
+
+def _plural(count: int, noun: str) -> str:
+    return f"{count} {noun}{'' if count == 1 else 's'}"
 
 
 def _data_line(system: System, state: State) -> str:
