@@ -263,3 +263,9 @@ class System:
         """The activity machine `machine` is in, in `state`."""
         var = self.machine(machine).activity
         return str(var.type.decode(state[var.slot]))
+
+    def _repr_svg_(self) -> str | None:
+        """Jupyter shows a system as the diagram of its machines (None without Graphviz)."""
+        from .diagram import machines_svg
+
+        return machines_svg(self)
