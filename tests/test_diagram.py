@@ -320,7 +320,7 @@ def test_no_temporary_files_are_left_behind(biped, tmp_path):
 @needs_dot
 def test_models_and_products_display_as_svg(biped):
     spec = esm.load(BIPED)
-    for shown in (spec._repr_svg_(), machines_svg(biped), ProductView(biped)._repr_svg_()):
+    for shown in (spec._repr_svg_(), biped._repr_svg_(), ProductView(biped)._repr_svg_()):
         assert ET.fromstring(shown).tag == f"{SVG_NS}svg"
 
 
