@@ -1,0 +1,192 @@
+"""The specs in specs/: exact counts, verdicts and traces, pinned.
+
+For every spec: the number of reachable states and transitions of the whole product, the
+verdict of each property and of deadlock freedom, and the length of each counterexample.
+Every counterexample is checked to be shortest (its length is the BFS distance of the
+nearest state with the same fault) and to replay step by step through `esm.product.Product`.
+The independent cross-checks of these counts are in tests/test_spin.py.
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+import esm
+from esm.expr import compile_expr
+from esm.explore import explore
+from esm.product import Product
+
+SPECS = Path(__file__).resolve().parent.parent / "specs"
+
+# file: (system, states, transitions, depth, {property: trace length or None if it holds},
+#        deadlock trace length or None)
+EXPECTED = {
+    "biped.esm": ("Biped", 14, 20, 8, {"never_both_in_transfer": None}, None),
+    "biped-paper.esm": ("Biped", 14, 20, 8, {"never_both_in_transfer": None}, None),
+    "biped-girard.esm": ("Girard", 4, 8, 2, {"never_both_in_transfer": 2}, None),
+    "biped-broken.esm": ("Broken", 16, 29, 7, {"never_both_in_transfer": 3}, None),
+    "quadruped-wave.esm": ("Quadruped", 28, 40, 14, {"one_in_transfer": None, "wave_order": None}, None),
+    "hexapod-wave.esm": ("HexapodWave", 42, 60, 20,
+                         {"one_in_transfer": None, "five_down": None, "wave_order": None}, None),
+    "hexapod-tripod.esm": ("Hexapod", 112, 234, 30,
+                           {"no_neighbours": None, "three_down": None, "one_tripod": None}, None),
+    "philosophers.esm": ("Dinner", 26, 51, 6, {}, 3),
+}
+
+# The broken controller never polls the right leg, so its reports on m_D go nowhere.
+WARNINGS = {"biped-broken.esm": ["send `m_D!x_D` in `P_D` can never happen: no receive on `m_D` "
+                                 "in system `Broken` matches it"] * 2}
+
+
+def test_every_spec_is_pinned():
+    assert sorted(p.name for p in SPECS.glob("*.esm")) == sorted(EXPECTED)
+
+
+def _graph(system):
+    """The whole product (no early stop), with BFS distances from the initial state."""
+    r = explore(system, stop_early=False, keep_graph=True)
+    assert r.complete
+    dist = [0] * len(r.graph.states)
+    for i, _, j in r.graph.edges:          # edges are in BFS order: parents before children
+        if j != 0 and dist[j] == 0:
+            dist[j] = dist[i] + 1
+    index = {s: i for i, s in enumerate(r.graph.states)}
+    return r, dist, index
+
+
+def _assert_replays(system, trace):
+    product = Product(system)
+    assert trace.initial == product.initial()
+    state = trace.initial
+    for n, (step, nxt) in enumerate(trace.steps, start=1):
+        assert (step, nxt) in product.steps(state), f"step {n} of the trace is not a product step"
+        state = nxt
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_counts_verdicts_and_shortest_traces(name):
+    sysname, states, transitions, depth, props, deadlock_len = EXPECTED[name]
+    spec = esm.load(SPECS / name)
+    system = spec.system()
+    assert system.name == sysname
+    assert [w.message for w in spec.warnings] == WARNINGS.get(name, [])
+
+    full, dist, index = _graph(system)
+    assert (full.states, full.transitions, full.depth) == (states, transitions, depth)
+    assert full.runtime_error is None
+
+    result = spec.check()
+    assert [p.name for p in result.properties] == list(props)
+    successors = {}
+    for i, _, j in full.graph.edges:
+        successors.setdefault(i, []).append(j)
+
+    for p in system.properties:
+        verdict = result.verdict(p.name)
+        want = props[p.name]
+        formula = compile_expr(p.formula)
+        bad = [dist[i] for i, s in enumerate(full.graph.states) if not formula(s)]
+        if want is None:
+            assert verdict.holds is True and verdict.violation is None
+            assert bad == []
+            continue
+        assert verdict.holds is False
+        trace = verdict.violation.trace
+        assert len(trace) == want == min(bad)            # shortest
+        assert not formula(trace.states[-1])
+        assert all(formula(s) for s in trace.states[:-1])
+        _assert_replays(system, trace)
+
+    dead = [dist[i] for i in range(len(full.graph.states)) if i not in successors]
+    if deadlock_len is None:
+        assert result.deadlock is None and result.deadlock_free is True
+        assert dead == []
+    else:
+        assert result.deadlock_free is False
+        trace = result.deadlock.trace
+        assert len(trace) == deadlock_len == min(dead)
+        assert Product(system).steps(trace.states[-1]) == []
+        _assert_replays(system, trace)
+    assert result.ok == (not any(props.values()) and deadlock_len is None)
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_header_comment_states_the_count(name):
+    text = (SPECS / name).read_text()
+    header = "".join(line + "\n" for line in text.splitlines() if line.startswith("#"))
+    assert "What the checker finds" in header
+    found = re.search(r"(\d+) (?:reachable )?states", header.replace("\n#", ""))
+    if found:  # biped-broken.esm gives the trace rather than the count
+        assert int(found.group(1)) == EXPECTED[name][1]
+
+
+def test_biped_paper_is_the_same_product_as_biped():
+    a, b = (explore(esm.load(SPECS / f).system(), stop_early=False, keep_graph=True)
+            for f in ("biped.esm", "biped-paper.esm"))
+    sa, sb = (a.system, b.system)
+    assert [v.qualname for v in sa.variables] == [v.qualname for v in sb.variables]
+    decoded = lambda r: {tuple(sorted(r.system.decode(s).items())) for s in r.graph.states}  # noqa: E731
+    assert decoded(a) == decoded(b)
+    edges = lambda r: sorted((tuple(sorted(r.system.decode(r.graph.states[i]).items())),  # noqa: E731
+                              tuple(sorted(r.system.decode(r.graph.states[j]).items())))
+                             for i, _, j in r.graph.edges)
+    assert edges(a) == edges(b)
+
+
+def test_girard_fails_when_both_legs_lift():
+    trace = esm.load(SPECS / "biped-girard.esm").check().verdict("never_both_in_transfer").violation.trace
+    assert sorted(step.event for step, _ in trace.steps) == ["alpha_D", "alpha_E"]
+
+
+def test_broken_controller_lifts_the_left_leg_blind():
+    trace = esm.load(SPECS / "biped-broken.esm").check().verdict("never_both_in_transfer").violation.trace
+    assert [step.channel for step, _ in trace.steps] == ["m_E", "c_D", "c_E"]
+
+
+def _philosophers(n):
+    text = (SPECS / "philosophers.esm").read_text()
+    text, k = re.subn(r"^const N = \d+$", f"const N = {n}", text, flags=re.M)
+    assert k == 1
+    return esm.loads(text, f"philosophers-{n}.esm")
+
+
+@pytest.mark.parametrize("n", [3, 5])
+def test_philosophers_deadlock_is_every_philosopher_taking_its_left_fork(n):
+    spec = _philosophers(n)
+    system = spec.system()
+    result = spec.check()
+    trace = result.deadlock.trace
+    assert len(trace) == n
+    taken = []
+    for step, _ in trace.steps:
+        assert step.kind == "handshake"
+        send, receive = step.actions
+        phil = int(re.fullmatch(r"Phil\[(\d+)\]", send.machine).group(1))
+        assert receive.machine == f"Fork[{phil}]"                  # its left fork
+        assert step.channel == f"take[{phil}, {phil}]"
+        assert send.text == f"Thinking -> HasLeft : take[{phil}, {phil}]!pick"
+        taken.append(phil)
+    assert sorted(taken) == list(range(n))                          # each philosopher once
+    last = system.decode(trace.states[-1])
+    for i in range(n):
+        assert last[f"Phil[{i}].p"] == "HasLeft"
+        assert last[f"Fork[{i}].holder"] == f"By[{i}]"
+    _assert_replays(system, trace)
+    # and it is the only deadlock
+    full = explore(system, stop_early=False, keep_graph=True)
+    sources = {i for i, _, _ in full.graph.edges}
+    assert [i for i in range(full.states) if i not in sources] == [full.graph.states.index(trace.states[-1])]
+
+
+def test_family_specs_declare_their_members():
+    hexapod = esm.load(SPECS / "hexapod-tripod.esm").system()
+    assert [m.name for m in hexapod.machines] == [f"Leg[{i}]" for i in range(6)] + ["Controller"]
+    assert all(m.family == "Leg" and m.index == (i,) for i, m in enumerate(hexapod.machines[:6]))
+    assert hexapod.machine("Leg[3]").channels == ["m[3]", "c[3]"]
+    assert hexapod.machine("Controller").activities[:2] == ("Ask[0]", "Ask[1]")
+    dinner = esm.load(SPECS / "philosophers.esm").system()
+    assert dinner.machine("Fork[0]").activities == ("Free", "By[0]", "By[2]")
+    assert sorted(dinner.machine("Phil[2]").channels) == sorted(
+        ["take[2, 2]", "take[2, 0]", "drop[2, 2]", "drop[2, 0]"])
