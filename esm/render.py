@@ -57,13 +57,18 @@ class Scene:
     airborne: np.ndarray  # (legs, frames)
     far: Sequence[bool]
     leg_names: Sequence[str]
-    footprints: list[tuple[float, float]]  # (x, time it was first stood on)
+    footprints: list[tuple[float, float, float]]  # (x, y on screen, time it was first stood on)
     captions: Sequence[str]  # per frame, beside the clock: the activities and the last event
     violated: np.ndarray
     violation_text: str = ""
     bars: list[Bar] = field(default_factory=list)
     duration: float = 0.0
     ground_step: float = 0.25
+    # The view is a side view seen a little from above: a point `z` metres towards the viewer
+    # is drawn `depth · z` lower and to the left. `ground_half_width` is how far the walked strip
+    # reaches either side of the body.
+    depth: tuple[float, float] = (0.0, 0.0)
+    ground_half_width: float = 0.0
 
     @property
     def frames(self) -> int:
@@ -106,8 +111,10 @@ def _figure(width: int, height: int):
 def _view(scene: Scene, aspect: float) -> tuple[float, float, float]:
     """The world window (half width, bottom, top) that holds the figure at every frame."""
     tops = [scene.body[..., 1].max()] + [leg[..., 1].max() for leg in scene.legs]
-    top = float(max(tops)) + 0.22
-    bottom = -0.12
+    tallest = float(max(tops))
+    # Room above the figure for the caption, below it for the near side of the ground.
+    top = tallest * 1.3 + 0.03
+    bottom = min(-0.12 * tallest, scene.depth[1] * scene.ground_half_width * 1.6)
     half = (top - bottom) * aspect / 2
     return half, bottom, top
 
@@ -142,8 +149,9 @@ class FrameRenderer:
         ax.set_xlim(-self.half, self.half)
         ax.set_ylim(bottom, top)
         ax.set_axis_off()
-        ax.axhspan(bottom, 0.0, color=GROUND_COLOUR, zorder=0)
-        ax.axhline(0.0, color=FOOTPRINT_COLOUR, lw=1.2, zorder=1)
+        horizon = -self.scene.depth[1] * self.scene.ground_half_width
+        ax.axhspan(bottom, horizon, color=GROUND_COLOUR, zorder=0)
+        ax.axhline(horizon, color=FOOTPRINT_COLOUR, lw=1.2, zorder=1)
 
         def line(**kw) -> Line2D:
             artist = Line2D([], [], animated=True, **kw)
@@ -223,7 +231,7 @@ class FrameRenderer:
         from matplotlib.transforms import Bbox
 
         box = self.ax.bbox
-        lines = self.scene.captions[0].count("\n") + 1
+        lines = max(c.count("\n") for c in self.scene.captions) + 1 if self.scene.captions else 1
         height = min(box.height, (16 + 13 * lines) * self.text_scale)
         return Bbox.from_extents(box.x0 + 0.19 * box.width, box.y1 - height, box.x1, box.y1)
 
@@ -231,13 +239,15 @@ class FrameRenderer:
         step = self.scene.ground_step
         first = math.floor((camera - self.half) / step)
         xs = np.arange(first, first + int(2 * self.half / step) + 2) * step - camera
+        # Each mark runs across the walked strip, from its far edge to its near edge.
+        (kx, ky), w = self.scene.depth, max(self.scene.ground_half_width, 0.05)
         seg = np.full((len(xs), 3), np.nan)
-        seg[:, 0] = xs
-        seg[:, 1] = xs - 0.04
-        ys = np.tile(np.array([0.0, -0.05, np.nan]), len(xs))
+        seg[:, 0] = xs - kx * w
+        seg[:, 1] = xs + kx * w
+        ys = np.tile(np.array([-ky * w, ky * w, np.nan]), len(xs))
         self.marks.set_data(seg.ravel(), ys)
-        prints = [x - camera for x, down in self.scene.footprints if down <= time + 1e-9]
-        self.prints.set_data(prints, np.zeros(len(prints)))
+        shown = [(x - camera, y) for x, y, down in self.scene.footprints if down <= time + 1e-9]
+        self.prints.set_data([p[0] for p in shown], [p[1] for p in shown])
 
 
 def draw_footfall(ax, scene: Scene, compact: bool = False, scale: float = 1.0) -> None:

@@ -26,7 +26,20 @@ from .render import Bar, Scene
 from .timed import LegClock, TimedRun, Timing, schedule_trace, timed_run
 from .trace import Trace
 
-__all__ = ["FrameViolation", "Walk", "leg_clocks", "timing_of", "plan_walk", "frame_times"]
+__all__ = ["FrameViolation", "Walk", "leg_clocks", "timing_of", "plan_walk", "frame_times",
+           "DEPTH", "project"]
+
+# The side view is seen slightly from above and from the left: a point z metres towards the viewer
+# is drawn 0.3·z to the left and 0.25·z lower, so legs on the two sides of the body do not overlap.
+DEPTH = (-0.3, -0.25)
+CAPTION_WIDTH = 58  # characters per caption line, so the activities of six legs fit at 640 px
+
+
+def project(points: np.ndarray) -> np.ndarray:
+    """World points (..., 3) to the picture's plane (..., 2)."""
+    points = np.asarray(points, dtype=float)
+    return np.stack([points[..., 0] + DEPTH[0] * points[..., 2],
+                     points[..., 1] + DEPTH[1] * points[..., 2]], axis=-1)
 
 
 @dataclass(frozen=True)
@@ -154,8 +167,13 @@ def _captions(system: System, run: TimedRun, states: Sequence[State], times: np.
     machines = [m.name for m in system.machines]
     out = []
     for k, state in zip(indices, states):
-        activities = "  ".join(f"{m}:{system.activity_of(state, m)}" for m in machines)
-        out.append(f"last event: {last[k]}\n{activities}")
+        lines = [""]
+        for m in machines:
+            item = f"{m}:{system.activity_of(state, m)}"
+            if lines[-1] and len(lines[-1]) + 2 + len(item) > CAPTION_WIDTH:
+                lines.append("")
+            lines[-1] = f"{lines[-1]}  {item}" if lines[-1] else item
+        out.append("\n".join([f"last event: {last[k]}"] + lines))
     return out
 
 
@@ -186,14 +204,20 @@ def _scene(system: System, gait: Gait, run: TimedRun, motion: Motion, states: Se
             end = run.duration if phase.end is None else min(phase.end, run.duration)
             if end > phase.start:
                 bars.append(Bar(i, phase.start, end, not phase.airborne))
-    prints = [(p.x, p.down) for leg_prints in motion.footprints for p in leg_prints]
+    prints = []
+    for leg_prints in motion.footprints:
+        for p in leg_prints:
+            x, y = project(np.array([p.x, 0.0, p.z]))
+            prints.append((float(x), float(y), p.down))
+    half_width = max((abs(p.z) for leg_prints in motion.footprints for p in leg_prints), default=0.0)
     text = ""
     if violations:
         v = violations[0]
         text = f"{v.property} fails at t = {v.time:.2f} s"
     return Scene(times=times, body=_body_outline(gait, motion.body_x),
-                 legs=[j[..., :2] for j in motion.joints], airborne=motion.airborne,
+                 legs=[project(j) for j in motion.joints], airborne=motion.airborne,
                  far=[leg.hip[2] + leg.foot[1] < 0 for leg in gait.legs],
                  leg_names=[leg.name for leg in gait.legs], footprints=prints,
                  captions=_captions(system, run, states, times), violated=violated,
-                 violation_text=text, bars=bars, duration=run.duration)
+                 violation_text=text, bars=bars, duration=run.duration, depth=DEPTH,
+                 ground_half_width=half_width + 0.04)
