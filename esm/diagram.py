@@ -207,8 +207,8 @@ def product_graph(system: System, trace: Trace | None = None, max_nodes: int = D
     states = _reachable(system, max_nodes if machines is None else None)
     nodes, edges = _view(system, states, machines)
     if len(nodes) > max_nodes:
-        raise DiagramTooLarge(_too_large_message(system, f"the quotient by {', '.join(machines or ())}"
-                                                 f" has {len(nodes)} nodes", max_nodes))
+        raise DiagramTooLarge(_too_large_message(
+            system, f"the quotient by {', '.join(machines or ())} has {len(nodes)} groups", max_nodes))
     if trace is not None:
         _mark_trace(system, states, machines, nodes, edges, trace)
     return _draw_product(system, states, machines, nodes, edges)
@@ -238,19 +238,22 @@ def _reachable(system: System, max_nodes: int | None) -> StateGraph:
     if result.interrupted:
         raise KeyboardInterrupt
     assert result.graph is not None
+    if result.limit_reached and max_nodes is not None:
+        raise DiagramTooLarge(_too_large_message(
+            system, f"the product has more than {max_nodes} states", max_nodes))
     if result.limit_reached:
-        what = (f"the product has more than {max_nodes} states" if max_nodes is not None
-                else f"the product has more than {DEFAULT_MAX_STATES:,} states")
-        raise DiagramTooLarge(_too_large_message(system, what, max_nodes or DEFAULT_MAX_STATES))
+        raise DiagramTooLarge(f"system `{system.name}`: the product has more than "
+                              f"{DEFAULT_MAX_STATES:,} states, too many to explore for a quotient; "
+                              f"check it with `esm check` instead")
     return result.graph
 
 
 def _too_large_message(system: System, what: str, max_nodes: int) -> str:
-    machines = ",".join(m.name for m in system.machines[:2])
-    return (f"system `{system.name}`: {what}, more than the diagram's limit of {max_nodes} "
-            f"(a diagram that large is not readable). To proceed: raise the limit with "
-            f"--max-nodes N (max_nodes=N in Python), draw the quotient by some machines' activities "
-            f"with --group {machines} (group=[...]), or check it without a picture with `esm check`.")
+    example = ",".join(m.name for m in system.machines[:2])
+    return (f"system `{system.name}`: {what}, over the diagram's limit of {max_nodes} (a diagram "
+            f"that large is not readable). To proceed: raise the limit with --max-nodes N "
+            f"(max_nodes=N in Python), draw the quotient by some machines' activities with "
+            f"--group {example} (group=[...]), or check it without a picture with `esm check`.")
 
 
 def _node_key(system: System, state: State, index: int, machines: list[str] | None) -> Hashable:

@@ -398,3 +398,9 @@ def test_cli_a_trace_of_another_system_is_refused(tmp_path, capsys, counterexamp
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
     assert main(["diagram", str(BIPED), "--trace", str(bad), "-o", str(tmp_path / "m.dot")]) == 2
+
+
+def test_a_quotient_of_a_product_too_large_to_explore_is_refused(biped, monkeypatch):
+    monkeypatch.setattr("esm.diagram.DEFAULT_MAX_STATES", 5)
+    with pytest.raises(DiagramTooLarge, match="too many to explore"):
+        product_graph(biped, group=["CONTROLADOR"])
