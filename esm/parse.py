@@ -109,8 +109,8 @@ class _ToSyntax(Transformer):
     def qualified(self, meta, children):
         if len(children) == 1:
             return S.Qualified(None, children[0], _pos(meta))
-        machine, var = children
-        return S.Qualified(machine, S.Name(str(var), [], _pos(var)), _pos(meta))
+        machine, var = children  # both `name`s: `Leg[2].x`, `C.y[3]`
+        return S.Qualified(machine, var, _pos(meta))
 
     def decl_name(self, meta, children):
         ident, *indexes = children
@@ -391,6 +391,17 @@ def _syntax_error(exc: UnexpectedInput, source: str, filename: str) -> Diagnosti
                           Pos(line, col), f"expected {expected}; is a `}}` or `)` missing?", filename)
     assert isinstance(exc, UnexpectedToken)
     tok = exc.token
+    before = (getattr(exc, "token_history", None) or [None])[-1]
+    if isinstance(before, Token) and before.type == "NAME" and before.value in KEYWORDS:
+        # The contextual lexer read a keyword as a name because the keyword cannot stand here.
+        word = before.value
+        if word in ("forall", "exists"):
+            hint = f"a quantifier inside `and`, `or` or `not` needs parentheses: `… and ({word} i in 0..N : …)`"
+        elif word in ("always", "never", "eventually", "next", "until"):
+            hint = "temporal operators apply to whole formulas (`always P`), not inside an expression"
+        else:
+            hint = "it is a reserved word; choose another name"
+        return Diagnostic("error", f"`{word}` cannot stand here", _pos(before), hint, filename)
     found = "a new line" if tok.type == "_SEP" and tok.value != ";" else f"`{tok.value}`"
     expected = _expected_text(set(exc.expected), parser)
     hint = f"expected {expected}"
