@@ -404,3 +404,11 @@ def test_a_quotient_of_a_product_too_large_to_explore_is_refused(biped, monkeypa
     monkeypatch.setattr("esm.diagram.DEFAULT_MAX_STATES", 5)
     with pytest.raises(DiagramTooLarge, match="too many to explore"):
         product_graph(biped, group=["CONTROLADOR"])
+
+
+@pytest.mark.parametrize("option", [["--max-nodes", "0"], ["--max-nodes", "many"], ["--group", ","]])
+def test_cli_bad_option_values_exit_2(option, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["diagram", str(BIPED), *option])
+    assert info.value.code == 2
+    assert "esm diagram: error:" in capsys.readouterr().err

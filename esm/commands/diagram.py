@@ -7,6 +7,7 @@ from pathlib import Path
 
 from ..cli import EXIT_OK
 from ..diagram import DEFAULT_MAX_NODES, FORMATS
+from .check import _positive  # the same whole-number option parsing as --max-states
 
 
 def register(sub) -> None:
@@ -28,16 +29,6 @@ def register(sub) -> None:
                    help="draw the product's quotient by these machines' activities (implies --product)")
     p.add_argument("-q", "--quiet", action="store_true", help="no warnings on stderr")
     p.set_defaults(func=run)
-
-
-def _positive(text: str) -> int:
-    try:
-        n = int(text.replace("_", "").replace(",", ""))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError("must be at least 1")
-    return n
 
 
 def _names(text: str) -> list[str]:
