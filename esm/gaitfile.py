@@ -113,11 +113,9 @@ class Gait:
     def leg_error(self, leg: LegSpec, message: str, key: str | None = None,
                   hint: str | None = None) -> SpecError:
         """A SpecError about one leg, at its key (or in [defaults] when the leg inherits it)."""
-        table: tuple[str, ...] = ("legs", leg.name)
-        if key is not None and _locate_key(self.source, table, key) is None:
-            if _locate_key(self.source, ("defaults",), key) is not None:
-                table = ("defaults",)
-        return self.error(message, table, key, hint)
+        diags = Diagnostics(self.filename, self.source)
+        diags.error(message, _leg_key_pos(self.source, leg.name, key), hint)
+        return SpecError(diags.items, self.source)
 
 
 # ---------------------------------------------------------------- loading
@@ -351,11 +349,9 @@ def _check_reach(gait: Gait, diags: Diagnostics) -> None:
             target = np.array([leg.foot[0] + leg.hip[0] + dx, 0.0, leg.foot[1] + leg.hip[2]])
             distance = float(np.linalg.norm(target - hip))
             if distance > chain.reach + 1e-9:
-                table = ("legs", leg.name)
-                key = "chain" if _locate_key(gait.source, table, "chain") else "hip"
                 diags.error(f"leg `{leg.name}`: the foot target at the {end} of support is out of reach: "
                             f"{_num(distance)} m from the hip, and the leg reaches {_num(chain.reach)} m",
-                            _locate(gait.source, table, key),
+                            _leg_key_pos(gait.source, leg.name, "chain"),
                             "lower body.height, shorten the stride or lengthen the segments")
                 break
 
@@ -370,10 +366,7 @@ def bind_gait(gait: Gait, system: Any) -> None:
     names = [m.name for m in system.machines]
 
     def bad(leg: LegSpec, key: str, message: str, hint: str | None) -> None:
-        table: tuple[str, ...] = ("legs", leg.name)
-        if _locate_key(gait.source, table, key) is None and _locate_key(gait.source, ("defaults",), key):
-            table = ("defaults",)
-        diags.error(message, _locate(gait.source, table, key), hint)
+        diags.error(message, _leg_key_pos(gait.source, leg.name, key), hint)
 
     for leg in gait.legs:
         if leg.machine not in names:
@@ -432,6 +425,15 @@ def _locate_key(source: str, table: tuple[str, ...], key: str) -> Pos | None:
                     col = lines[i].find(key)
                     return Pos(i + 1, col + 1 if col >= 0 else 1)
     return None
+
+
+def _leg_key_pos(source: str, leg: str, key: str | None) -> Pos:
+    """Where leg `leg` sets `key`: in its own table, else in [defaults], else its table's header."""
+    table = ("legs", leg)
+    if key is not None and _locate_key(source, table, key) is None:
+        if _locate_key(source, ("defaults",), key) is not None:
+            table = ("defaults",)
+    return _locate(source, table, key)
 
 
 def _locate(source: str, table: tuple[str, ...], key: str | None) -> Pos:

@@ -217,6 +217,13 @@ class FrameRenderer:
             draw(self.cursor)
         return np.asarray(self.canvas.buffer_rgba())
 
+    def to_pixel(self, i: int, point: Sequence[float]) -> tuple[int, int]:
+        """The (row, column) of frame `i`'s array where the scene point (x, y) is drawn."""
+        camera = float(np.mean(self.scene.body[i, :, 0]))
+        rotated = _rotate(np.asarray(point, dtype=float), float(self.angles[i]), self.pivots[i])
+        x, y = self.ax.transData.transform((rotated[0] - camera, rotated[1]))
+        return int(round(self.height - y - 0.5)), int(round(x - 0.5))
+
     def _restore_status(self, red: bool, text: str) -> None:
         key = (red, text)
         region = self._status_cache.get(key)
