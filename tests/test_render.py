@@ -105,10 +105,17 @@ def test_writers_give_one_frame_per_call(biped_walk, tmp_path, suffix):
 
 
 def _read_all(path: Path) -> list:
-    import imageio.v2 as iio2
+    """Every frame of a GIF or MP4 as an RGB array."""
+    if path.suffix == ".gif":
+        import imageio.v3 as iio
 
-    reader = iio2.get_reader(path)
+        return list(iio.imread(path, index=None))
+    import imageio_ffmpeg
+
+    reader = imageio_ffmpeg.read_frames(str(path))
     try:
-        return [frame for frame in reader]
+        meta = next(reader)
+        width, height = meta["size"]
+        return [np.frombuffer(raw, np.uint8).reshape(height, width, 3) for raw in reader]
     finally:
         reader.close()
