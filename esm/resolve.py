@@ -520,7 +520,8 @@ class Resolver:
         name = self.name_str(label, env)
         if name not in inst.events:
             self.error(f"unknown event `{name}` in `{inst.name}`", label.pos,
-                       did_you_mean(name, inst.events) or f"declare it: `events …, {name}`")
+                       _negative_index_hint(name) or did_you_mean(name, inst.events)
+                       or f"declare it: `events …, {name}`")
             raise _Bail
         return name
 
@@ -528,7 +529,8 @@ class Resolver:
         name = self.name_str(channel, env)
         if name not in inst.channels:
             self.error(f"unknown channel `{name}` in `{inst.name}`", channel.pos,
-                       did_you_mean(name, inst.channels) or f"declare it: `channels …, {name}`")
+                       _negative_index_hint(name) or did_you_mean(name, inst.channels)
+                       or f"declare it: `channels …, {name}`")
             raise _Bail
         return name
 
@@ -957,6 +959,14 @@ class Resolver:
 # ---------------------------------------------------------------- helpers
 
 _OP_WORD = {"implies": "->"}
+
+
+def _negative_index_hint(name: str) -> str | None:
+    """`c[-1]` usually comes from `c[(i-1)%N]`: `%` truncates toward zero, as in C and Promela."""
+    if "[-" in name or ", -" in name:
+        return ("a negative index: `%` truncates toward zero (as in C), so `(i-1)%N` is -1 for"
+                " i = 0; write `(i+N-1)%N`")
+    return None
 
 
 def _kind(t: M.Type) -> str:
