@@ -238,7 +238,8 @@ def _reachable(system: System, max_nodes: int | None) -> StateGraph:
     if result.interrupted:
         raise KeyboardInterrupt
     assert result.graph is not None
-    if result.limit_reached and max_nodes is not None:
+    # Over the limit either way the explorer may count it: limit reached, or one state too many.
+    if max_nodes is not None and (result.limit_reached or len(result.graph.states) > max_nodes):
         raise DiagramTooLarge(_too_large_message(
             system, f"the product has more than {max_nodes} states", max_nodes))
     if result.limit_reached:

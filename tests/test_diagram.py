@@ -408,7 +408,9 @@ def test_a_quotient_of_a_product_too_large_to_explore_is_refused(biped, monkeypa
 
 @pytest.mark.parametrize("option", [["--max-nodes", "0"], ["--max-nodes", "many"], ["--group", ","]])
 def test_cli_bad_option_values_exit_2(option, capsys):
-    with pytest.raises(SystemExit) as info:
-        main(["diagram", str(BIPED), *option])
-    assert info.value.code == 2
+    try:
+        code = main(["diagram", str(BIPED), *option])
+    except SystemExit as exc:  # argparse's own exit, where main() lets it through
+        code = exc.code
+    assert code == 2
     assert "esm diagram: error:" in capsys.readouterr().err
