@@ -394,6 +394,7 @@ class Resolver:
         for item in items:
             if isinstance(item, S.ForActions):
                 try:
+                    self._fresh_bound_name(item.var, env, item.pos)
                     values = self.const_range(item.range, env)
                 except _Bail:
                     continue
@@ -401,6 +402,14 @@ class Resolver:
                     yield from self._flatten_actions(item.body, {**env, item.var: v})
             else:
                 yield item, env
+
+    def _fresh_bound_name(self, var: str, env: dict[str, int], pos: Pos) -> None:
+        """A `for` or quantifier variable may not hide a family index, an outer variable or a constant."""
+        if var in env or var in self.consts:
+            self.error(f"`{var}` already names a constant or an index here; a `for` or quantifier "
+                       "variable needs a new name", pos,
+                       "e.g. `j` inside a family indexed by `i`")
+            raise _Bail
 
     # ---------------------------------------------------------------- one action
 
@@ -746,6 +755,7 @@ class Resolver:
         return M.Binary("=", self._var_expr(activity, scope), M.Const(code)), M.BOOL
 
     def _compile_quantifier(self, node: S.Quantifier, scope: _Scope):
+        self._fresh_bound_name(node.var, scope.env, node.pos)
         values = self.const_range(node.range, scope.env)
         parts = []
         for v in values:
