@@ -123,3 +123,16 @@ def test_count_of_an_activity_that_some_member_lacks_is_an_error():
             """)
     [d] = info.value.diagnostics
     assert d.message == "`By[0]` is not an activity of `F[1]`"
+
+
+@pytest.mark.parametrize("text,var,at", [
+    (LEGS.replace("S -> T : alpha[i]", "for i in 0..1 { S -> T : alpha[i] }"), "i", (6, 5)),
+    (LEGS + "property p : always forall N in 0..1 : Leg[N]@S\n", "N", (10, 21)),
+    (LEGS + "property p : always forall j in 0..1 : exists j in 0..1 : Leg[j]@S\n", "j", (10, 40)),
+])
+def test_a_for_or_quantifier_variable_may_not_hide_an_index_or_a_constant(text, var, at):
+    with pytest.raises(SpecError) as info:
+        load(text)
+    [d] = info.value.diagnostics
+    assert d.message.startswith(f"`{var}` already names a constant or an index here")
+    assert (d.pos.line, d.pos.column) == at
