@@ -180,8 +180,8 @@ class _Node:
 
     states: list[int] = field(default_factory=list)
     initial: bool = False
-    deadlock: bool = False
-    violates: list[str] = field(default_factory=list)
+    deadlocks: int = 0  # how many of its states are deadlocks
+    violates: dict[str, int] = field(default_factory=dict)  # property -> how many states violate it
     on_trace: bool = False
 
 
@@ -275,8 +275,9 @@ def _view(system: System, graph: StateGraph, machines: list[str] | None
     violated = _violations(system, graph.states)
     for i, key in enumerate(keys):
         node = nodes[key]
-        node.deadlock = node.deadlock or i not in has_step
-        node.violates.extend(p for p in violated[i] if p not in node.violates)
+        node.deadlocks += i not in has_step
+        for p in violated[i]:
+            node.violates[p] = node.violates.get(p, 0) + 1
     edges: dict[tuple, _Edge] = {}
     for src, step, dst in graph.edges:
         ident = _edge_ident(system, keys[src], step, keys[dst], machines)
@@ -376,9 +377,13 @@ def _state_lines(system: System, graph: StateGraph, key: Hashable, node: _Node,
                  _data_line(system, state)]
     else:
         lines = [" ".join(key), _plural(len(node.states), "state")]  # type: ignore[arg-type]
-    if node.deadlock:
-        lines.append("deadlock")
-    lines.extend(f"✗ {p}" for p in node.violates)
+    # In a quotient, a mark says how many of the group's states it concerns.
+    def among(count: int) -> str:
+        return "" if machines is None else f" ({count} of {len(node.states)})"
+
+    if node.deadlocks:
+        lines.append("deadlock" + among(node.deadlocks))
+    lines.extend(f"✗ {p}{among(n)}" for p, n in node.violates.items())
     return lines
 
 
@@ -400,11 +405,11 @@ def _tooltip(node: _Node) -> str:
 
 
 def _node_style(node: _Node) -> dict[str, str]:
-    classes = ["state"] + [name for name, on in (("initial", node.initial), ("deadlock", node.deadlock),
+    classes = ["state"] + [name for name, on in (("initial", node.initial), ("deadlock", node.deadlocks > 0),
                                                  ("violation", bool(node.violates)),
                                                  ("trace", node.on_trace)) if on]
     style: dict[str, str] = {"class": " ".join(classes)}
-    fill = VIOLATION_FILL if node.violates else DEADLOCK_FILL if node.deadlock else None
+    fill = VIOLATION_FILL if node.violates else DEADLOCK_FILL if node.deadlocks else None
     if fill:
         style.update(style="rounded,filled", fillcolor=fill)
     if node.on_trace:

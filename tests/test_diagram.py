@@ -267,6 +267,9 @@ def test_quotient_with_an_unknown_machine_is_an_input_error(biped):
 def test_quotient_highlights_the_trace(broken, counterexample):
     g = read_dot(product_graph(broken, counterexample, group=["CONTROLLER"]).source)
     assert sorted(d["label"].split(")")[0] for _, _, d in edges_of(g, "trace")) == ["(1", "(2", "(3"]
+    marks = {label(g, n) for n, d in g.nodes(data=True) if "violation" in classes(d)}
+    assert marks == {"L1\\n8 states\\n✗ never_both_in_transfer (2 of 8)",
+                     "L2\\n6 states\\n✗ never_both_in_transfer (1 of 6)"}
 
 
 # ---------------------------------------------------------------- rendering
