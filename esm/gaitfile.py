@@ -370,8 +370,11 @@ def bind_gait(gait: Gait, system: Any) -> None:
 
     for leg in gait.legs:
         if leg.machine not in names:
+            # Suggest only machines that no other leg is bound to.
+            taken = {other.machine for other in gait.legs if other is not leg}
+            free = [n for n in names if n not in taken]
             bad(leg, "machine", f"leg `{leg.name}`: system `{system.name}` has no machine `{leg.machine}`",
-                did_you_mean(leg.machine, names) or f"machines: {', '.join(names)}")
+                did_you_mean(leg.machine, free) or f"machines: {', '.join(names)}")
             continue
         machine = system.machine(leg.machine)
         activities = machine.activities

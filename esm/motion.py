@@ -176,9 +176,13 @@ def _follow(gait: Gait, group: list[int], chain: Chain, feet: np.ndarray, body: 
     q = np.array([gait.legs[i].rest for i in group])
     out = np.empty((len(times), len(group), chain.dof))
     worst, failure = 0.0, None
+    previous = q
     for f in range(len(times)):
-        result = solve_ik(chain, targets[:, f], q)
-        q = result.q
+        # Start from the previous frame's solution moved on by the last frame's change: on a
+        # smooth trajectory that is within a Newton step or two of the answer.
+        guess = q + (q - previous) if f >= 2 else q
+        result = solve_ik(chain, targets[:, f], guess)
+        previous, q = q, result.q
         out[f] = q
         worst = max(worst, result.max_residual)
         if failure is None and not np.all(result.converged):

@@ -352,6 +352,7 @@ class _writer:
     def __init__(self, path: Path, kind: str, fps: float):
         self.path, self.kind, self.fps = path, kind, fps
         self._gen = None
+        self._error: BaseException | None = None
         self._gif_frames: list = []
 
     def __enter__(self) -> Callable[[np.ndarray], None]:
@@ -359,15 +360,60 @@ class _writer:
 
     def _append_mp4(self, rgba: np.ndarray) -> None:
         if self._gen is None:
-            import imageio_ffmpeg
+            self._start_mp4(rgba.shape[1], rgba.shape[0])
+        if self._error is not None:
+            raise InputError(f"{self.path}: ffmpeg stopped taking frames: {self._error}")
+        # The canvas is reused for the next frame, so the encoder thread gets a copy.
+        self._queue.put(rgba.copy())
 
-            # veryfast: the encoder runs beside the drawing on the other core and keeps up with it.
-            self._gen = imageio_ffmpeg.write_frames(
-                str(self.path), (rgba.shape[1], rgba.shape[0]), fps=self.fps, codec="libx264",
-                pix_fmt_in="rgba", pix_fmt_out="yuv420p", quality=None, macro_block_size=1,
-                output_params=["-preset", "veryfast", "-crf", "23"], ffmpeg_log_level="error")
-            self._gen.send(None)
-        self._gen.send(rgba)
+    def _start_mp4(self, width: int, height: int) -> None:
+        import queue
+        import subprocess
+        import threading
+
+        import imageio_ffmpeg
+
+        # imageio-ffmpeg's own ffmpeg, fed raw RGBA on a pipe; veryfast x264 on the other core
+        # keeps up with the drawing.
+        command = [imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-loglevel", "error", "-y",
+                   "-f", "rawvideo", "-pix_fmt", "rgba", "-s", f"{width}x{height}", "-r", f"{self.fps}",
+                   "-i", "-", "-an", "-c:v", "libx264", "-preset", "veryfast", "-crf", "23",
+                   "-pix_fmt", "yuv420p", "-movflags", "+faststart", "-f", "mp4", str(self.path)]
+        self._gen = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                     stderr=subprocess.PIPE)
+        self._queue = queue.Queue(maxsize=4)
+        # Writing into ffmpeg's pipe blocks while it encodes; a thread lets the next frame be
+        # drawn meanwhile (the pipe write releases the GIL).
+        self._thread = threading.Thread(target=self._feed, name="esm-mp4-writer", daemon=True)
+        self._thread.start()
+
+    def _feed(self) -> None:
+        while True:
+            frame = self._queue.get()
+            if frame is None:
+                return
+            if self._error is None:
+                try:
+                    self._gen.stdin.write(frame.data)
+                except OSError as exc:  # handed to the drawing thread at its next frame
+                    self._error = exc
+
+    def _finish_mp4(self, failed: bool) -> None:
+        self._queue.put(None)
+        self._thread.join()
+        process = self._gen
+        try:
+            process.stdin.close()
+        except OSError:
+            pass
+        if failed:
+            process.kill()
+        message = process.stderr.read().decode(errors="replace").strip()
+        process.stderr.close()
+        code = process.wait()
+        if not failed and (code != 0 or self._error is not None):
+            raise InputError(f"{self.path}: ffmpeg could not write the MP4 (exit {code}): "
+                             f"{message or self._error}")
 
     def _append_gif(self, rgba: np.ndarray) -> None:
         self._gif_frames.append(_palette_image(rgba))
@@ -375,7 +421,7 @@ class _writer:
     def __exit__(self, exc_type, *rest) -> None:
         if self.kind == "mp4":
             if self._gen is not None:
-                self._gen.close()
+                self._finish_mp4(exc_type is not None)
             return
         if exc_type is None and self._gif_frames:
             first, *others = self._gif_frames

@@ -92,14 +92,17 @@ def frame_times(duration: float, fps: float) -> np.ndarray:
 
 
 def plan_walk(system: System, gait: Gait, duration: float | None, fps: float,
-              trace: Trace | None = None, progress: Callable[[], None] | None = None) -> Walk:
+              trace: Trace | None = None, progress: Callable[[], None] | None = None,
+              stages: dict[str, float] | None = None) -> Walk:
     """Bind `gait` to `system`, run it (or time the given `trace`), move the legs, check each frame.
 
     `duration` None means three periods for a run, or one period past the last step of a trace.
     In a timed run, a foot target out of reach before any property fails is a SpecError naming the
     leg and the time (after a failure the figure falls and its feet no longer matter). A given
     trace need not respect the gait (a counterexample may hold a leg down too long), so there it is
-    only a warning and the leg stretches as far as it can."""
+    only a warning and the leg stretches as far as it can. `stages`, if given, receives the seconds
+    each stage took (for the benchmark)."""
+    clock = _StageClock(stages)
     bind_gait(gait, system)
     clocks, timing = leg_clocks(gait), timing_of(gait)
     if trace is None:
@@ -107,11 +110,14 @@ def plan_walk(system: System, gait: Gait, duration: float | None, fps: float,
                         progress=progress)
     else:
         run = schedule_trace(trace, clocks, timing, duration)
+    clock.lap("timed run")
     times = frame_times(run.duration, fps)
     states = [run.trace.states[k] for k in run.state_indices(times)]
     violated, violations = _check_frames(system, states, times)
     freeze = float(times[violations[0].frame]) if violations else None
+    clock.lap("frames checked")
     motion = plan_motion(gait, [run.phases(i) for i in range(len(gait.legs))], times, freeze)
+    clock.lap("motion and IK")
     failure = motion.unreachable
     warnings = []
     if failure is not None and (freeze is None or failure.time < freeze):
@@ -125,7 +131,25 @@ def plan_walk(system: System, gait: Gait, duration: float | None, fps: float,
         warnings.append(f"the timed run stops at t = {run.stalled_at:.3f} s: no lift or touchdown "
                         "can happen any more")
     scene = _scene(system, gait, run, motion, states, violated, violations)
+    clock.lap("scene")
     return Walk(system, gait, run, motion, scene, states, violations, warnings)
+
+
+class _StageClock:
+    """Adds the time since the last lap to `stages[name]` (does nothing without `stages`)."""
+
+    def __init__(self, stages: dict[str, float] | None):
+        import time
+
+        self._now = time.perf_counter
+        self.stages = stages
+        self.last = self._now()
+
+    def lap(self, name: str) -> None:
+        now = self._now()
+        if self.stages is not None:
+            self.stages[name] = self.stages.get(name, 0.0) + now - self.last
+        self.last = now
 
 
 def _check_frames(system: System, states: Sequence[State], times: np.ndarray):

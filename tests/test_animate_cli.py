@@ -106,5 +106,9 @@ def test_bad_options_exit_2(tmp_path, capsys, args, message):
 
 
 def test_bad_size_is_a_usage_error(capsys):
-    assert animate(SPEC, "--gait", GAIT, "-o", "w.gif", "--size", "big") == 2
+    try:  # argparse exits with 2; `main` may turn that into a return value
+        code = animate(SPEC, "--gait", GAIT, "-o", "w.gif", "--size", "big")
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2
     assert "WIDTHxHEIGHT" in capsys.readouterr().err

@@ -110,12 +110,12 @@ def _read_all(path: Path) -> list:
         import imageio.v3 as iio
 
         return list(iio.imread(path, index=None))
+    import subprocess
+
     import imageio_ffmpeg
 
-    reader = imageio_ffmpeg.read_frames(str(path))
-    try:
-        meta = next(reader)
-        width, height = meta["size"]
-        return [np.frombuffer(raw, np.uint8).reshape(height, width, 3) for raw in reader]
-    finally:
-        reader.close()
+    # ffmpeg decodes to raw RGB on stdout (imageio-ffmpeg's reader leaves a pipe open).
+    width, height = SIZE
+    raw = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-loglevel", "error", "-i", str(path),
+                          "-f", "rawvideo", "-pix_fmt", "rgb24", "-"], capture_output=True, check=True).stdout
+    return list(np.frombuffer(raw, np.uint8).reshape(-1, height, width, 3))
