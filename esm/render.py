@@ -140,6 +140,8 @@ class FrameRenderer:
             draw_footfall(self.strip_ax, scene, compact=True, scale=self.text_scale)
             self.cursor = self.strip_ax.axvline(0.0, color="#c00000", lw=1.5, animated=True)
         self.angles, self.pivots = scene.fall_angles()
+        self.lifts = np.zeros(scene.frames)
+        self._rest_on_ground()
         self._backgrounds: dict[bool, object] = {}
 
     def _setup_main(self, bottom: float, top: float) -> None:
@@ -181,6 +183,21 @@ class FrameRenderer:
                              fontweight="bold", visible=False)
         self._status_cache: dict[tuple[bool, str], object] = {}
 
+    def _rest_on_ground(self) -> None:
+        """Raise the tipped-over figure of each frame so that it lies on the ground, not in it."""
+        for i in np.flatnonzero(self.angles):
+            points = np.concatenate([self.scene.body[i]] + [leg[i] for leg in self.scene.legs])
+            lowest = _rotate(points, float(self.angles[i]), self.pivots[i])[:, 1].min()
+            self.lifts[i] = max(0.0, -float(lowest))
+
+    def _tip(self, i: int, points: np.ndarray) -> np.ndarray:
+        """Points of frame `i` as drawn: tipped over about the pivot once a property has failed."""
+        if not self.angles[i]:
+            return points
+        tipped = _rotate(points, float(self.angles[i]), self.pivots[i])
+        tipped[..., 1] += self.lifts[i]
+        return tipped
+
     def _background(self, red: bool):
         if red not in self._backgrounds:
             colour = VIOLATION_COLOUR if red else SKY_COLOUR
@@ -196,14 +213,13 @@ class FrameRenderer:
         scene = self.scene
         red = bool(scene.violated[i])
         self.canvas.restore_region(self._background(red))
-        angle, pivot = float(self.angles[i]), self.pivots[i]
         camera = float(np.mean(scene.body[i, :, 0]))
         offset = np.array([camera, 0.0])
         for k, artist in enumerate(self.leg_lines):
-            pts = _rotate(scene.legs[k][i], angle, pivot) - offset
+            pts = self._tip(i, scene.legs[k][i]) - offset
             artist.set_data(pts[:, 0], pts[:, 1])
             artist.set_color(TRANSFER_COLOUR if scene.airborne[k, i] else SUPPORT_COLOUR)
-        body = _rotate(scene.body[i], angle, pivot) - offset
+        body = self._tip(i, scene.body[i]) - offset
         self.body_line.set_data(body[:, 0], body[:, 1])
         self._ground(camera, float(scene.times[i]))
         self._restore_status(red, scene.captions[i])
@@ -220,7 +236,7 @@ class FrameRenderer:
     def to_pixel(self, i: int, point: Sequence[float]) -> tuple[int, int]:
         """The (row, column) of frame `i`'s array where the scene point (x, y) is drawn."""
         camera = float(np.mean(self.scene.body[i, :, 0]))
-        rotated = _rotate(np.asarray(point, dtype=float), float(self.angles[i]), self.pivots[i])
+        rotated = self._tip(i, np.asarray(point, dtype=float))
         x, y = self.ax.transData.transform((rotated[0] - camera, rotated[1]))
         return int(round(self.height - y - 0.5)), int(round(x - 0.5))
 

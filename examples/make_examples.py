@@ -1,0 +1,55 @@
+"""Regenerate the pictures in examples/: a frame of each walk, the footfall diagrams, and the
+counterexample of specs/biped-girard.esm animated (the figure falls when both feet are up).
+
+    .venv/bin/python examples/make_examples.py
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import esm
+from esm.gaitfile import load_gait
+from esm.render import FrameRenderer, write_animation, write_footfall, write_frame_png
+from esm.walk import plan_walk
+
+ROOT = Path(__file__).resolve().parent.parent
+OUT = ROOT / "examples"
+WALKS = [  # spec, gait, the instant of the frame shown (s)
+    ("biped", "biped", 0.7),
+    ("quadruped-wave", "quadruped-wave", 1.0),
+    ("hexapod-tripod", "hexapod-tripod", 0.6),
+]
+FPS = 30
+
+
+def walks() -> None:
+    for spec, gait, instant in WALKS:
+        walk = plan_walk(esm.load(ROOT / "specs" / f"{spec}.esm").system(),
+                         load_gait(ROOT / "gaits" / f"{gait}.toml"), None, FPS)
+        write_frame_png(OUT / f"{spec}-walk.png", walk.scene, int(round(instant * FPS)), strip=True)
+        write_footfall(OUT / f"{spec}-footfall.png", walk.scene)
+        print(f"{spec}: {walk.scene.frames} frames, largest IK residual {walk.motion.max_residual:.1e} m")
+    small = plan_walk(esm.load(ROOT / "specs/biped.esm").system(), load_gait(ROOT / "gaits/biped.toml"),
+                      2.0, 15)
+    write_animation(OUT / "biped-walk.gif", FrameRenderer(small.scene, (320, 240), True).render,
+                    small.scene.frames, 15)
+
+
+def counterexample() -> None:
+    spec = esm.load(ROOT / "specs/biped-girard.esm")
+    result = spec.check()
+    trace = result.violations[0].trace  # the shortest: alpha_E, then alpha_D
+    walk = plan_walk(spec.system(), load_gait(ROOT / "gaits/biped.toml"), None, 15, trace)
+    bad = walk.violations[0]
+    print(f"biped-girard: {bad.describe()}")
+    last = walk.scene.frames - 1
+    write_frame_png(OUT / "biped-girard-fall.png", walk.scene, last, strip=True)
+    write_animation(OUT / "biped-girard-fall.gif", FrameRenderer(walk.scene, (320, 240), True).render,
+                    walk.scene.frames, 15)
+
+
+if __name__ == "__main__":
+    walks()
+    counterexample()
+    for path in sorted(OUT.glob("*.png")) + sorted(OUT.glob("*.gif")):
+        print(f"  {path.relative_to(ROOT)}  {path.stat().st_size / 1024:.0f} KiB")
