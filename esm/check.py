@@ -70,9 +70,12 @@ class CheckResult:
 
 
 def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: bool = True,
-          properties: list[str] | None = None,
+          properties: list[str] | None = None, engine: str = "auto",
           on_progress: Callable[[Exploration], None] | None = None) -> CheckResult:
-    """Explore `system` breadth-first and give a verdict per property, plus deadlock freedom."""
+    """Explore `system` breadth-first and give a verdict per property, plus deadlock freedom.
+
+    `engine` is "reference" (plain Python BFS, the oracle), "numpy" (whole BFS levels over numpy
+    arrays: the same states, verdicts and traces, faster on wide state spaces) or "auto"."""
     if properties is not None:
         known = {p.name for p in system.properties}
         missing = [p for p in properties if p not in known]
@@ -82,8 +85,8 @@ def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: boo
             hint = did_you_mean(missing[0], known)
             raise InputError(f"no property `{missing[0]}` in system `{system.name}`"
                              + (f"; {hint}" if hint else f" (properties: {', '.join(sorted(known)) or 'none'})"))
-    result = explore(system, max_states=max_states, deadlock=deadlock, properties=properties,
-                     on_progress=on_progress)
+    result = _engine(system, engine)(system, max_states=max_states, deadlock=deadlock,
+                                     properties=properties, on_progress=on_progress)
     verdicts = []
     for p in system.properties:
         if properties is not None and p.name not in properties:
@@ -92,3 +95,28 @@ def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: boo
         holds = False if v else (True if result.complete else None)
         verdicts.append(PropertyVerdict(p.name, p.text, holds, v))
     return CheckResult(result, verdicts, deadlock)
+
+
+ENGINES = ("auto", "reference", "numpy")
+
+
+def _engine(system: System, name: str):
+    from .vexplore import NotPackable, choose_engine, explore_vectorised
+
+    if name not in ENGINES:
+        from .errors import InputError
+
+        raise InputError(f"unknown engine `{name}` (engines: {', '.join(ENGINES)})")
+    if name == "auto":
+        name = choose_engine(system)
+    if name == "numpy":
+        def vectorised(system: System, **options) -> Exploration:
+            try:
+                return explore_vectorised(system, **options)
+            except NotPackable as exc:
+                from .errors import InputError
+
+                raise InputError(f"the numpy engine cannot explore system `{system.name}`: {exc}; "
+                                 "use --engine reference") from None
+        return vectorised
+    return explore

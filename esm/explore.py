@@ -43,6 +43,7 @@ class Exploration:
     interrupted: bool = False
     complete: bool = False
     graph: "StateGraph | None" = None
+    engine: str = "reference"
 
     @property
     def states_per_second(self) -> float:

@@ -66,7 +66,7 @@ def format_text(result: CheckResult, stream: TextIO | None = None) -> str:
         lines.append(f"  {'run-time error':<{width + 9}}  {style.bad('FOUND')}: {ex.runtime_error.message}")
     rate = f"{ex.states_per_second:,.0f}"
     lines.append(f"  {ex.states} states, {ex.transitions} transitions, depth {ex.depth}, "
-                 f"{ex.seconds:.2f} s, {rate} states/s")
+                 f"{ex.seconds:.2f} s, {rate} states/s ({ex.engine} engine)")
     if ex.limit_reached:
         lines.append(style.bad(f"  limit reached: stopped after {ex.states} states (raise --max-states)"))
     if ex.interrupted:
@@ -133,6 +133,7 @@ def to_json_dict(result: CheckResult, spec_file: str | None = None) -> dict[str,
         "depth": ex.depth,
         "seconds": round(ex.seconds, 6),
         "states_per_second": round(ex.states_per_second, 1),
+        "engine": ex.engine,
         "complete": ex.complete,
         "limit_reached": ex.limit_reached,
         "interrupted": ex.interrupted,

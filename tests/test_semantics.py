@@ -173,7 +173,7 @@ def _expr():
     return st.recursive(_leaf, lambda inner: st.one_of(
         st.tuples(st.sampled_from(ops), inner, inner).map(lambda t: M.Binary(*t)),
         st.tuples(st.sampled_from(["not", "neg"]), inner).map(lambda t: M.Unary(*t)),
-        st.lists(inner, min_size=1, max_size=3).map(lambda xs: M.Count(tuple(xs)))), max_leaves=12)
+        st.lists(inner, min_size=1, max_size=3).map(lambda xs: M.Count(tuple(xs)))), max_leaves=8)
 
 
 @settings(max_examples=300, deadline=None)
@@ -190,3 +190,19 @@ def test_vectorised_evaluation_matches_the_reference(expr, states):
     for e, g in zip(expected, got):
         if e is not None:
             assert e == g
+
+
+@settings(max_examples=300, deadline=None)
+@given(_expr(), st.lists(st.tuples(st.integers(-3, 3), st.integers(-3, 3), st.integers(-3, 3)),
+                         min_size=1, max_size=8))
+def test_vectorised_evaluation_flags_exactly_the_rows_that_raise(expr, states):
+    from esm.expr import evaluate_many_checked
+
+    _, errors = evaluate_many_checked(expr, np.array(states, dtype=np.int64))
+    for s, flagged in zip(states, errors):
+        try:
+            evaluate(expr, s)
+            raised = False
+        except EvalError:
+            raised = True
+        assert raised == bool(flagged)

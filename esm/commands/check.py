@@ -20,6 +20,9 @@ def register(sub) -> None:
     p.add_argument("--max-states", type=_positive, default=DEFAULT_MAX_STATES, metavar="N",
                    help=f"stop after N states (default {DEFAULT_MAX_STATES:,})")
     p.add_argument("--no-deadlock", action="store_true", help="do not report deadlocks")
+    p.add_argument("--engine", choices=("auto", "reference", "numpy"), default="auto",
+                   help="exploration engine: the plain-Python reference, numpy (whole BFS levels at "
+                        "once; same results), or auto (numpy for wide state spaces; the default)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--trace-out", metavar="FILE",
                    help="write the first counterexample as a replayable trace (JSON)")
@@ -56,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
         progress.tick()
 
     result = spec.check(args.system, max_states=args.max_states, deadlock=not args.no_deadlock,
-                        properties=args.properties, on_progress=on_progress)
+                        properties=args.properties, engine=args.engine, on_progress=on_progress)
     progress.done()
     if args.trace_out and result.violations:
         from ..files import atomic_output

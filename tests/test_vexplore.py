@@ -1,0 +1,96 @@
+"""The vectorised engine against the reference explorer (the oracle): the same states in the
+same order, the same counts, verdicts and shortest traces, on every spec and on random specs."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import esm
+from esm.explore import explore
+from esm.vexplore import NotPackable, explore_vectorised
+
+SPECS = sorted(Path(__file__).resolve().parents[1].joinpath("specs").glob("*.esm"))
+
+
+def summary(ex):
+    def trace(v):
+        return None if v is None else (v.trace.states, [s.actions for s, _ in v.trace.steps])
+    return {
+        "states": ex.states, "transitions": ex.transitions, "depth": ex.depth,
+        "complete": ex.complete, "limit": ex.limit_reached,
+        "violations": {k: trace(v) for k, v in ex.violations.items()},
+        "deadlock": trace(ex.deadlock),
+        "runtime": None if ex.runtime_error is None else (ex.runtime_error.message,
+                                                          trace(ex.runtime_error)),
+    }
+
+
+OPTIONS = [{}, {"deadlock": False}, {"max_states": 7}, {"max_states": 1}, {"stop_early": False}]
+
+
+@pytest.mark.parametrize("path", SPECS, ids=lambda p: p.stem)
+@pytest.mark.parametrize("options", OPTIONS, ids=str)
+def test_same_exploration_as_the_reference(path, options):
+    system = esm.load(path).system()
+    assert summary(explore_vectorised(system, **options)) == summary(explore(system, **options))
+
+
+def test_visits_states_in_the_reference_order(monkeypatch):
+    import esm.vexplore as V
+
+    monkeypatch.setattr(V, "CHUNK", 3)  # several chunks per level
+    system = esm.load(Path(__file__).resolve().parents[1] / "specs" / "hexapod-tripod.esm").system()
+    ref = explore(system, keep_graph=True, stop_early=False, deadlock=False)
+    search = V._VectorSearch(system, 10**6, False, None, False)
+    search.run(None)
+    keys = search.store.keys[: search.store.size]
+    rows = search.packing.unpack(keys)
+    assert [tuple(int(v) for v in r) for r in rows] == ref.graph.states
+
+
+def test_refuses_state_spaces_it_cannot_pack():
+    system = esm.loads("""
+    esm Big { activity a : {A} = A
+              data p : 0..999999999999 = 0
+              data q : 0..999999999999 = 0
+              data r : 0..999999999999 = 0
+              actions { A -> A : t[p : p + 1] }
+              events t }
+    """).system()
+    with pytest.raises(NotPackable):
+        explore_vectorised(system)
+
+
+# ---------------------------------------------------------------- random specs
+
+@st.composite
+def random_spec(draw):
+    """Two machines with small integer data, guards, assignments and a channel between them."""
+    n_act = draw(st.integers(1, 3))
+    acts = [f"A{i}" for i in range(n_act)]
+
+    def action(sender: bool):
+        src, dst = draw(st.sampled_from(acts)), draw(st.sampled_from(acts))
+        guard = draw(st.sampled_from(["", "[v < 2] ", "[v != 1] ", "[v % 2 = 0] ", "[3 / (v + 1) > 1] "]))
+        op = draw(st.sampled_from(["e[v : v + 1]", "e[v : (v + 2) % 4]", "", "e",
+                                   "c!v" if sender else "c?v", "d!go" if sender else "d?go",
+                                   "e[v : 4 / v]"]))
+        return f"{src} -> {dst} : {guard}{op}".rstrip(" :")
+
+    def machine(name: str, sender: bool):
+        lines = [action(sender) for _ in range(draw(st.integers(1, 4)))]
+        return (f"esm {name} {{ activity a : {{{', '.join(acts)}}} = A0\n data v : 0..3 = 0\n"
+                f" channels c, d\n events e, go\n actions {{\n" + "\n".join(lines) + "\n }\n}\n")
+
+    prop = draw(st.sampled_from(["always P.v + Q.v < 6", "never P@A0 and Q.v = 3", "always true"]))
+    return machine("P", True) + machine("Q", False) + f"property p : {prop}\n"
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(random_spec(), st.sampled_from(OPTIONS))
+def test_random_specs_agree_with_the_reference(text, options):
+    system = esm.loads(text).system()
+    assert summary(explore_vectorised(system, **options)) == summary(explore(system, **options))
