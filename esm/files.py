@@ -37,6 +37,19 @@ def read_text(path: str | os.PathLike) -> str:
     return text.lstrip("\ufeff")
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def publish(tmp: str | os.PathLike, target: str | os.PathLike) -> None:
+    """Rename a finished temporary file into place, with the permissions a new file would get
+    (mkstemp makes its files owner-only)."""
+    os.chmod(tmp, 0o666 & ~_umask())
+    os.replace(tmp, target)
+
+
 @contextlib.contextmanager
 def atomic_output(path: str | os.PathLike, mode: str = "w") -> Iterator[IO]:
     """Open a temporary file beside `path`; on success rename it into place, on failure remove it."""
@@ -48,7 +61,7 @@ def atomic_output(path: str | os.PathLike, mode: str = "w") -> Iterator[IO]:
     try:
         with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as handle:
             yield handle
-        os.replace(tmp, target)
+        publish(tmp, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
@@ -57,7 +70,7 @@ def atomic_output(path: str | os.PathLike, mode: str = "w") -> Iterator[IO]:
 
 def temporary_sibling(path: str | os.PathLike) -> Path:
     """A fresh temporary path beside `path` with the same suffix, for writers that need a file name
-    (e.g. video encoders); rename it into place with `os.replace` when done."""
+    (e.g. video encoders); put it into place with `publish` when done."""
     target = Path(path)
     directory = target.parent if str(target.parent) else Path(".")
     if not directory.is_dir():
@@ -65,3 +78,16 @@ def temporary_sibling(path: str | os.PathLike) -> Path:
     fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix, dir=directory)
     os.close(fd)
     return Path(tmp)
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """A temporary path beside `path` (same suffix) for writers that need a file name, such as
+    image and video encoders; published into place on success, removed on failure."""
+    tmp = temporary_sibling(path)
+    try:
+        yield tmp
+        publish(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise

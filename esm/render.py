@@ -17,7 +17,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .errors import InputError
-from .files import temporary_sibling
+from .files import atomic_path
 
 __all__ = ["Bar", "Scene", "FrameRenderer", "write_animation", "write_footfall", "write_frame_png",
            "SUPPORT_COLOUR", "TRANSFER_COLOUR", "VIOLATION_COLOUR", "GROUND_COLOUR"]
@@ -324,13 +324,8 @@ def _save_png(canvas, path: str | os.PathLike) -> None:
 def _save_rgba(rgba: np.ndarray, path: str | os.PathLike) -> None:
     import imageio.v3 as iio
 
-    tmp = temporary_sibling(path)
-    try:
+    with atomic_path(path) as tmp:
         iio.imwrite(tmp, np.ascontiguousarray(rgba[..., :3]), extension=".png")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def output_kind(path: str | os.PathLike) -> str:
@@ -349,17 +344,11 @@ def write_animation(path: str | os.PathLike, frames: Callable[[int], np.ndarray]
     The file is written beside `path` under a temporary name and renamed into place only when
     complete, so an interrupted run leaves no half-written animation."""
     kind = output_kind(path)
-    tmp = temporary_sibling(path)
-    try:
-        with _writer(tmp, kind, fps) as append:
-            for i in range(count):
-                append(frames(i))
-                if on_frame is not None:
-                    on_frame(i)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp, _writer(tmp, kind, fps) as append:
+        for i in range(count):
+            append(frames(i))
+            if on_frame is not None:
+                on_frame(i)
 
 
 class _writer:
