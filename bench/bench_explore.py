@@ -1,8 +1,10 @@
-"""Explorer benchmark: states/s of the reference BFS on the specs, and how much faster the
-vectorised (numpy) evaluator checks the properties over all reachable states than the
-reference interpreter. Prints ratios measured in this one run; asserts nothing."""
+"""Explorer benchmark: states/s of the reference BFS and of the numpy engine on every spec, and
+on larger instances of the philosophers (the spec's N raised), with the ratio of the two
+measured in this run; and the numpy evaluator against the reference interpreter on properties.
+Prints; asserts nothing but that both engines agree."""
 from __future__ import annotations
 
+import re
 import sys
 import time
 from pathlib import Path
@@ -15,17 +17,25 @@ sys.path.insert(0, str(ROOT))
 import esm  # noqa: E402
 from esm.expr import compile_expr, evaluate_many  # noqa: E402
 from esm.explore import explore  # noqa: E402
+from esm.vexplore import explore_vectorised  # noqa: E402
 
 
-def bench_spec(path: Path) -> None:
-    system = esm.load(path).system()
+def timed(fn, system):
     start = time.perf_counter()
-    ex = explore(system, keep_graph=True, deadlock=True)
-    seconds = time.perf_counter() - start
-    print(f"{path.name:28} {ex.states:>9,} states {ex.transitions:>10,} transitions "
-          f"{seconds:8.3f} s {ex.states / seconds:>12,.0f} states/s")
-    if not system.properties or ex.graph is None:
-        return
+    ex = fn(system, deadlock=False, properties=[])
+    return ex, time.perf_counter() - start
+
+
+def bench_system(label: str, system) -> None:
+    ref, t_ref = timed(explore, system)
+    vec, t_vec = timed(explore_vectorised, system)
+    assert (ref.states, ref.transitions) == (vec.states, vec.transitions)
+    print(f"{label:30} {ref.states:>9,} states  reference {ref.states / t_ref:>10,.0f}/s  "
+          f"numpy {vec.states / t_vec:>10,.0f}/s  ratio {t_ref / t_vec:5.1f}x")
+
+
+def bench_properties(label: str, system) -> None:
+    ex = explore(system, keep_graph=True, deadlock=False, stop_early=False)
     states = ex.graph.states
     packed = np.array(states, dtype=np.int64)
     for prop in system.properties:
@@ -36,14 +46,18 @@ def bench_spec(path: Path) -> None:
         vector = evaluate_many(prop.formula, packed)
         t2 = time.perf_counter()
         assert list(vector) == scalar
-        ratio = (t1 - t0) / (t2 - t1) if t2 > t1 else float("inf")
-        print(f"    {prop.name:24} scalar {1e6 * (t1 - t0):9.0f} µs  numpy {1e6 * (t2 - t1):9.0f} µs"
-              f"  ratio {ratio:6.1f}x")
+        print(f"    {label}: {prop.name:22} over {len(states):,} states: scalar "
+              f"{1e3 * (t1 - t0):7.2f} ms  numpy {1e3 * (t2 - t1):7.2f} ms  ratio {(t1 - t0) / (t2 - t1):5.1f}x")
 
 
 def main() -> None:
     for path in sorted((ROOT / "specs").glob("*.esm")):
-        bench_spec(path)
+        bench_system(path.name, esm.load(path).system())
+    text = (ROOT / "specs" / "philosophers.esm").read_text()
+    for n in (7, 9, 11):
+        system = esm.loads(re.sub(r"const N = \d+", f"const N = {n}", text)).system()
+        bench_system(f"philosophers, N = {n}", system)
+    bench_properties("hexapod-tripod", esm.load(ROOT / "specs" / "hexapod-tripod.esm").system())
 
 
 if __name__ == "__main__":
