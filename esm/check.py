@@ -120,3 +120,24 @@ def _engine(system: System, name: str):
                                  "use --engine reference") from None
         return vectorised
     return explore
+
+
+def failing_invariants(system: System) -> Callable[[tuple[int, ...]], list[str]]:
+    """A function giving the names of the invariants that a state violates. A run-time error
+    while evaluating one (a division by zero) counts as a violation, as it does for the checker."""
+    from .expr import EvalError, compile_expr
+
+    checks = [(p.name, compile_expr(p.formula)) for p in system.properties if p.kind == "invariant"]
+
+    def failing(state: tuple[int, ...]) -> list[str]:
+        bad = []
+        for name, holds in checks:
+            try:
+                ok = holds(state)
+            except EvalError:
+                ok = False
+            if not ok:
+                bad.append(name)
+        return bad
+
+    return failing

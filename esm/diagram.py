@@ -22,7 +22,7 @@ from typing import Hashable, Sequence
 import graphviz
 
 from .errors import EsmError, InputError, did_you_mean
-from .expr import EvalError, compile_expr
+from .check import failing_invariants
 from .explore import DEFAULT_MAX_STATES, StateGraph, explore
 from .files import atomic_output
 from .model import Action, Machine, System
@@ -298,19 +298,8 @@ def _edge_ident(system: System, src: Hashable, step: Step, dst: Hashable,
 def _violations(system: System, states: list[State]) -> list[list[str]]:
     """For each state, the invariants it violates (a run-time error while evaluating counts as a
     violation, as it does for the checker)."""
-    checks = [(p.name, compile_expr(p.formula)) for p in system.properties if p.kind == "invariant"]
-    found: list[list[str]] = []
-    for state in states:
-        bad = []
-        for name, holds in checks:
-            try:
-                ok = holds(state)
-            except EvalError:
-                ok = False
-            if not ok:
-                bad.append(name)
-        found.append(bad)
-    return found
+    failing = failing_invariants(system)
+    return [failing(state) for state in states]
 
 
 def _mark_trace(system: System, graph: StateGraph, machines: list[str] | None,

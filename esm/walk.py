@@ -17,7 +17,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .expr import EvalError, compile_expr
+from .check import failing_invariants
 from .gaitfile import Gait, bind_gait
 from .model import System
 from .motion import Motion, describe_unreachable, plan_motion
@@ -154,27 +154,19 @@ class _StageClock:
 
 def _check_frames(system: System, states: Sequence[State], times: np.ndarray):
     """Evaluate every invariant at every frame: a per-frame flag and the first frame of each failure."""
-    invariants = [(p, compile_expr(p.formula)) for p in system.properties if p.kind == "invariant"]
+    failing = failing_invariants(system)
+    texts = {p.name: p.text for p in system.properties}
     violated = np.zeros(len(states), dtype=bool)
     first: dict[str, FrameViolation] = {}
     cache: dict[State, list[str]] = {}
     for f, state in enumerate(states):
         if state not in cache:
-            failing = []
-            for prop, holds in invariants:
-                try:
-                    ok = holds(state)
-                except EvalError:
-                    ok = False
-                if not ok:
-                    failing.append(prop.name)
-            cache[state] = failing
+            cache[state] = failing(state)
         if cache[state]:
             violated[f] = True
             for name in cache[state]:
                 if name not in first:
-                    prop = next(p for p, _ in invariants if p.name == name)
-                    first[name] = FrameViolation(f, float(times[f]), name, prop.text,
+                    first[name] = FrameViolation(f, float(times[f]), name, texts[name],
                                                  _show_state(system, state))
     return violated, sorted(first.values(), key=lambda v: v.frame)
 
