@@ -15,6 +15,8 @@ from .errors import Diagnostics, Pos, SpecError, did_you_mean
 from .unparse import unparse
 
 MAX_EXPANSION = 10_000  # members of a range that a family, a `for` or a quantifier may expand to
+MAX_ACTIONS = 100_000  # basic actions of a whole file once families and `for` loops are expanded
+MAX_NAMES = 500_000  # indexed names (`c[0..9]`) a whole file may expand to, summed over its families
 MAX_INT = 2**62  # bounds of integer types, so that packed states fit numpy's int64
 INT = M.RangeType(-MAX_INT, MAX_INT)  # the type of integer expressions
 
@@ -66,6 +68,8 @@ class Resolver:
         self.families: dict[str, list[_Instance]] = {}
         self._seen_errors: set[tuple] = set()
         self._typed: set[str] = set()
+        self._expanded_actions = 0
+        self._expanded_names = 0
 
     # -- diagnostics, once per source position
 
@@ -175,6 +179,11 @@ class Resolver:
         combos = list(itertools.islice(itertools.product(*choices), MAX_EXPANSION + 1))
         if len(combos) > MAX_EXPANSION:
             self.error(f"`{name.ident}[…]` expands to more than {MAX_EXPANSION} names", name.pos)
+            raise _Bail
+        self._expanded_names += len(combos)
+        if self._expanded_names > MAX_NAMES:
+            self.error(f"more than {MAX_NAMES:,} indexed names once families are expanded", name.pos,
+                       "a family multiplies every indexed declaration in it")
             raise _Bail
         return [f"{name.ident}[{', '.join(map(str, c))}]" for c in combos]
 
@@ -369,6 +378,12 @@ class Resolver:
                          "they are joined", decl.name_pos)
         actions: list[M.Action] = []
         for adecl, env in self._flatten_actions(decl.actions, inst.env):
+            self._expanded_actions += 1
+            if self._expanded_actions > MAX_ACTIONS:
+                self.error(f"more than {MAX_ACTIONS:,} basic actions once families and `for` loops "
+                           "are expanded", adecl.pos, "nested `for` loops multiply; use fewer or "
+                           "smaller ranges")
+                break
             try:
                 actions.append(self._action(inst, adecl, env, len(actions)))
             except _Bail:
