@@ -233,13 +233,12 @@ def _group_machines(system: System, group: Sequence[str] | None) -> list[str] | 
 def _reachable(system: System, max_nodes: int | None) -> StateGraph:
     """Explore the whole product (never stopping at the first violation, since every state is
     drawn), stopping early when it has more than `max_nodes` states."""
-    limit = DEFAULT_MAX_STATES if max_nodes is None else max_nodes + 1
+    limit = DEFAULT_MAX_STATES if max_nodes is None else max_nodes
     result = explore(system, keep_graph=True, max_states=limit, stop_early=False)
     if result.interrupted:
         raise KeyboardInterrupt
     assert result.graph is not None
-    # Over the limit either way the explorer may count it: limit reached, or one state too many.
-    if max_nodes is not None and (result.limit_reached or len(result.graph.states) > max_nodes):
+    if max_nodes is not None and result.limit_reached:
         raise DiagramTooLarge(_too_large_message(
             system, f"the product has more than {max_nodes} states", max_nodes))
     if result.limit_reached:

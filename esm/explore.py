@@ -94,7 +94,9 @@ def explore(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: b
             properties: list[str] | None = None, stop_early: bool = True, keep_graph: bool = False,
             on_progress: Callable[[Exploration], None] | None = None) -> Exploration:
     """Breadth-first exploration of `system`'s product, checking invariants, deadlocks and run-time
-    faults. With `stop_early` the search ends once every check has a verdict (all violated).
+    faults. At most `max_states` states are stored: meeting a state beyond them stops the search
+    with `limit_reached` (a product of exactly `max_states` states is explored completely).
+    With `stop_early` the search ends once every check has a verdict (all violated).
     KeyboardInterrupt ends the search with `interrupted` set and the statistics so far."""
     product = Product(system)
     props = [p for p in system.properties if properties is None or p.name in properties]
@@ -142,6 +144,9 @@ def explore(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: b
                         result.runtime_error = Violation("runtime", "runtime", item.message, trace)
                     continue
                 step, nxt = item
+                if len(search.states) >= max_states and nxt not in search.index:
+                    result.limit_reached = True  # a state beyond the limit: stop before storing it
+                    break
                 enabled += 1
                 result.transitions += 1
                 j, new = search.add(nxt, i, step)
@@ -149,9 +154,7 @@ def explore(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: b
                     edges.append((i, step, j))
                 if new:
                     verdict(j)
-                    if len(search.states) >= max_states and frontier < len(search.states):
-                        result.limit_reached = True
-            if enabled == 0 and deadlock and result.deadlock is None:
+            if enabled == 0 and deadlock and result.deadlock is None and not result.limit_reached:
                 result.deadlock = Violation("deadlock", "deadlock", "deadlock: no step is possible",
                                             _with_violation(search.trace_to(i), {"kind": "deadlock"}))
             if result.limit_reached:

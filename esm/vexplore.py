@@ -114,14 +114,15 @@ class _Expansion:
     source: np.ndarray  # index within the chunk
     move: np.ndarray
     keys: np.ndarray  # packed successor states
-    faulty: np.ndarray  # chunk indexes with a run-time fault
+    fault_state: np.ndarray  # chunk indexes of states where a move has a run-time fault
+    fault_move: np.ndarray  # … and those moves
 
 
 def _expand(frontier: np.ndarray, frontier_keys: np.ndarray, moves: list[_Move], mult: np.ndarray
             ) -> _Expansion:
     """Every enabled move from every frontier state. A successor's key is its source's key plus
     the change of the few slots the move writes, so successors are never packed in full."""
-    sources, move_ids, keys, faults = [], [], [], []
+    sources, move_ids, keys, faults, fault_moves = [], [], [], [], []
     at: dict[tuple[int, int], np.ndarray] = {}  # (activity slot, code) -> mask, shared by moves
 
     def in_activity(slot: int, code: int) -> np.ndarray:
@@ -154,18 +155,21 @@ def _expand(frontier: np.ndarray, frontier_keys: np.ndarray, moves: list[_Move],
             delta += np.where(enabled, value - sub[:, slot], 0) * mult[slot]
         if error.any():
             faults.append(sel[error])
+            fault_moves.append(np.full(int(error.sum()), mi, dtype=np.int32))
         ok = np.flatnonzero(enabled)
         if len(ok):
             sources.append(sel[ok])
             move_ids.append(np.full(len(ok), mi, dtype=np.int32))
             keys.append(frontier_keys[sel[ok]] + delta[ok])
-    faulty = np.concatenate(faults) if faults else np.empty(0, np.int64)
+    fault_state = np.concatenate(faults) if faults else np.empty(0, np.int64)
+    fault_move = np.concatenate(fault_moves) if faults else np.empty(0, np.int32)
     if not sources:
-        return _Expansion(np.empty(0, np.int64), np.empty(0, np.int32), np.empty(0, np.int64), faulty)
+        return _Expansion(np.empty(0, np.int64), np.empty(0, np.int32), np.empty(0, np.int64),
+                          fault_state, fault_move)
     source = np.concatenate(sources)
     move = np.concatenate(move_ids)
     order = np.lexsort((move, source))
-    return _Expansion(source[order], move[order], np.concatenate(keys)[order], faulty)
+    return _Expansion(source[order], move[order], np.concatenate(keys)[order], fault_state, fault_move)
 
 
 class _Store:
@@ -273,57 +277,73 @@ class _VectorSearch:
             _with_violation(self.trace_to(index), {"kind": "invariant", "property": name}))
 
     def _expand_chunk(self, begin: int, end: int) -> bool:
-        """Expand frontier states begin..end-1 exactly as the reference would, state by state;
-        returns True when the reference would have stopped within this chunk."""
+        """Expand frontier states begin..end-1 exactly as the reference would, state by state and
+        move by move; returns True when the reference would have stopped within this chunk."""
         result, store = self.result, self.store
         frontier_keys = store.keys[begin:end]
         frontier = self.packing.unpack(frontier_keys)
         ex = _expand(frontier, frontier_keys, self.moves, self.packing.mult)
-        keys = ex.keys
-        uniq, first = np.unique(keys, return_index=True)
-        fresh = np.sort(first[~self.visited.contains(uniq)])  # new states, in discovery order
-        last = len(frontier) - 1
-        # The reference stops after the frontier state whose new state reaches max_states.
-        limit_cut = last + 1
-        room = self.max_states - store.size
-        if len(fresh) and len(fresh) >= room:
-            limit_cut = int(ex.source[fresh[max(room, 1) - 1]])
-        # What this chunk finds, as (chunk index of the source state, detail).
-        violations = self._first_violations(self.packing.unpack(keys[fresh]))
-        found_at = {name: int(ex.source[fresh[k]]) for name, k in violations.items()}
+        uniq, first = np.unique(ex.keys, return_index=True)
+        fresh = np.sort(first[~self.visited.contains(uniq)])  # new states, by candidate position
+        # The reference stops at the first candidate that would be a state beyond max_states.
+        room = max(self.max_states - store.size, 0)
+        limit_at = int(fresh[room]) if room < len(fresh) else None
+        added = fresh[:room] if limit_at is not None else fresh
         dead = np.setdiff1d(np.arange(len(frontier)), ex.source)
+        if limit_at is not None:
+            dead = dead[dead < ex.source[limit_at]]
+        # What the reference finds here, and at which frontier state (chunk index) it finds it.
+        violations = self._first_violations(self.packing.unpack(ex.keys[added]))
+        found_at = {name: int(ex.source[added[k]]) for name, k in violations.items()}
         if self.deadlock and result.deadlock is None and len(dead):
             found_at["deadlock"] = int(dead[0])
-        cut = min(limit_cut, last)
-        all_found = False
-        if self.stop_early:
-            needed = [p.name for p in self.props if p.name not in result.violations]
-            if self.deadlock and result.deadlock is None:
-                needed.append("deadlock")
-            if (self.props or self.deadlock) and all(n in found_at for n in needed):
-                stop_cut = max([found_at[n] for n in needed] + [-1])
-                cut = min(cut, max(stop_cut, 0))
-                all_found = True
-        result.limit_reached = limit_cut <= cut
-        keep = ex.source <= cut
-        result.transitions += int(keep.sum())
-        fresh = fresh[ex.source[fresh] <= cut]
+        stop_after = self._all_found_at(found_at)
+        if stop_after is not None and (limit_at is None or stop_after < ex.source[limit_at]):
+            cut = int(np.searchsorted(ex.source, stop_after, side="right"))
+            fault_bound = (stop_after, len(self.moves))
+            self.processed = begin + stop_after + 1
+        elif limit_at is not None:
+            cut, stop_after = limit_at, None
+            fault_bound = (int(ex.source[limit_at]), int(ex.move[limit_at]))
+            result.limit_reached = True
+        else:
+            cut, fault_bound = len(ex.keys), (len(frontier), 0)
+            self.processed = end
+        result.transitions += cut
+        kept = fresh[fresh < cut]
         first_new = store.size
-        store.append(keys[fresh], begin + ex.source[fresh], ex.move[fresh])
-        self.visited.add(keys[fresh])
-        if len(ex.faulty) and result.runtime_error is None and int(ex.faulty.min()) <= cut:
-            result.runtime_error = _runtime_violation(self.system, begin + int(ex.faulty.min()),
-                                                      self.trace_to)
-        if "deadlock" in found_at and found_at["deadlock"] <= cut:
+        store.append(ex.keys[kept], begin + ex.source[kept], ex.move[kept])
+        self.visited.add(ex.keys[kept])
+        self._record_fault(ex, begin, fault_bound)
+        if "deadlock" in found_at and (stop_after is None or found_at["deadlock"] <= stop_after):
             result.deadlock = Violation(
                 "deadlock", "deadlock", "deadlock: no step is possible",
                 _with_violation(self.trace_to(begin + found_at["deadlock"]), {"kind": "deadlock"}))
-        # `violations` index the unfiltered new states; the filtered ones are a prefix of them.
-        for name, k in violations.items():
-            if k < len(fresh):
+        for name, k in violations.items():  # `kept` is a prefix of `added`
+            if k < len(kept):
                 self._record_invariant(name, first_new + k)
-        self.processed = begin + cut + 1
-        return all_found or result.limit_reached
+        return stop_after is not None or result.limit_reached
+
+    def _all_found_at(self, found_at: dict[str, int]) -> int | None:
+        """With stop_early: the chunk index of the frontier state after which every check has
+        failed, if that happens in this chunk."""
+        if not self.stop_early or not (self.props or self.deadlock):
+            return None
+        needed = [p.name for p in self.props if p.name not in self.result.violations]
+        if self.deadlock and self.result.deadlock is None:
+            needed.append("deadlock")
+        if not all(n in found_at for n in needed):
+            return None
+        return max(found_at[n] for n in needed)
+
+    def _record_fault(self, ex: "_Expansion", begin: int, bound: tuple[int, int]) -> None:
+        """The first run-time fault (by state, then move) before `bound`, as the reference meets it."""
+        if self.result.runtime_error is not None or not len(ex.fault_state):
+            return
+        order = np.lexsort((ex.fault_move, ex.fault_state))
+        state, move = int(ex.fault_state[order[0]]), int(ex.fault_move[order[0]])
+        if (state, move) < bound:
+            self.result.runtime_error = _runtime_violation(self.system, begin + state, self.trace_to)
 
 
 def _runtime_violation(system: System, index: int, trace_to) -> Violation:

@@ -275,9 +275,6 @@ def test_violation_beats_limit(capsys, write):
     assert code == EXIT_VIOLATION
 
 
-@pytest.mark.xfail(strict=True, reason="explore sets limit_reached when the max_states-th state is added "
-                   "with states left to expand, so a product of exactly N states under --max-states N "
-                   "exits 3; esm/diagram.py compensates with max_nodes + 1, so both change together")
 def test_limit_not_reached_when_product_fits(capsys, write):
     code, data = run_json(capsys, write(BIPED), "--max-states", "14")
     assert code == EXIT_OK and data["limit_reached"] is False and data["states"] == 14

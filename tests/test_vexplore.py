@@ -28,7 +28,8 @@ def summary(ex):
     }
 
 
-OPTIONS = [{}, {"deadlock": False}, {"max_states": 7}, {"max_states": 1}, {"stop_early": False}]
+OPTIONS = [{}, {"deadlock": False}, {"max_states": 7}, {"max_states": 1}, {"max_states": 14},
+           {"stop_early": False}]
 
 
 @pytest.mark.parametrize("path", SPECS, ids=lambda p: p.stem)
