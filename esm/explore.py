@@ -134,9 +134,10 @@ def explore(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: b
             i = frontier
             frontier += 1
             state = search.states[i]
-            enabled = 0
+            enabled = 0  # enabled steps, faulty ones included: a state with one is no deadlock
             for item in product.successors(state):
                 if isinstance(item, RuntimeFault):
+                    enabled += 1
                     if result.runtime_error is None:
                         trace = search.trace_to(i)
                         trace.violation = {"kind": "runtime", "message": item.message,

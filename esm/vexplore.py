@@ -289,7 +289,8 @@ class _VectorSearch:
         room = max(self.max_states - store.size, 0)
         limit_at = int(fresh[room]) if room < len(fresh) else None
         added = fresh[:room] if limit_at is not None else fresh
-        dead = np.setdiff1d(np.arange(len(frontier)), ex.source)
+        # A state with a faulty step is no deadlock: the run-time error is reported instead.
+        dead = np.setdiff1d(np.arange(len(frontier)), np.concatenate([ex.source, ex.fault_state]))
         if limit_at is not None:
             dead = dead[dead < ex.source[limit_at]]
         # What the reference finds here, and at which frontier state (chunk index) it finds it.

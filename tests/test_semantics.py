@@ -80,8 +80,8 @@ def test_value_outside_its_type_is_a_runtime_error_with_shortest_trace():
     assert err is not None and "value 4 is outside the type 0..3 of Counter.n" in err.message
     assert [sys_.decode(s)["Counter.n"] for s in err.trace.states] == [0, 1, 2, 3]
     assert not result.ok and result.states == 4
-    # The faulty step is not taken, so the last state has no step: also a deadlock.
-    assert result.deadlock is not None
+    # The faulty step is not taken, but it was enabled: the last state is no deadlock.
+    assert result.deadlock is None
 
 
 def test_division_by_zero_is_a_runtime_error():
