@@ -7,7 +7,7 @@ import pytest
 import esm
 from esm.errors import SpecError
 
-from frontend_helpers import BIPED, at, dedent, errors_of
+from frontend_helpers import BIPED, at, dedent
 
 ONE = dedent("""
     esm A {
@@ -234,7 +234,7 @@ def test_assigned_twice_in_one_action():
 
 def test_channel_with_sends_in_two_machines():
     src = spec("S -> T : c!e") + RECEIVER + spec("S -> T : c!e").replace("esm A", "esm A2")
-    d = the_error(src, "S -> T : c!e", 1, message="channel `c` has sends in two machines, `A` and `A2`",
+    the_error(src, "S -> T : c!e", 1, message="channel `c` has sends in two machines, `A` and `A2`",
                   hint="exactly two machines")
 
 

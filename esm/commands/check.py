@@ -4,8 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..cli import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_LIMIT, EXIT_OK, EXIT_VIOLATION
-from ..errors import InputError
+from ..cli import EXIT_INTERRUPTED, EXIT_LIMIT, EXIT_OK, EXIT_VIOLATION
 from ..explore import DEFAULT_MAX_STATES, Exploration
 
 
@@ -49,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         for w in spec.warnings:
             print(w.render(spec.source), file=sys.stderr)
-    system = spec.system(args.system)
+    spec.system(args.system)  # an unknown --system is an input error before any work
     latest: list[Exploration] = []
     progress = Progress(lambda: _progress_line(latest[-1]) if latest else "exploring…",
                         enabled=not args.quiet)
