@@ -136,3 +136,18 @@ def test_a_for_or_quantifier_variable_may_not_hide_an_index_or_a_constant(text, 
     [d] = info.value.diagnostics
     assert d.message.startswith(f"`{var}` already names a constant or an index here")
     assert (d.pos.line, d.pos.column) == at
+
+
+def test_a_family_members_warnings_at_one_position_are_one_warning():
+    spec = esm.loads("""
+    esm Leg[i : 0..3] {
+      activity x : {S, T} = S
+      channels m[i]
+      events go
+      actions { S -> T : m[i]!go }
+    }
+    """, "w.esm")
+    assert len(spec.warnings) == 1
+    (w,) = spec.warnings
+    assert (w.pos.line, w.pos.column) == (6, 17)
+    assert "`m[0]!go` in `Leg[0]`" in w.message and "and 3 more from this line" in w.message

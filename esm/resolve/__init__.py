@@ -33,6 +33,7 @@ class Resolver(Names, Machines, Expressions, Systems):
         self.families: dict[str, list[_Instance]] = {}
         self._seen_errors: set[tuple] = set()
         self._typed: set[str] = set()
+        self._warnings: dict[tuple[int, int], tuple[str, Pos, str | None, set[str]]] = {}
         self._expanded_actions = 0
         self._expanded_names = 0
 
@@ -45,9 +46,17 @@ class Resolver(Names, Machines, Expressions, Systems):
             self.diag.error(message, pos, hint)
 
     def warning(self, message: str, pos: Pos, hint: str | None = None) -> None:
-        key = (pos.line, pos.column, message)
-        if key not in self._seen_errors:
-            self._seen_errors.add(key)
+        """Warnings at one position (the members of a family, several systems) become one."""
+        key = (pos.line, pos.column)
+        if key not in self._warnings:
+            self._warnings[key] = (message, pos, hint, set())
+        elif message != self._warnings[key][0]:
+            self._warnings[key][3].add(message)
+
+    def _emit_warnings(self) -> None:
+        for message, pos, hint, others in self._warnings.values():
+            if others:
+                message += f" (and {len(others)} more from this line, for other members or systems)"
             self.diag.warning(message, pos, hint)
 
     # ================================================================ top level
@@ -63,6 +72,7 @@ class Resolver(Names, Machines, Expressions, Systems):
         for inst in self.instances.values():
             self._build_machine(inst)
         systems = self._systems()
+        self._emit_warnings()
         self.diag.raise_if_errors()
         return systems
 
