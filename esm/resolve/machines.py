@@ -300,20 +300,19 @@ class Machines:
                 and not any(name in t.values for t in self.enum_types.values()))
 
     def _event(self, inst: _Instance, label: S.Name, env: dict[str, int]) -> str:
-        name = self.name_str(label, env)
-        if name not in inst.events:
-            self.error(f"unknown event `{name}` in `{inst.name}`", label.pos,
-                       _negative_index_hint(name) or did_you_mean(name, inst.events)
-                       or f"declare it: `events …, {name}`")
-            raise _Bail
-        return name
+        return self._declared(inst, label, env, inst.events, "event", "events")
 
     def _channel(self, inst: _Instance, channel: S.Name, env: dict[str, int]) -> str:
-        name = self.name_str(channel, env)
-        if name not in inst.channels:
-            self.error(f"unknown channel `{name}` in `{inst.name}`", channel.pos,
-                       _negative_index_hint(name) or did_you_mean(name, inst.channels)
-                       or f"declare it: `channels …, {name}`")
+        return self._declared(inst, channel, env, inst.channels, "channel", "channels")
+
+    def _declared(self, inst: _Instance, name_node: S.Name, env: dict[str, int], declared: dict,
+                  what: str, keyword: str) -> str:
+        """The name of an event or channel as used, which the machine must declare."""
+        name = self.name_str(name_node, env)
+        if name not in declared:
+            self.error(f"unknown {what} `{name}` in `{inst.name}`", name_node.pos,
+                       _negative_index_hint(name) or did_you_mean(name, declared)
+                       or f"declare it: `{keyword} …, {name}`")
             raise _Bail
         return name
 
