@@ -16,6 +16,7 @@ import numpy as np
 from .errors import Diagnostics, Pos, SpecError, did_you_mean
 from .files import read_text
 from .kinematics import Chain, Link, euler_xyz
+from .timed import LegClock
 
 try:  # Python 3.11+
     import tomllib
@@ -36,20 +37,15 @@ DEFAULT_BASE = (0.0, 0.0, -90.0)
 
 
 @dataclass(frozen=True)
-class LegSpec:
-    """One leg: its binding to a machine, its phase, where it hangs and its DH chain.
+class LegSpec(LegClock):
+    """One leg: its binding to a machine and its phase (the `LegClock` the timed run needs), its
+    name, where it hangs and its DH chain.
 
     `hip` is the chain's attachment point in the body frame (x forward, y up, z sideways);
     `foot` is where the foot stands at mid-support relative to the hip, on the ground (x, z);
     `base` the X–Y–Z Euler angles (radians) of frame 0; `rest` the first IK guess (radians)."""
 
     name: str
-    machine: str
-    support: str
-    transfer: str
-    lift: str
-    touchdown: str
-    phase: float
     hip: tuple[float, float, float]
     foot: tuple[float, float]
     links: tuple[Link, ...]
@@ -292,10 +288,11 @@ class _Reader:
             rest = self.numbers(data, "rest", where("rest"), len(links), default=default_rest)
         if len(self.diags.errors) > before:
             return None
-        return LegSpec(name, names["machine"], names["support"], names["transfer"], names["lift"],  # type: ignore[arg-type]
-                       names["touchdown"], phase, hip, foot, links,  # type: ignore[arg-type]
-                       tuple(math.radians(v) for v in base),  # type: ignore[union-attr]
-                       tuple(math.radians(v) for v in rest))  # type: ignore[union-attr]
+        return LegSpec(machine=names["machine"], support=names["support"], transfer=names["transfer"],  # type: ignore[arg-type]
+                       lift=names["lift"], touchdown=names["touchdown"], phase=phase,  # type: ignore[arg-type]
+                       name=name, hip=hip, foot=foot, links=links,  # type: ignore[arg-type]
+                       base=tuple(math.radians(v) for v in base),  # type: ignore[union-attr]
+                       rest=tuple(math.radians(v) for v in rest))  # type: ignore[union-attr]
 
     def links(self, data: dict, table: tuple[str, ...]) -> tuple[Link, ...] | None:
         if "chain" not in data:

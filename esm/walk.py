@@ -76,9 +76,8 @@ class Walk:
 
 
 def leg_clocks(gait: Gait) -> list[LegClock]:
-    """What the timed run needs of each leg of `gait`."""
-    return [LegClock(leg.machine, leg.support, leg.transfer, leg.lift, leg.touchdown, leg.phase)
-            for leg in gait.legs]
+    """What the timed run needs of each leg of `gait` (a leg is a LegClock with a body)."""
+    return list(gait.legs)
 
 
 def timing_of(gait: Gait) -> Timing:
