@@ -88,14 +88,14 @@ def format_trace(trace: Trace) -> str:
     rows.append(("0", "(initial)", "", initial))
     previous = trace.initial
     for i, (step, state) in enumerate(trace.steps, start=1):
-        moves = "; ".join(f"{a.machine}: {a.text}" for a in step.actions)
         label = step_label(step, system)
         if step.value is not None:
             label += f"  (value {_show(system.variables[step.actions[1].target].type.decode(step.value))})"
         changed = " ".join(
             f"{v.qualname}: {v.show(previous[v.slot])}→{v.show(state[v.slot])}"
             for v in system.variables if state[v.slot] != previous[v.slot])
-        rows.append((str(i), ", ".join(step.machines), f"{label}   [{moves}]", changed or "—"))
+        rows.append((str(i), ", ".join(step.machines), f"{label}   ({_moves(step, system)})",
+                     changed or "—"))
         previous = state
     if trace.violation and trace.violation.get("kind") == "runtime":
         rows.append((str(len(trace.steps) + 1), "", f"✗ {trace.violation.get('message')}",
@@ -105,6 +105,16 @@ def format_trace(trace: Trace) -> str:
     for r in rows:
         out.append("  " + "  ".join(r[c].ljust(widths[c]) if c < 3 else r[c] for c in range(4)).rstrip())
     return "\n".join(out)
+
+
+def _moves(step, system) -> str:
+    """Each moving machine's `source→dest`, with its guard, in the order of the machines column."""
+    parts = []
+    for a in step.actions:
+        activity = system.machine(a.machine).activity
+        guard = f"[{a.guard_text}] " if a.guard_text else ""
+        parts.append(f"{guard}{activity.show(a.source)}→{activity.show(a.dest)}")
+    return "; ".join(parts)
 
 
 def _show(value: Any) -> str:
