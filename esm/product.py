@@ -65,11 +65,14 @@ class Product:
                 if a.op in ("none", "event", "assign"):
                     per_activity[a.source].append(self._compiled(a))
             self._local.append(per_activity)
-        # Handshakes are grouped by the sender's activity slot and code.
-        self._handshakes: list[tuple] = []
+        # Handshakes grouped by the sending machine and its source activity, so that a state only
+        # looks at those its machines' activities allow; within a group, system order is kept,
+        # so steps come in the order of `system.handshakes`.
+        index = {m.name: i for i, m in enumerate(system.machines)}
+        self._handshakes: list[dict[int, list[tuple]]] = [{} for _ in system.machines]
         for h in system.handshakes:
-            self._handshakes.append(self._compiled_handshake(h))
-        self._by_machine = {m.name: i for i, m in enumerate(system.machines)}
+            group = self._handshakes[index[h.send.machine]]
+            group.setdefault(h.send.source, []).append(self._compiled_handshake(h))
         self._activity_slot = [m.activity.slot for m in system.machines]
 
     # -- compilation of actions into closures
@@ -116,8 +119,13 @@ class Product:
                         yield Step((a,)), tuple(new)
                 except EvalError as exc:
                     yield RuntimeFault(Step((a,)), f"{exc} in action `{a.text}`")
-        for s, r, s_guard, r_guard, s_slot, r_slot, term, target in self._handshakes:
-            if state[s_slot] != s.source or state[r_slot] != r.source:
+        for mi, by_source in enumerate(self._handshakes):
+            yield from self._handshake_steps(state, by_source.get(state[self._activity_slot[mi]], ()))
+
+    def _handshake_steps(self, state: State, handshakes: list[tuple]
+                         ) -> Iterator[tuple[Step, State] | RuntimeFault]:
+        for s, r, s_guard, r_guard, s_slot, r_slot, term, target in handshakes:
+            if state[r_slot] != r.source:
                 continue
             try:
                 if not (s_guard(state) and r_guard(state)):
