@@ -112,3 +112,20 @@ def test_bad_size_is_a_usage_error(capsys):
         code = exc.code
     assert code == 2
     assert "WIDTHxHEIGHT" in capsys.readouterr().err
+
+
+def test_interrupted_render_says_how_far_it_got_and_writes_nothing(tmp_path, capsys, monkeypatch):
+    import esm.render as render
+
+    def interrupt_after_three(path, frames, count, fps, on_frame=None):
+        for i in range(3):
+            frames(i)
+            on_frame(i)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(render, "write_animation", interrupt_after_three)
+    out = tmp_path / "walk.gif"
+    code = animate(SPEC, "--gait", GAIT, "-o", str(out), "--duration", "1", "--size", "160x120")
+    err = capsys.readouterr().err
+    assert code == 130
+    assert "interrupted after 3 of 30 frames" in err and not out.exists()

@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..cli import EXIT_OK, EXIT_VIOLATION
+from ..cli import EXIT_INTERRUPTED, EXIT_OK, EXIT_VIOLATION
 from ..errors import InputError
 
 DEFAULT_FPS = 30.0
@@ -102,7 +102,13 @@ def run(args: argparse.Namespace) -> int:
         progress.tick()
 
     renderer = FrameRenderer(walk.scene, (width, height), args.strip)
-    write_animation(args.output, renderer.render, count, args.fps, on_frame)
+    try:
+        write_animation(args.output, renderer.render, count, args.fps, on_frame)
+    except KeyboardInterrupt:
+        progress.done()
+        print(f"esm: interrupted after {done[0]} of {count} frames; {args.output} was not written",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     progress.done()
     for v in walk.violations:
         print(f"esm: {v.describe()}", file=sys.stderr)
