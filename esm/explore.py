@@ -99,7 +99,8 @@ def explore(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: b
     With `stop_early` the search ends once every check has a verdict (all violated).
     KeyboardInterrupt ends the search with `interrupted` set and the statistics so far."""
     product = Product(system)
-    props = [p for p in system.properties if properties is None or p.name in properties]
+    props = [p for p in system.properties if (properties is None or p.name in properties)
+             and p.kind == "invariant"]  # linear-time properties are checked on the graph (liveness.py)
     checks = [(p, compile_expr(p.formula)) for p in props]
     result = Exploration(system)
     search = _Search(product)

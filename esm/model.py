@@ -220,15 +220,39 @@ class Handshake:
     receive: Action
 
 
+# ---------------------------------------------------------------- linear-time formulas
+
+
+@dataclass(frozen=True)
+class Atom:
+    """A state formula as a leaf of a linear-time formula: true or false in one state."""
+
+    expr: Expr
+
+
+@dataclass(frozen=True)
+class Temporal:
+    """A linear-time operator over formulas: `op` is one of "not", "and", "or", "implies"
+    (one or two args), "next", "always", "eventually" (one) or "until" (two)."""
+
+    op: str
+    args: tuple["LtlFormula", ...]
+
+
+LtlFormula = Union[Atom, Temporal]
+
+
 @dataclass
 class Property:
-    """`always P` (kind "invariant"); `formula` is P as an expression over state slots."""
+    """`always P` (kind "invariant": `formula` is P as an expression over state slots), or any
+    other linear-time formula (kind "ltl": `ltl` is its tree, `formula` is unused)."""
 
     name: str
     kind: str
     formula: Expr
     text: str
     pos: Pos = NOWHERE
+    ltl: LtlFormula | None = None
 
 
 @dataclass
@@ -241,6 +265,7 @@ class System:
     handshakes: list[Handshake] = field(default_factory=list)
     filename: str = "<input>"
     warnings: list = field(default_factory=list)
+    fairness: dict[str, str] = field(default_factory=dict)  # machine -> "weak" | "strong"
 
     @property
     def variables(self) -> list[Variable]:

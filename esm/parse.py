@@ -317,6 +317,9 @@ class _ToSyntax(Transformer):
         return S.PropertyDecl(str(children[0]), children[1], _slice(self.lines, _node_pos(children[1])),
                               _pos(meta))
 
+    def fair_decl(self, meta, children):
+        return S.FairDecl(str(children[0]), list(children[1:]), _pos(children[0]), _pos(meta))
+
     def start(self, meta, children):
         spec = S.SpecFile("", "")
         for item in children:
@@ -328,6 +331,8 @@ class _ToSyntax(Transformer):
                 spec.types.append(item)
             elif isinstance(item, S.SystemDecl):
                 spec.systems.append(item)
+            elif isinstance(item, S.FairDecl):
+                spec.fairness.append(item)
             else:
                 spec.properties.append(item)
         return spec

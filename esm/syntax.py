@@ -252,6 +252,16 @@ class PropertyDecl:
 
 
 @dataclass
+class FairDecl:
+    """`fair weak` / `fair strong M1, M2`: `parts` empty means every machine of the system."""
+
+    kind: str
+    parts: list[SystemPart]
+    kind_pos: Pos = NOWHERE
+    pos: Pos = NOWHERE
+
+
+@dataclass
 class SpecFile:
     filename: str
     source: str
@@ -260,3 +270,4 @@ class SpecFile:
     types: list[TypeDecl] = field(default_factory=list)
     systems: list[SystemDecl] = field(default_factory=list)
     properties: list[PropertyDecl] = field(default_factory=list)
+    fairness: list[FairDecl] = field(default_factory=list)

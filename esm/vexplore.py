@@ -212,7 +212,8 @@ class _VectorSearch:
         self.system = system
         self.packing = Packing(system.variables)
         self.moves = _moves(system)
-        self.props = [p for p in system.properties if properties is None or p.name in properties]
+        self.props = [p for p in system.properties if (properties is None or p.name in properties)
+                      and p.kind == "invariant"]
         self.max_states, self.deadlock, self.stop_early = max_states, deadlock, stop_early
         self.result = Exploration(system, engine="numpy")
         self.store = _Store()

@@ -74,6 +74,7 @@ class Systems:
         self._channel_rules(system, parts)
         system.handshakes = self._handshakes(system)
         system.properties = self._properties(system, parts, slot_of)
+        system.fairness = self._fairness(system)
         return system
 
     def _channel_rules(self, system: M.System, parts: list[_Instance]) -> None:
@@ -164,29 +165,106 @@ class Systems:
 
     def _property(self, p: S.PropertyDecl, scope: _Scope) -> M.Property:
         f = p.formula
-        negate = False
-        if isinstance(f, S.Temporal) and f.op in ("always", "never"):
-            negate = f.op == "never"
-            body = f.args[0]
-            if isinstance(body, S.Temporal) and body.op == "never" and not negate:
-                body, negate = body.args[0], True
-        elif isinstance(f, S.Temporal):
-            self.error(f"`{f.op}` properties are not checked yet: only invariants, `always P` and "
-                       "`never P` with P a state formula", f.pos,
-                       "liveness (eventually, until, next) is planned; see docs/language.md")
-            raise _Bail
-        else:
+        if not _has_temporal(f):
             self.error("a property must say when it holds", f.pos, f"write `always {p.text}` for an invariant")
             raise _Bail
-        if isinstance(body, S.Temporal):
-            self.error(f"nested temporal operator `{body.op}` is not checked yet", body.pos,
-                       "only invariants `always P` with P a state formula")
-            raise _Bail
-        expr, t = self.compile(body, scope, M.BOOL)
-        self._want(body, t, M.BOOL, "a property")
-        if negate:
-            expr = _fold(M.Unary("not", expr))
-        return M.Property(p.name, "invariant", expr, p.text, p.pos)
+        body, negate = _invariant_body(f)
+        if body is not None:
+            expr, t = self.compile(body, scope, M.BOOL)
+            self._want(body, t, M.BOOL, "a property")
+            if negate:
+                expr = _fold(M.Unary("not", expr))
+            return M.Property(p.name, "invariant", expr, p.text, p.pos)
+        return M.Property(p.name, "ltl", M.TRUE, p.text, p.pos, ltl=self._ltl(f, scope))
+
+    def _ltl(self, node: S.Node, scope: _Scope) -> M.LtlFormula:
+        """The linear-time tree of `node`; its maximal state subformulas become compiled atoms."""
+        if not _has_temporal(node):
+            expr, t = self.compile(node, scope, M.BOOL)
+            self._want(node, t, M.BOOL, "a property")
+            return M.Atom(expr)
+        if isinstance(node, S.Temporal):
+            args = tuple(self._ltl(a, scope) for a in node.args)
+            if node.op == "never":
+                return M.Temporal("always", (M.Temporal("not", args),))
+            return M.Temporal(node.op, args)
+        if isinstance(node, S.UnaryOp) and node.op == "not":
+            return M.Temporal("not", (self._ltl(node.arg, scope),))
+        if isinstance(node, S.BinaryOp) and node.op in ("and", "or", "implies"):
+            return M.Temporal(node.op, (self._ltl(node.left, scope), self._ltl(node.right, scope)))
+        if isinstance(node, S.Quantifier) and node.kind in ("forall", "exists"):
+            self._fresh_bound_name(node.var, scope.env, node.pos)
+            parts = [self._ltl(node.body, replace(scope, env={**scope.env, node.var: v}))
+                     for v in self.const_range(node.range, scope.env)]
+            if not parts:
+                return M.Atom(M.Const(int(node.kind == "forall")))
+            return _balanced("and" if node.kind == "forall" else "or", parts)
+        self.error("a temporal operator cannot stand inside this expression", getattr(node, "pos", Pos()),
+                   "temporal operators combine with `not`, `and`, `or`, `->` and quantifiers only")
+        raise _Bail
+
+    def _fairness(self, system: M.System) -> dict[str, str]:
+        """Machine -> "weak" | "strong" from the file's `fair` declarations (strong wins)."""
+        fairness: dict[str, str] = {}
+        in_system = {m.name for m in system.machines}
+        for d in self.spec.fairness:
+            if d.kind not in ("weak", "strong"):
+                self.error(f"unknown fairness `{d.kind}`", d.kind_pos,
+                           "write `fair weak` or `fair strong`, optionally followed by machines")
+                continue
+            names = sorted(in_system) if not d.parts else self._fair_names(d)
+            for n in names:
+                if n in in_system and fairness.get(n) != "strong":
+                    fairness[n] = d.kind
+        return fairness
+
+    def _fair_names(self, d: S.FairDecl) -> list[str]:
+        names: list[str] = []
+        for part in d.parts:
+            try:
+                found = self._part_names(part)
+            except _Bail:
+                continue
+            for n in found:
+                if n not in self.instances:
+                    self.error(f"unknown machine `{n}` in `fair`", part.pos,
+                               did_you_mean(n, [*self.instances, *self.families]))
+                else:
+                    names.append(n)
+        return names
+
+
+def _has_temporal(node: S.Node) -> bool:
+    """Whether a temporal operator occurs in `node` outside any arithmetic (where it is an error)."""
+    if isinstance(node, S.Temporal):
+        return True
+    if isinstance(node, S.UnaryOp) and node.op == "not":
+        return _has_temporal(node.arg)
+    if isinstance(node, S.BinaryOp) and node.op in ("and", "or", "implies"):
+        return _has_temporal(node.left) or _has_temporal(node.right)
+    if isinstance(node, S.Quantifier) and node.kind in ("forall", "exists"):
+        return _has_temporal(node.body)
+    return False
+
+
+def _invariant_body(f: S.Node) -> tuple[S.Node | None, bool]:
+    """(P, negate) when `f` is `always P`, `never P` or `always never P` with P a state formula."""
+    if not (isinstance(f, S.Temporal) and f.op in ("always", "never")):
+        return None, False
+    negate = f.op == "never"
+    body = f.args[0]
+    if isinstance(body, S.Temporal) and body.op == "never" and not negate:
+        body, negate = body.args[0], True
+    if _has_temporal(body):
+        return None, False
+    return body, negate
+
+
+def _balanced(op: str, parts: list[M.LtlFormula]) -> M.LtlFormula:
+    if len(parts) == 1:
+        return parts[0]
+    mid = len(parts) // 2
+    return M.Temporal(op, (_balanced(op, parts[:mid]), _balanced(op, parts[mid:])))
 
 
 def _shift(e: M.Expr, offset: int) -> M.Expr:
