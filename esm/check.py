@@ -1,10 +1,11 @@
 """Verdicts: run the explorer on a system and say, for each check, whether it holds."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 from .explore import DEFAULT_MAX_STATES, Exploration, Violation, explore
+from .liveness import fairness_of, find_violation
 from .model import System
 
 
@@ -25,6 +26,7 @@ class CheckResult:
     exploration: Exploration
     properties: list[PropertyVerdict]
     deadlock_checked: bool
+    fairness: dict[str, str] = field(default_factory=dict)  # what liveness was checked under
 
     @property
     def system(self) -> System:
@@ -70,12 +72,15 @@ class CheckResult:
 
 
 def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: bool = True,
-          properties: list[str] | None = None, engine: str = "auto",
+          properties: list[str] | None = None, engine: str = "auto", fairness: str | None = None,
           on_progress: Callable[[Exploration], None] | None = None) -> CheckResult:
     """Explore `system` breadth-first and give a verdict per property, plus deadlock freedom.
 
     `engine` is "reference" (plain Python BFS, the oracle), "numpy" (whole BFS levels over numpy
-    arrays: the same states, verdicts and traces, faster on wide state spaces) or "auto"."""
+    arrays: the same states, verdicts and traces, faster on wide state spaces) or "auto".
+    Linear-time properties need the whole state graph, so they are checked after a complete
+    exploration by the reference engine, under `fairness` ("none", "weak", "strong" for every
+    machine; None: the file's `fair` declarations)."""
     if properties is not None:
         known = {p.name for p in system.properties}
         missing = [p for p in properties if p not in known]
@@ -85,16 +90,46 @@ def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: boo
             hint = did_you_mean(missing[0], known)
             raise InputError(f"no property `{missing[0]}` in system `{system.name}`"
                              + (f"; {hint}" if hint else f" (properties: {', '.join(sorted(known)) or 'none'})"))
-    result = _engine(system, engine)(system, max_states=max_states, deadlock=deadlock,
-                                     properties=properties, on_progress=on_progress)
+    if fairness not in (None, *FAIRNESS):
+        from .errors import InputError
+
+        raise InputError(f"unknown fairness `{fairness}` (choose from {', '.join(FAIRNESS)})")
+    selected = [p for p in system.properties if properties is None or p.name in properties]
+    linear = [p for p in selected if p.kind == "ltl"]
+    if linear:
+        result = explore(system, max_states=max_states, deadlock=deadlock, properties=properties,
+                         stop_early=False, keep_graph=True, on_progress=on_progress)
+    else:
+        result = _engine(system, engine)(system, max_states=max_states, deadlock=deadlock,
+                                         properties=properties, on_progress=on_progress)
     verdicts = []
-    for p in system.properties:
-        if properties is not None and p.name not in properties:
+    for p in selected:
+        if p.kind == "ltl":
+            verdicts.append(_linear_verdict(system, p, result, fairness))
             continue
         v = result.violations.get(p.name)
         holds = False if v else (True if result.complete else None)
         verdicts.append(PropertyVerdict(p.name, p.text, holds, v))
-    return CheckResult(result, verdicts, deadlock)
+    result.graph = None  # the graph was only needed for the linear-time properties
+    return CheckResult(result, verdicts, deadlock, fairness_of(system, fairness))
+
+
+FAIRNESS = ("none", "weak", "strong")
+
+
+def _linear_verdict(system: System, p, result: Exploration, fairness: str | None) -> PropertyVerdict:
+    """A linear-time property needs the whole product: unknown after an incomplete search or a
+    run-time error (the faulty steps are missing from the graph)."""
+    if not result.complete or result.runtime_error is not None or result.graph is None:
+        return PropertyVerdict(p.name, p.text, None)
+    lasso = find_violation(system, p, result.graph, fairness_of(system, fairness))
+    if lasso is None:
+        return PropertyVerdict(p.name, p.text, True)
+    lasso.trace.violation = {"kind": "ltl", "property": p.name, "loop_start": lasso.trace.loop_start,
+                             "stutter": lasso.stutter}
+    shape = "a deadlock" if lasso.stutter else "a cycle"
+    return PropertyVerdict(p.name, p.text, False, Violation(
+        "ltl", p.name, f"property `{p.name}` is violated by a run ending in {shape}", lasso.trace))
 
 
 ENGINES = ("auto", "reference", "numpy")

@@ -73,9 +73,18 @@ def format_text(result: CheckResult, stream: TextIO | None = None) -> str:
         lines.append(style.bad(f"  interrupted: explored {ex.states} states to depth {ex.depth}"))
     if not ex.complete and not ex.limit_reached and not ex.interrupted:
         lines.append("  search stopped once every check had failed")
+    if any(p.kind == "ltl" for p in result.system.properties
+           if p.name in {v.name for v in result.properties}):
+        lines.append(f"  liveness checked under {_fairness_text(result.fairness)}")
     for v in result.violations:
         lines.append("")
-        lines.append(style.bad(f"{v.message}") + f" — shortest trace, {len(v.trace)} steps:")
+        if v.trace.loop_start is not None:
+            cycle = len(v.trace) - v.trace.loop_start
+            lines.append(style.bad(f"{v.message}") + f" — lasso: a prefix of {_steps(v.trace.loop_start)}, "
+                         + ("then the deadlocked state forever (stuttering):" if cycle == 0
+                            else f"then a cycle of {_steps(cycle)}, repeated forever:"))
+        else:
+            lines.append(style.bad(f"{v.message}") + f" — shortest trace, {len(v.trace)} steps:")
         lines.append(format_trace(v.trace))
     return "\n".join(lines)
 
@@ -86,6 +95,8 @@ def format_trace(trace: Trace) -> str:
     rows = [("step", "machines", "action", "changed")]
     initial = " ".join(f"{k}={_show(v)}" for k, v in system.decode(trace.initial).items())
     rows.append(("0", "(initial)", "", initial))
+    if trace.loop_start == 0:
+        rows.append(("cycle:", "", "", ""))
     previous = trace.initial
     for i, (step, state) in enumerate(trace.steps, start=1):
         label = step_label(step, system)
@@ -97,6 +108,13 @@ def format_trace(trace: Trace) -> str:
         rows.append((str(i), ", ".join(step.machines), f"{label}   ({_moves(step, system)})",
                      changed or "—"))
         previous = state
+        if trace.loop_start == i and i < len(trace.steps):
+            rows.append(("cycle:", "", "", ""))
+    if trace.loop_start is not None:
+        back = (f"the state of step {trace.loop_start} repeats forever (a deadlock: stuttering)"
+                if trace.loop_start == len(trace.steps)
+                else f"back to the state of step {trace.loop_start}: the cycle repeats forever")
+        rows.append(("↺", "", back, ""))
     if trace.violation and trace.violation.get("kind") == "runtime":
         rows.append((str(len(trace.steps) + 1), "", f"✗ {trace.violation.get('message')}",
                      " / ".join(trace.violation.get("step", []))))
@@ -115,6 +133,17 @@ def _moves(step, system) -> str:
         guard = f"[{a.guard_text}] " if a.guard_text else ""
         parts.append(f"{guard}{activity.show(a.source)}→{activity.show(a.dest)}")
     return "; ".join(parts)
+
+
+def _steps(n: int) -> str:
+    return f"{n} step" + ("" if n == 1 else "s")
+
+
+def _fairness_text(fairness: dict[str, str]) -> str:
+    if not fairness:
+        return "no fairness"
+    kinds = sorted(set(fairness.values()))
+    return "; ".join(f"{k} fairness of " + ", ".join(m for m, v in fairness.items() if v == k) for k in kinds)
 
 
 def _show(value: Any) -> str:
@@ -152,12 +181,20 @@ def to_json_dict(result: CheckResult, spec_file: str | None = None) -> dict[str,
         "deadlock_checked": result.deadlock_checked,
         "runtime_error": _violation_json(ex.runtime_error),
         "properties": {
-            p.name: {"holds": p.holds, "formula": p.text,
-                     "trace": _violation_json(p.violation)["trace"] if p.violation else None}
-            for p in result.properties
+            p.name: _property_json(p, result) for p in result.properties
         },
+        "fairness": dict(result.fairness),
         "warnings": [w.as_dict() for w in result.system.warnings],
     }
+
+
+def _property_json(p, result: CheckResult) -> dict[str, Any]:
+    kind = next((q.kind for q in result.system.properties if q.name == p.name), "invariant")
+    out: dict[str, Any] = {"holds": p.holds, "formula": p.text, "kind": kind,
+                           "trace": _violation_json(p.violation)["trace"] if p.violation else None}
+    if kind == "ltl":
+        out["loop_start"] = p.violation.trace.loop_start if p.violation else None
+    return out
 
 
 def format_json(result: CheckResult, spec_file: str | None = None) -> str:

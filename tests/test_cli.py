@@ -215,7 +215,8 @@ def test_json_schema_holds(capsys, write):
     assert (data["states"], data["transitions"]) == (14, 20)
     assert data["deadlock"] is None and data["limit_reached"] is False
     assert data["properties"] == {"never_both_in_transfer": {
-        "holds": True, "formula": "always not (x_E = T_E and x_D = T_D)", "trace": None}}
+        "holds": True, "formula": "always not (x_E = T_E and x_D = T_D)", "kind": "invariant",
+        "trace": None}}
     assert data["ok"] is True and data["complete"] is True and data["warnings"] == []
 
 

@@ -414,9 +414,12 @@ def test_property_must_be_boolean_and_say_when():
 
 
 def test_temporal_operator_inside_state_formula():
-    the_error(TWO + "property p : always (y = 0 and eventually y = 1)\n", "eventually",
-              message="`eventually` cannot stand here", hint="whole formulas")
-    the_error(TWO + "property p : always always y = 1\n", "always y", message="nested temporal operator")
+    # In a property, temporal operators nest and combine (linear-time properties); in a guard,
+    # or under arithmetic or comparison, they are errors at the operator.
+    esm.loads(TWO + "property p : always (y = 0 -> eventually y = 1)\n")
+    esm.loads(TWO + "property p : always always y = 1\n")
+    the_error(TWO + "property p : always ((eventually y = 1) = true)\n", "eventually",
+              message="`eventually` is a temporal operator")
 
 
 def test_quantifier_as_an_operand_needs_parentheses():
