@@ -101,7 +101,8 @@ def assert_good_lasso(system, trace, fairness) -> None:
                 assert moves or not all(enabled), f"weak fairness of {m} is violated on the cycle"
             else:
                 assert moves or not any(enabled), f"strong fairness of {m} is violated on the cycle"
-    prop = system.properties[-1]
+    prop = next(p for p in system.properties if p.name == trace.violation["property"]) \
+        if trace.violation else system.properties[-1]
 
     def holds(expr, s) -> bool:
         try:
@@ -305,3 +306,16 @@ def _fair(product, cycle_states, cycle_steps, fairness) -> bool:
         if not moves and (all(enabled) if kind == "weak" else any(enabled)):
             return False
     return True
+
+
+SPECS = __import__("pathlib").Path(__file__).resolve().parent.parent / "specs"
+
+
+@pytest.mark.parametrize("fairness, holds", [("none", False), ("weak", False), ("strong", True), (None, True)])
+def test_lefty_philosopher_starves_unless_strongly_fair(fairness, holds):
+    spec = esm.load(SPECS / "philosophers-live.esm")
+    result = spec.check(fairness=fairness)
+    v = result.verdict("lefty_eats")
+    assert v.holds is holds
+    if not holds:
+        assert_good_lasso(spec.system(), v.violation.trace, result.fairness)

@@ -33,6 +33,11 @@ EXPECTED = {
     "hexapod-tripod.esm": ("Hexapod", 112, 234, 30,
                            {"no_neighbours": None, "three_down": None, "one_tripod": None}, None),
     "philosophers.esm": ("Dinner", 26, 51, 6, {}, 3),
+    # Linear-time properties: None if it holds, else the length of the lasso (prefix + cycle).
+    "biped-live.esm": ("Biped", 14, 20, 8, {"never_both_in_transfer": None, "left_lifts": 5,
+                                            "right_lands": 5, "left_lifts_if_legs_land": None,
+                                            "alternate": None}, None),
+    "philosophers-live.esm": ("Dinner", 27, 54, 7, {"lefty_eats": None, "everyone_eats": None}, None),
 }
 
 # The broken controller never polls the right leg, so its reports on m_D go nowhere.
@@ -86,6 +91,13 @@ def test_counts_verdicts_and_shortest_traces(name):
     for p in system.properties:
         verdict = result.verdict(p.name)
         want = props[p.name]
+        if p.kind == "ltl":  # lassos are checked in depth by tests/test_liveness.py
+            assert verdict.holds is (want is None)
+            if want is not None:
+                trace = verdict.violation.trace
+                assert len(trace) == want and trace.states[-1] == trace.states[trace.loop_start]
+                _assert_replays(system, trace)
+            continue
         formula = compile_expr(p.formula)
         bad = [dist[i] for i, s in enumerate(full.graph.states) if not formula(s)]
         if want is None:

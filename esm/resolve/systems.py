@@ -212,7 +212,7 @@ class Systems:
                 self.error(f"unknown fairness `{d.kind}`", d.kind_pos,
                            "write `fair weak` or `fair strong`, optionally followed by machines")
                 continue
-            names = sorted(in_system) if not d.parts else self._fair_names(d)
+            names = [m.name for m in system.machines] if not d.parts else self._fair_names(d)
             for n in names:
                 if n in in_system and fairness.get(n) != "strong":
                     fairness[n] = d.kind
