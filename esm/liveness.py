@@ -27,7 +27,7 @@ import networkx as nx
 from .expr import EvalError, compile_expr
 from .explore import StateGraph
 from .ltl import Buchi, translate
-from .model import Property, System, Temporal
+from .model import LtlFormula, Property, System, Temporal
 from .product import Step
 from .trace import Trace
 
@@ -61,7 +61,10 @@ class _Product:
                 succ.append((None, i))  # stuttering: a finite maximal run repeats its last state
         self.enabled = [frozenset(m for step, _ in succ if step is not None for m in step.machines
                                   if m in fair) for succ in self.out]
-        self._truth = _atom_truth(automaton.atoms(), graph)
+        self._atoms = automaton.atoms()
+        self._truth = _atom_truth(self._atoms, graph)
+        self._labels = [(frozenset(b.positive), frozenset(b.negative)) for b in automaton.states]
+        self._fits: dict[int, frozenset[int]] = {}
         self.nodes: list[tuple[int, int]] = []  # product node -> (graph state, automaton state)
         self.index: dict[tuple[int, int], int] = {}
         self.edges: list[list[_Edge]] = []
@@ -69,8 +72,16 @@ class _Product:
         self._build()
 
     def _reads(self, q: int, s: int) -> bool:
-        b = self.automaton.states[q]
-        return all(self._truth(a, s) for a in b.positive) and not any(self._truth(a, s) for a in b.negative)
+        return q in self._fitting(s)
+
+    def _fitting(self, s: int) -> frozenset[int]:
+        """The automaton states whose literals all hold in graph state `s` (computed once)."""
+        found = self._fits.get(s)
+        if found is None:
+            true = frozenset(a for a in self._atoms if self._truth(a, s))
+            found = self._fits[s] = frozenset(q for q, (pos, neg) in enumerate(self._labels)
+                                              if pos <= true and not (neg & true))
+        return found
 
     def _node(self, s: int, q: int, todo: deque) -> int:
         key = (s, q)
@@ -95,8 +106,9 @@ class _Product:
             successors = self.automaton.states[q].successors
             for step, t in self.out[s]:
                 moved = frozenset(step.machines) if step is not None else frozenset()
+                fits = self._fitting(t)
                 for r in successors:
-                    if self._reads(r, t):
+                    if r in fits:
                         self.edges[i].append(_Edge(self._node(t, r, todo), step, moved))
 
     def digraph(self, nodes: Iterable[int]) -> nx.DiGraph:
@@ -235,12 +247,26 @@ def find_violation(system: System, prop: Property, graph: StateGraph,
                    fairness: dict[str, str]) -> Lasso | None:
     """A fair run of `graph` on which `prop` fails, as a lasso; None when the property holds."""
     assert prop.ltl is not None
-    p = _Product(system, graph, translate(Temporal("not", (prop.ltl,))), fairness)
-    comp = _fair_component(p, set(range(len(p.nodes))))
-    if comp is None:
-        return None
-    path, loop = _lasso(p, comp)
-    return _as_trace(system, p, path, loop)
+    for part in conjuncts(prop.ltl):  # the runs violating A and B are those violating A or B
+        p = _Product(system, graph, translate(Temporal("not", (part,))), fairness)
+        comp = _fair_component(p, set(range(len(p.nodes))))
+        if comp is not None:
+            path, loop = _lasso(p, comp)
+            return _as_trace(system, p, path, loop)
+    return None
+
+
+def conjuncts(f: LtlFormula) -> list[LtlFormula]:
+    """`f` as a conjunction of smaller formulas, each checked with its own (much smaller)
+    automaton: the tableau of a disjunction of k `eventually always` grows exponentially in k."""
+    if isinstance(f, Temporal):
+        if f.op == "and":
+            return [g for a in f.args for g in conjuncts(a)]
+        if f.op == "always" and isinstance(f.args[0], Temporal) and f.args[0].op == "and":
+            return [g for a in f.args[0].args for g in conjuncts(Temporal("always", (a,)))]
+        if f.op == "not" and isinstance(f.args[0], Temporal) and f.args[0].op == "or":
+            return [g for a in f.args[0].args for g in conjuncts(Temporal("not", (a,)))]
+    return [f]
 
 
 def _as_trace(system: System, p: _Product, path: list[tuple[int, _Edge | None]], loop: int) -> Lasso:
