@@ -5,7 +5,6 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from .explore import DEFAULT_MAX_STATES, Exploration, Violation, explore
-from .liveness import fairness_of, find_violation
 from .model import System
 
 
@@ -111,6 +110,8 @@ def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: boo
         holds = False if v else (True if result.complete else None)
         verdicts.append(PropertyVerdict(p.name, p.text, holds, v))
     result.graph = None  # the graph was only needed for the linear-time properties
+    from .liveness import fairness_of  # networkx is imported only when checking
+
     return CheckResult(result, verdicts, deadlock, fairness_of(system, fairness))
 
 
@@ -122,6 +123,8 @@ def _linear_verdict(system: System, p, result: Exploration, fairness: str | None
     run-time error (the faulty steps are missing from the graph)."""
     if not result.complete or result.runtime_error is not None or result.graph is None:
         return PropertyVerdict(p.name, p.text, None)
+    from .liveness import fairness_of, find_violation
+
     lasso = find_violation(system, p, result.graph, fairness_of(system, fairness))
     if lasso is None:
         return PropertyVerdict(p.name, p.text, True)

@@ -20,15 +20,17 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
-from typing import Callable, Hashable, Iterable
+from typing import TYPE_CHECKING, Callable, Hashable, Iterable
 
-import networkx as nx
 
 from .expr import EvalError, compile_expr
 from .explore import StateGraph
 from .ltl import Buchi, translate
 from .model import LtlFormula, Property, System, Temporal
 from .product import Step
+
+if TYPE_CHECKING:
+    import networkx as nx
 from .trace import Trace
 
 @dataclass
@@ -113,6 +115,8 @@ class _Product:
 
     def digraph(self, nodes: Iterable[int]) -> nx.DiGraph:
         keep = set(nodes)
+        import networkx as nx  # imported here: `esm check` of invariants alone never needs it
+
         g = nx.DiGraph()
         g.add_nodes_from(keep)
         g.add_edges_from((i, e.target) for i in keep for e in self.edges[i] if e.target in keep)
@@ -144,6 +148,8 @@ def _atom_truth(atoms: set[Hashable], graph: StateGraph) -> Callable[[Hashable, 
 
 def _fair_component(p: _Product, nodes: set[int]) -> set[int] | None:
     """An SCC within `nodes` holding a fair accepting cycle, the nearest to the start first."""
+    import networkx as nx
+
     comps = sorted(nx.strongly_connected_components(p.digraph(nodes)), key=min)
     for comp in comps:
         found = _examine(p, comp)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import functools
+import os
 import sys
 from pathlib import Path
 from typing import Iterator
@@ -49,11 +50,29 @@ class _ActionLines:
             yield tok
 
 
+def _cache_file(grammar: str) -> str | bool:
+    """Where lark keeps the built LALR tables between runs (keyed by grammar and lark version), so
+    that each `esm` command does not rebuild them. The cache is a pickle, so it lives in the user's
+    own cache directory, never in a shared one; False (no cache) when that cannot be made."""
+    import hashlib
+
+    import lark
+
+    key = hashlib.sha256(f"{lark.__version__}\n{grammar}".encode()).hexdigest()[:16]
+    try:
+        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+        directory = base / "esm"
+        directory.mkdir(mode=0o700, parents=True, exist_ok=True)
+    except (OSError, RuntimeError):
+        return False
+    return str(directory / f"grammar-{key}.lark-cache") if os.access(directory, os.W_OK) else False
+
+
 @functools.lru_cache(maxsize=1)
 def _parser() -> Lark:
     grammar = (Path(__file__).with_name("grammar.lark")).read_text(encoding="utf-8")
     return Lark(grammar, parser="lalr", lexer="contextual", postlex=_ActionLines(),
-                propagate_positions=True, maybe_placeholders=False)
+                propagate_positions=True, maybe_placeholders=False, cache=_cache_file(grammar))
 
 
 def _pos(meta_or_tok) -> Pos:
