@@ -115,7 +115,7 @@ def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: boo
     return CheckResult(result, verdicts, deadlock, fairness_of(system, fairness))
 
 
-FAIRNESS = ("none", "weak", "strong")
+FAIRNESS = ("none", "weak", "strong", "weak-actions", "strong-actions")
 
 
 def _linear_verdict(system: System, p, result: Exploration, fairness: str | None) -> PropertyVerdict:

@@ -6,10 +6,12 @@ Exit codes (documented in README.md):
   2  input error: unreadable file, a spec/gait/trace with errors, bad options
   3  a limit was reached (--max-states) before anything was violated
   130 interrupted (Ctrl-C); the statistics so far are printed first
+  70  internal error (a bug in esm): one line on stderr; ESM_DEBUG=1 shows the traceback
 """
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from typing import Callable, Sequence
 
@@ -20,6 +22,7 @@ EXIT_VIOLATION = 1
 EXIT_INPUT = 2
 EXIT_LIMIT = 3
 EXIT_INTERRUPTED = 130
+EXIT_INTERNAL = 70  # EX_SOFTWARE: a bug in esm
 
 # Each subcommand module exposes `register(subparsers)`, which adds its parser and sets
 # `func=run` where `run(args) -> int`. Adding a command means adding its module here.
@@ -68,6 +71,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("esm: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Exception as exc:  # a bug of ours: one clear line, the traceback only on request
+        if os.environ.get("ESM_DEBUG"):
+            raise
+        print(f"esm: internal error: {type(exc).__name__}: {exc}\n"
+              "    this is a bug in esm, not in your input; run again with ESM_DEBUG=1 for the "
+              "traceback and report it", file=sys.stderr)
+        return EXIT_INTERNAL
     except BrokenPipeError:
         return EXIT_OK
 

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Callable, Hashable, Iterable
 from .expr import EvalError, compile_expr
 from .explore import StateGraph
 from .ltl import Buchi, translate
-from .model import LtlFormula, Property, System, Temporal
+from .model import LtlFormula, Property, System, Temporal, action_unit
 from .product import Step
 
 if TYPE_CHECKING:
@@ -61,8 +61,8 @@ class _Product:
         for i, succ in enumerate(self.out):
             if not succ:
                 succ.append((None, i))  # stuttering: a finite maximal run repeats its last state
-        self.enabled = [frozenset(m for step, _ in succ if step is not None for m in step.machines
-                                  if m in fair) for succ in self.out]
+        self.enabled = [frozenset(u for step, _ in succ if step is not None for u in step_units(step)
+                                  if u in fair) for succ in self.out]
         self._atoms = automaton.atoms()
         self._truth = _atom_truth(self._atoms, graph)
         self._labels = [(frozenset(b.positive), frozenset(b.negative)) for b in automaton.states]
@@ -107,7 +107,7 @@ class _Product:
             s, q = self.nodes[i]
             successors = self.automaton.states[q].successors
             for step, t in self.out[s]:
-                moved = frozenset(step.machines) if step is not None else frozenset()
+                moved = step_units(step) if step is not None else frozenset()
                 fits = self._fitting(t)
                 for r in successors:
                     if r in fits:
@@ -308,11 +308,19 @@ def _rotate(initial, steps: list, loop_start: int) -> int:
     return loop_start
 
 
+def step_units(step: Step) -> frozenset[str]:
+    """The fairness units a step is a move of: its machines, and each of its actions."""
+    return frozenset((*step.machines, *(action_unit(a) for a in step.actions)))
+
+
 def fairness_of(system: System, override: str | None) -> dict[str, str]:
     """The fairness to check under: the file's `fair` declarations, or `override` for every machine
-    ("none", "weak" or "strong")."""
+    ("none", "weak", "strong"), or for every action ("weak-actions", "strong-actions")."""
     if override is None:
         return dict(system.fairness)
     if override == "none":
         return {}
+    if override.endswith("-actions"):
+        kind = override.removesuffix("-actions")
+        return {action_unit(a): kind for m in system.machines for a in m.actions}
     return {m.name: override for m in system.machines}

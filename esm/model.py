@@ -189,6 +189,11 @@ class Action:
     pos: Pos = NOWHERE
 
 
+def action_unit(action: Action) -> str:
+    """The name of an action as a unit of fairness (`fair weak actions`): machine and text."""
+    return f"{action.machine}: {action.text}"
+
+
 @dataclass
 class Machine:
     """One basic ESM (X, Y, C, L, A). Members of a family have `family` and `index` set."""

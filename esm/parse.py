@@ -98,6 +98,9 @@ def _slice(source_lines: list[str], pos: Pos) -> str:
     return " ".join(text.split())
 
 
+_FAIR_ACTIONS = object()  # marks `fair KIND actions …` in the transformer's children
+
+
 class _Keyword(Exception):
     def __init__(self, tok: Token):
         self.tok = tok
@@ -336,8 +339,13 @@ class _ToSyntax(Transformer):
         return S.PropertyDecl(str(children[0]), children[1], _slice(self.lines, _node_pos(children[1])),
                               _pos(meta))
 
+    def fair_actions(self, meta, children):
+        return _FAIR_ACTIONS
+
     def fair_decl(self, meta, children):
-        return S.FairDecl(str(children[0]), list(children[1:]), _pos(children[0]), _pos(meta))
+        kind, *rest = children
+        parts = [c for c in rest if c is not _FAIR_ACTIONS]
+        return S.FairDecl(str(kind), parts, _pos(kind), _pos(meta), actions=_FAIR_ACTIONS in rest)
 
     def start(self, meta, children):
         spec = S.SpecFile("", "")

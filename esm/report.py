@@ -143,7 +143,15 @@ def _fairness_text(fairness: dict[str, str]) -> str:
     if not fairness:
         return "no fairness"
     kinds = sorted(set(fairness.values()))
-    return "; ".join(f"{k} fairness of " + ", ".join(m for m, v in fairness.items() if v == k) for k in kinds)
+    return "; ".join(f"{k} fairness of " + ", ".join(_units_text([u for u, v in fairness.items() if v == k]))
+                     for k in kinds)
+
+
+def _units_text(units: list[str]) -> list[str]:
+    """Machines by name; actions (units `M: text`) summed up per machine."""
+    machines = [u for u in units if ": " not in u]
+    with_actions = list(dict.fromkeys(u.split(": ", 1)[0] for u in units if ": " in u))
+    return machines + ([f"each action of {', '.join(with_actions)}"] if with_actions else [])
 
 
 def _show(value: Any) -> str:

@@ -253,12 +253,14 @@ class PropertyDecl:
 
 @dataclass
 class FairDecl:
-    """`fair weak` / `fair strong M1, M2`: `parts` empty means every machine of the system."""
+    """`fair weak` / `fair strong M1, M2` / `fair weak actions M`: `parts` empty means every machine
+    of the system; with `actions`, each action of those machines is a fairness unit of its own."""
 
     kind: str
     parts: list[SystemPart]
     kind_pos: Pos = NOWHERE
     pos: Pos = NOWHERE
+    actions: bool = False
 
 
 @dataclass

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 import esm
 from esm.errors import SpecError
 from esm.expr import EvalError, compile_expr
+from esm.liveness import step_units
 from esm.ltl import holds_on_lasso
 from esm.product import Product
 
@@ -94,9 +95,9 @@ def assert_good_lasso(system, trace, fairness) -> None:
         word, loop = states, len(states) - 1
     else:
         word, loop = states[:-1], L
-        for m, kind in fairness.items():
-            moves = any(m in s.machines for s in cycle_steps)
-            enabled = [any(m in st.machines for st, _ in product.steps(x)) for x in states[L:-1]]
+        for m, kind in fairness.items():  # a unit is a machine, or one action (`M: text`)
+            moves = any(m in step_units(s) for s in cycle_steps)
+            enabled = [any(m in step_units(st) for st, _ in product.steps(x)) for x in states[L:-1]]
             if kind == "weak":
                 assert moves or not all(enabled), f"weak fairness of {m} is violated on the cycle"
             else:
@@ -272,7 +273,7 @@ def _small_lassos(system, bound: int):
 
 
 @settings(max_examples=150, deadline=None)
-@given(small_systems(), st.sampled_from(["none", "weak", "strong"]))
+@given(small_systems(), st.sampled_from(["none", "weak", "strong", "weak-actions", "strong-actions"]))
 def test_random_systems_lassos_are_sound_and_short_ones_are_found(sys_and_prop, fairness):
     """A reported lasso is a genuine fair counterexample; when the property is said to hold, no
     simple lasso (every cycle a simple one) of the product violates it fairly."""
@@ -301,8 +302,8 @@ def test_random_systems_lassos_are_sound_and_short_ones_are_found(sys_and_prop, 
 
 def _fair(product, cycle_states, cycle_steps, fairness) -> bool:
     for m, kind in fairness.items():
-        moves = any(m in s.machines for s in cycle_steps)
-        enabled = [any(m in st.machines for st, _ in product.steps(x)) for x in cycle_states]
+        moves = any(m in step_units(s) for s in cycle_steps)
+        enabled = [any(m in step_units(st) for st, _ in product.steps(x)) for x in cycle_states]
         if not moves and (all(enabled) if kind == "weak" else any(enabled)):
             return False
     return True
@@ -319,3 +320,29 @@ def test_lefty_philosopher_starves_unless_strongly_fair(fairness, holds):
     assert v.holds is holds
     if not holds:
         assert_good_lasso(spec.system(), v.violation.trace, result.fairness)
+
+
+
+# ---------------------------------------------------------------- fairness of actions
+
+
+@pytest.mark.parametrize("fairness, holds", [("weak", False), ("weak-actions", True),
+                                             ("strong-actions", True), ("none", False)])
+def test_the_biped_lifts_its_left_leg_only_if_each_action_is_fair(fairness, holds):
+    """Under fairness of machines the right leg keeps answering polls in the air and never lands;
+    fairness of its actions makes the touchdown, enabled all along, happen."""
+    spec = esm.load(SPECS / "biped-live.esm")
+    result = spec.check(fairness=fairness)
+    v = result.verdict("left_lifts")
+    assert v.holds is holds
+    if not holds:
+        assert_good_lasso(spec.system(), v.violation.trace, result.fairness)
+
+
+def test_fair_actions_declaration_makes_each_action_a_unit():
+    spec = esm.loads(IDLER + "fair weak actions B\nfair strong A\nproperty p : always eventually A@T\n")
+    fairness = spec.system().fairness
+    assert fairness["A"] == "strong"
+    b_units = sorted(u for u in fairness if u.startswith("B: "))
+    assert b_units and all(fairness[u] == "weak" for u in b_units)
+    assert len(b_units) == len(spec.system().machine("B").actions) and "B" not in fairness

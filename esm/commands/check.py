@@ -22,10 +22,10 @@ def register(sub) -> None:
     p.add_argument("--engine", choices=("auto", "reference", "numpy"), default="auto",
                    help="exploration engine: the plain-Python reference, numpy (whole BFS levels at "
                         "once; same results), or auto (numpy for wide state spaces; the default)")
-    p.add_argument("--fairness", choices=("none", "weak", "strong"),
-                   help="check linear-time properties under this fairness of every machine, "
-                        "overriding the file's `fair` declarations (default: the file's; none if it "
-                        "declares none)")
+    p.add_argument("--fairness", choices=("none", "weak", "strong", "weak-actions", "strong-actions"),
+                   help="check linear-time properties under this fairness of every machine (or, "
+                        "with -actions, of every action on its own), overriding the file's `fair` "
+                        "declarations (default: the file's; none if it declares none)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--trace-out", metavar="FILE",
                    help="write the first counterexample as a replayable trace (JSON)")

@@ -204,7 +204,8 @@ class Systems:
         raise _Bail
 
     def _fairness(self, system: M.System) -> dict[str, str]:
-        """Machine -> "weak" | "strong" from the file's `fair` declarations (strong wins)."""
+        """Fairness unit -> "weak" | "strong" from the file's `fair` declarations (strong wins).
+        A unit is a machine, or with `fair KIND actions` each action of the machine on its own."""
         fairness: dict[str, str] = {}
         in_system = {m.name for m in system.machines}
         for d in self.spec.fairness:
@@ -214,8 +215,12 @@ class Systems:
                 continue
             names = [m.name for m in system.machines] if not d.parts else self._fair_names(d)
             for n in names:
-                if n in in_system and fairness.get(n) != "strong":
-                    fairness[n] = d.kind
+                if n not in in_system:
+                    continue
+                units = [M.action_unit(a) for a in system.machine(n).actions] if d.actions else [n]
+                for unit in units:
+                    if fairness.get(unit) != "strong":
+                        fairness[unit] = d.kind
         return fairness
 
     def _fair_names(self, d: S.FairDecl) -> list[str]:
