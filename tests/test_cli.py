@@ -336,3 +336,17 @@ def test_tampered_trace_is_refused(capsys, write, tmp_path):
     out_path.write_text(json.dumps(data))
     with pytest.raises(esm.InputError, match="step 2"):
         load_trace(str(out_path), esm.load(spec_path).system())
+
+
+def test_a_bug_is_one_line_and_exit_70_not_a_traceback(capsys, monkeypatch, write):
+    import esm.api
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(esm.api, "load", broken)
+    monkeypatch.delenv("ESM_DEBUG", raising=False)
+    code = main(["check", str(write(BIPED))])
+    err = capsys.readouterr().err
+    assert code == 70
+    assert "esm: internal error: RuntimeError: boom" in err and "Traceback" not in err
