@@ -165,7 +165,11 @@ class _Reader:
         where = f"[{'.'.join(table)}]" if table else "the gait file"
         for key in data:
             if key not in allowed:
-                hint = did_you_mean(key, allowed) or f"known keys: {', '.join(allowed)}"
+                misplaced = isinstance(data[key], dict) and set(data[key]) & set(allowed)
+                hint = (f"`{', '.join(sorted(set(data[key]) & set(allowed)))}` belong{'s' if len(misplaced) == 1 else ''} "
+                        f"directly in {where}: remove the `[{'.'.join((*table, key))}]` header"
+                        if misplaced else
+                        did_you_mean(key, allowed) or f"known keys: {', '.join(allowed)}")
                 self.err(f"unknown key `{key}` in {where}", table, key, hint)
 
     def number(self, data: dict, key: str, table: tuple[str, ...], *, default: float | None = None,

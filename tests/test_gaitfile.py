@@ -147,3 +147,13 @@ def test_rendered_error_shows_file_line_and_caret():
     rendered = info.value.render()
     assert rendered.startswith(f"gaits/g.toml:{line_of(text, 'stride')}:1: error:")
     assert "^" in rendered and "hint:" in rendered
+
+
+def test_top_level_keys_under_a_table_header_get_a_hint_to_remove_it(tmp_path):
+    path = tmp_path / "g.toml"
+    path.write_text("[gait]\nperiod = 1.0\nvelocity = 0.5\nstride = 0.8\n")
+    with pytest.raises(SpecError) as info:
+        load_gait(path)
+    first = info.value.diagnostics[0]
+    assert first.message == "unknown key `gait` in the gait file"
+    assert first.hint == "`period, stride, velocity` belong directly in the gait file: remove the `[gait]` header"
