@@ -314,9 +314,14 @@ SPECS = __import__("pathlib").Path(__file__).resolve().parent.parent / "specs"
 
 @pytest.mark.parametrize("fairness, holds", [("none", False), ("weak", False), ("strong", True), (None, True)])
 def test_lefty_philosopher_starves_unless_strongly_fair(fairness, holds):
-    spec = esm.load(SPECS / "philosophers-live.esm")
+    assert_spec_verdict("philosophers-live.esm", "lefty_eats", fairness, holds)
+
+
+def assert_spec_verdict(spec_name: str, prop: str, fairness: str | None, holds: bool) -> None:
+    """The verdict of `prop` in specs/`spec_name` under `fairness`; a lasso must be a good one."""
+    spec = esm.load(SPECS / spec_name)
     result = spec.check(fairness=fairness)
-    v = result.verdict("lefty_eats")
+    v = result.verdict(prop)
     assert v.holds is holds
     if not holds:
         assert_good_lasso(spec.system(), v.violation.trace, result.fairness)
@@ -331,12 +336,7 @@ def test_lefty_philosopher_starves_unless_strongly_fair(fairness, holds):
 def test_the_biped_lifts_its_left_leg_only_if_each_action_is_fair(fairness, holds):
     """Under fairness of machines the right leg keeps answering polls in the air and never lands;
     fairness of its actions makes the touchdown, enabled all along, happen."""
-    spec = esm.load(SPECS / "biped-live.esm")
-    result = spec.check(fairness=fairness)
-    v = result.verdict("left_lifts")
-    assert v.holds is holds
-    if not holds:
-        assert_good_lasso(spec.system(), v.violation.trace, result.fairness)
+    assert_spec_verdict("biped-live.esm", "left_lifts", fairness, holds)
 
 
 def test_fair_actions_declaration_makes_each_action_a_unit():

@@ -63,18 +63,14 @@ def test_send_and_receive_never_happen_alone():
 
 
 def test_value_outside_its_type_is_a_runtime_error_with_shortest_trace():
-    sys_ = system_of("""
+    spec = esm.loads("""
     esm Counter { activity a : {Run} = Run
                   data n : 0..3 = 0
                   events inc
                   actions { Run -> Run : inc[n : n + 1] } }
     """)
-    result = esm.loads("""
-    esm Counter { activity a : {Run} = Run
-                  data n : 0..3 = 0
-                  events inc
-                  actions { Run -> Run : inc[n : n + 1] } }
-    """).check()
+    sys_ = spec.system()
+    result = spec.check()
     err = result.exploration.runtime_error
     assert err is not None and "value 4 is outside the type 0..3 of Counter.n" in err.message
     assert [sys_.decode(s)["Counter.n"] for s in err.trace.states] == [0, 1, 2, 3]
