@@ -27,12 +27,12 @@ def main(argv: list[str] | None = None) -> int:
     width, height = (int(v) for v in args.size.split("x"))
 
     start = time.perf_counter()
-    import esm
-    from esm.gaitfile import load_gait
-    from esm.render import FrameRenderer, write_animation
-    from esm.walk import plan_walk
-
     import matplotlib  # noqa: F401  (its import is a one-off cost, reported on its own)
+
+    import esm
+    from esm.drawing.render import FrameRenderer, write_animation
+    from esm.motion.gaitfile import load_gait
+    from esm.motion.walk import plan_walk
     imported = time.perf_counter()
     system, gait = esm.load(args.spec).system(), load_gait(args.gait)
     loaded = time.perf_counter()

@@ -15,9 +15,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import esm  # noqa: E402
-from esm.expr import compile_expr, evaluate_many  # noqa: E402
-from esm.explore import explore  # noqa: E402
-from esm.vexplore import explore_vectorised  # noqa: E402
+from esm.check.reference import explore  # noqa: E402
+from esm.check.vector_eval import evaluate_many  # noqa: E402
+from esm.check.vectorised import explore_vectorised  # noqa: E402
+from esm.lang.evaluate import compile_expr  # noqa: E402
 
 
 def timed(fn, system):

@@ -1,13 +1,19 @@
 """esm: Extended State Machines for coordinated motion.
 
-The pipeline, one module a stage: `parse` (text → syntax tree), `resolve` (static rules →
-checked `model`), `product` (the synchronous product), `explore` (breadth-first reference
-explorer), `check` (verdicts and traces), `trace` (traces as values and JSON), `report`
-(text and JSON output); then the gait side: `gaitfile`, `kinematics`, `timed`, `motion`,
-`render`; and `diagram`.
+The pipeline, one subpackage a stage, each importing only the stages before it:
+
+- `esm.base`: what every stage shares (diagnostics, safe file input and output, progress);
+- `esm.lang`: text → syntax tree → checked model (grammar, parse, syntax, resolve, model);
+- `esm.check`: the synchronous product, the explorers (reference and vectorised), liveness,
+  verdicts, traces and reports;
+- `esm.motion`: gait files, kinematics, the timed run and the scene of a walk;
+- `esm.drawing`: pictures of walks and state diagrams;
+- `esm.cli`: the command line, thin over this API.
 """
-from .api import Spec, load, loads
-from .errors import Diagnostic, EsmError, InputError, SpecError
+from .api import Spec, load, loads, register_notebook_display
+from .base.errors import Diagnostic, EsmError, InputError, SpecError
 
 __all__ = ["Spec", "load", "loads", "Diagnostic", "EsmError", "InputError", "SpecError"]
 __version__ = "0.1.0"
+
+register_notebook_display()

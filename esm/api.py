@@ -9,13 +9,14 @@
 from __future__ import annotations
 
 import os
+import sys
 from dataclasses import dataclass, field
 
-from .errors import Diagnostic, InputError
-from .files import read_text
-from .model import System
-from .parse import parse
-from .resolve import Resolver
+from .base.errors import Diagnostic, InputError
+from .base.files import read_text
+from .lang.model import System
+from .lang.parse import parse
+from .lang.resolve import Resolver
 
 
 @dataclass
@@ -32,7 +33,7 @@ class Spec:
         if name is None:
             return list(self.systems.values())[-1]
         if name not in self.systems:
-            from .errors import did_you_mean
+            from .base.errors import did_you_mean
             hint = did_you_mean(name, self.systems)
             known = ", ".join(self.systems)
             raise InputError(f"{self.filename}: no system `{name}` (systems: {known})"
@@ -40,17 +41,35 @@ class Spec:
         return self.systems[name]
 
     def check(self, system: str | None = None, **options):
-        """Explore the product of a system and check its properties; see `esm.check.check`."""
-        from .check import check
+        """Explore the product of a system and check its properties; see `esm.check.verdicts.check`."""
+        from .check.verdicts import check
 
         return check(self.system(system), **options)
 
     def _repr_svg_(self) -> str | None:
         try:
-            from .diagram import machines_svg
+            from .drawing.diagram import machines_svg
         except ImportError:
             return None
         return machines_svg(self.system())
+
+
+def register_notebook_display() -> bool:
+    """Have Jupyter show a `System` as the diagram of its machines. The model knows nothing of
+    the drawing stage, so the display is attached from up here, through IPython's own hook for
+    formatting types it does not own. Called on `import esm`; True when a notebook took it."""
+    ipython = sys.modules.get("IPython")
+    shell = ipython.get_ipython() if ipython is not None and hasattr(ipython, "get_ipython") else None
+    if shell is None:
+        return False
+
+    def svg(system: System) -> str | None:
+        from .drawing.diagram import machines_svg
+
+        return machines_svg(system)
+
+    shell.display_formatter.formatters["image/svg+xml"].for_type(System, svg)
+    return True
 
 
 def loads(source: str, filename: str = "<input>") -> Spec:

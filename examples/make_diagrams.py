@@ -13,8 +13,8 @@ import sys
 from pathlib import Path
 
 import esm
-from esm.check import check
-from esm.diagram import machines_graph, product_graph, render
+from esm.check.verdicts import check
+from esm.drawing.diagram import machines_graph, product_graph, render
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "examples"

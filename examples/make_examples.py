@@ -8,9 +8,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import esm
-from esm.gaitfile import load_gait
-from esm.render import FrameRenderer, write_animation, write_footfall, write_frame_png
-from esm.walk import plan_walk
+from esm.drawing.render import (
+    FrameRenderer,
+    write_animation,
+    write_footfall,
+    write_frame_png,
+)
+from esm.motion.gaitfile import load_gait
+from esm.motion.walk import plan_walk
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "examples"

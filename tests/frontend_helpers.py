@@ -5,7 +5,7 @@ import textwrap
 
 import pytest
 
-from esm.errors import SpecError
+from esm.base.errors import SpecError
 
 
 def dedent(text: str) -> str:

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import esm
+from esm.check.trace import load_trace
 from esm.cli import main
-from esm.trace import load_trace
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = str(ROOT / "specs/biped.esm")
@@ -115,7 +115,7 @@ def test_bad_size_is_a_usage_error(capsys):
 
 
 def test_interrupted_render_says_how_far_it_got_and_writes_nothing(tmp_path, capsys, monkeypatch):
-    import esm.render as render
+    import esm.drawing.render as render
 
     def interrupt_after_three(path, frames, count, fps, on_frame=None):
         for i in range(3):

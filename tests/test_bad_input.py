@@ -9,12 +9,12 @@ import time
 from pathlib import Path
 
 import pytest
+from frontend_helpers import BIPED
 
 import esm
-from esm.cli import EXIT_INPUT, EXIT_LIMIT, EXIT_OK, main
-from esm.errors import SpecError
-
-from frontend_helpers import BIPED
+from esm.base.errors import SpecError
+from esm.cli import main
+from esm.cli.exits import EXIT_INPUT, EXIT_LIMIT, EXIT_OK
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -5,13 +5,13 @@ from __future__ import annotations
 import json
 
 import pytest
+from frontend_helpers import BIPED, BROKEN, COUNTER, DEADLOCK, OVERFLOW, at
 
 import esm
-from esm.cli import EXIT_INPUT, EXIT_LIMIT, EXIT_OK, EXIT_VIOLATION, main
-from esm.product import Product
-from esm.trace import load_trace
-
-from frontend_helpers import BIPED, BROKEN, COUNTER, DEADLOCK, OVERFLOW, at
+from esm.check.product import Product
+from esm.check.trace import load_trace
+from esm.cli import main
+from esm.cli.exits import EXIT_INPUT, EXIT_LIMIT, EXIT_OK, EXIT_VIOLATION
 
 
 @pytest.fixture

@@ -3,6 +3,8 @@ quotient and the size limit, rendering (with and without Graphviz) and the comma
 from __future__ import annotations
 
 import shutil
+import sys
+import types
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -11,14 +13,22 @@ import pydot
 import pytest
 
 import esm
-from esm.check import check
+from esm.base.errors import InputError
+from esm.check.trace import load_trace
+from esm.check.verdicts import check
 from esm.cli import main
-from esm.diagram import (DiagramTooLarge, GraphvizMissing, ProductView, action_label,
-                         machines_graph, machines_svg, product_graph, render)
-from esm.errors import InputError
-from esm.expr import evaluate
-from esm.model import System
-from esm.trace import load_trace
+from esm.drawing.diagram import (
+    DiagramTooLarge,
+    GraphvizMissing,
+    ProductView,
+    action_label,
+    machines_graph,
+    machines_svg,
+    product_graph,
+    render,
+)
+from esm.lang.evaluate import evaluate
+from esm.lang.model import System
 
 # pydot's parser uses pyparsing names that newer pyparsing deprecates; not ours to fix.
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
@@ -323,8 +333,27 @@ def test_no_temporary_files_are_left_behind(biped, tmp_path):
 @needs_dot
 def test_models_and_products_display_as_svg(biped):
     spec = esm.load(BIPED)
-    for shown in (spec._repr_svg_(), biped._repr_svg_(), ProductView(biped)._repr_svg_()):
+    for shown in (spec._repr_svg_(), ProductView(biped)._repr_svg_()):
         assert ET.fromstring(shown).tag == f"{SVG_NS}svg"
+
+
+@needs_dot
+def test_a_notebook_shows_a_system_as_its_machines(biped, monkeypatch):
+    """The model does not import the drawing stage: `import esm` registers the display with
+    IPython's formatter for the System type."""
+    registered = {}
+
+    class Formatter:
+        def for_type(self, cls, fn):
+            registered[cls] = fn
+
+    shell = types.SimpleNamespace(display_formatter=types.SimpleNamespace(
+        formatters={"image/svg+xml": Formatter()}))
+    monkeypatch.setitem(sys.modules, "IPython", types.SimpleNamespace(get_ipython=lambda: shell))
+    assert esm.register_notebook_display()
+    shown = registered[type(biped)](biped)
+    assert ET.fromstring(shown).tag == f"{SVG_NS}svg"
+    assert not hasattr(biped, "_repr_svg_")
 
 
 def test_product_view_explores_once(biped):
@@ -404,7 +433,7 @@ def test_cli_a_trace_of_another_system_is_refused(tmp_path, capsys, counterexamp
 
 
 def test_a_quotient_of_a_product_too_large_to_explore_is_refused(biped, monkeypatch):
-    monkeypatch.setattr("esm.diagram.DEFAULT_MAX_STATES", 5)
+    monkeypatch.setattr("esm.drawing.diagram.DEFAULT_MAX_STATES", 5)
     with pytest.raises(DiagramTooLarge, match="too many to explore"):
         product_graph(biped, group=["CONTROLADOR"])
 

@@ -6,8 +6,8 @@ import textwrap
 import pytest
 
 import esm
-from esm.errors import SpecError
-from esm.explore import explore
+from esm.base.errors import SpecError
+from esm.check.reference import explore
 
 
 def load(text: str):

@@ -5,18 +5,17 @@ from __future__ import annotations
 
 from collections import deque
 
+from frontend_helpers import BIPED
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import esm
-from esm import syntax as S
-from esm.errors import SpecError
-from esm.explore import explore
-from esm.expr import EvalError, compile_expr
-from esm.parse import parse
-from esm.product import Product, RuntimeFault
-
-from frontend_helpers import BIPED
+from esm.lang import syntax as S
+from esm.base.errors import SpecError
+from esm.check.product import Product, RuntimeFault
+from esm.check.reference import explore
+from esm.lang.evaluate import EvalError, compile_expr
+from esm.lang.parse import parse
 
 FUZZ = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

@@ -4,8 +4,8 @@ from pathlib import Path
 import pytest
 
 import esm
-from esm.errors import SpecError
-from esm.gaitfile import bind_gait, load_gait, parse_gait
+from esm.base.errors import SpecError
+from esm.motion.gaitfile import bind_gait, load_gait, parse_gait
 
 ROOT = Path(__file__).resolve().parent.parent
 PAIRS = [("biped", "biped"), ("quadruped-wave", "quadruped-wave"), ("hexapod-tripod", "hexapod-tripod")]

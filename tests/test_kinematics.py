@@ -6,8 +6,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from esm.kinematics import (Chain, Link, dh_transform, euler_xyz, forward, joint_positions,
-                            pose_residual, solve_ik)
+from esm.motion.kinematics import (
+    Chain,
+    Link,
+    dh_transform,
+    euler_xyz,
+    forward,
+    joint_positions,
+    pose_residual,
+    solve_ik,
+)
 
 PLANAR = Chain((Link(0.4), Link(0.3)))  # the seed's Fig. 5.3 leg: alpha = d = 0
 

@@ -8,17 +8,16 @@ import subprocess
 import sys
 
 import pytest
+from frontend_helpers import dedent
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import esm
-from esm.errors import SpecError
-from esm.expr import EvalError, compile_expr
-from esm.liveness import step_units
-from esm.ltl import holds_on_lasso
-from esm.product import Product
-
-from frontend_helpers import dedent
+from esm.base.errors import SpecError
+from esm.check.liveness import step_units
+from esm.check.ltl import holds_on_lasso
+from esm.check.product import Product
+from esm.lang.evaluate import EvalError, compile_expr
 
 # A toggles S/T but may also idle in S forever; B flips U/V.
 IDLER = dedent("""

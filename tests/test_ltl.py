@@ -1,11 +1,11 @@
-"""The LTL → Büchi translation (esm/ltl.py) against a direct evaluator on lasso-shaped words."""
+"""The LTL → Büchi translation (esm/check/ltl.py) against a direct evaluator on lasso-shaped words."""
 from __future__ import annotations
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from esm.ltl import accepts, holds_on_lasso, nnf, translate
-from esm.model import Atom, Const, Slot, Temporal
+from esm.check.ltl import accepts, holds_on_lasso, nnf, translate
+from esm.lang.model import Atom, Const, Slot, Temporal
 
 P, Q, R = (Atom(Slot(i)) for i in range(3))
 

@@ -3,12 +3,11 @@ give the exact line and column and a useful hint."""
 from __future__ import annotations
 
 import pytest
-
-from esm import syntax as S
-from esm.errors import SpecError
-from esm.parse import parse
-
 from frontend_helpers import BIPED, at, dedent, one_error, where
+
+from esm.lang import syntax as S
+from esm.base.errors import SpecError
+from esm.lang.parse import parse
 
 
 def machine(src: str, name: str | None = None) -> S.EsmDecl:

@@ -6,11 +6,17 @@ import numpy as np
 import pytest
 
 import esm
-from esm.gaitfile import load_gait
-from esm.render import (SUPPORT_COLOUR, TRANSFER_COLOUR, VIOLATION_COLOUR, FrameRenderer,
-                        write_animation, write_footfall)
-from esm.trace import Trace
-from esm.walk import plan_walk
+from esm.check.trace import Trace
+from esm.drawing.render import (
+    SUPPORT_COLOUR,
+    TRANSFER_COLOUR,
+    VIOLATION_COLOUR,
+    FrameRenderer,
+    write_animation,
+    write_footfall,
+)
+from esm.motion.gaitfile import load_gait
+from esm.motion.walk import plan_walk
 
 ROOT = Path(__file__).resolve().parent.parent
 SIZE = (320, 240)
@@ -34,7 +40,7 @@ def biped_walk():
 def girard_walk():
     """The counterexample of biped-girard.esm: the left leg lifts, then the right leg too."""
     system = esm.load(ROOT / "specs/biped-girard.esm").system()
-    from esm.product import Product
+    from esm.check.product import Product
 
     product = Product(system)
     state, steps = product.initial(), []

@@ -7,10 +7,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import esm
-from esm import model as M
-from esm.expr import EvalError, evaluate, evaluate_many
-from esm.explore import explore
-from esm.product import Product, RuntimeFault
+from esm.lang import model as M
+from esm.check.product import Product, RuntimeFault
+from esm.check.reference import explore
+from esm.check.vector_eval import evaluate_many
+from esm.lang.evaluate import EvalError, evaluate
 
 
 def system_of(text: str) -> M.System:
@@ -191,7 +192,7 @@ def test_vectorised_evaluation_matches_the_reference(expr, states):
 @given(_expr(), st.lists(st.tuples(st.integers(-3, 3), st.integers(-3, 3), st.integers(-3, 3)),
                          min_size=1, max_size=8))
 def test_vectorised_evaluation_flags_exactly_the_rows_that_raise(expr, states):
-    from esm.expr import evaluate_many_checked
+    from esm.check.vector_eval import evaluate_many_checked
 
     _, errors = evaluate_many_checked(expr, np.array(states, dtype=np.int64))
     for s, flagged in zip(states, errors):

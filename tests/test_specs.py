@@ -3,7 +3,7 @@
 For every spec: the number of reachable states and transitions of the whole product, the
 verdict of each property and of deadlock freedom, and the length of each counterexample.
 Every counterexample is checked to be shortest (its length is the BFS distance of the
-nearest state with the same fault) and to replay step by step through `esm.product.Product`.
+nearest state with the same fault) and to replay step by step through `esm.check.product.Product`.
 The independent cross-checks of these counts are in tests/test_spin.py.
 """
 from __future__ import annotations
@@ -14,9 +14,9 @@ from pathlib import Path
 import pytest
 
 import esm
-from esm.expr import compile_expr
-from esm.explore import explore
-from esm.product import Product
+from esm.check.product import Product
+from esm.check.reference import explore
+from esm.lang.evaluate import compile_expr
 
 SPECS = Path(__file__).resolve().parent.parent / "specs"
 

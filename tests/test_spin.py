@@ -27,7 +27,7 @@ from pathlib import Path
 import pytest
 
 import esm
-from esm.explore import explore
+from esm.check.reference import explore
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = ROOT / "specs"

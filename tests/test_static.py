@@ -3,11 +3,10 @@ fits), every error of a file in one run, and the two warnings."""
 from __future__ import annotations
 
 import pytest
+from frontend_helpers import BIPED, at, dedent
 
 import esm
-from esm.errors import SpecError
-
-from frontend_helpers import BIPED, at, dedent
+from esm.base.errors import SpecError
 
 ONE = dedent("""
     esm A {

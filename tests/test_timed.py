@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import esm
-from esm.timed import LegClock, Timing, schedule_trace, timed_run
-from esm.trace import load_trace, trace_from_dict
+from esm.check.trace import load_trace, trace_from_dict
+from esm.motion.timed import LegClock, Timing, schedule_trace, timed_run
 
 ROOT = Path(__file__).resolve().parent.parent
 BIPED_LEGS = [LegClock("P_E", "S_E", "T_E", "alpha_E", "beta_E", 0.5),
@@ -106,14 +106,14 @@ system Stuck = Leg || Boss
 def test_schedule_a_counterexample():
     s = system("biped-girard")
     product_steps = []
-    from esm.product import Product
+    from esm.check.product import Product
 
     product = Product(s)
     state = product.initial()
     for event in ("alpha_E", "alpha_D"):
         step, state = next((st, n) for st, n in product.steps(state) if st.event == event)
         product_steps.append((step, state))
-    from esm.trace import Trace
+    from esm.check.trace import Trace
 
     trace = Trace(s, product.initial(), product_steps)
     run = schedule_trace(trace, BIPED_LEGS, TIMING)

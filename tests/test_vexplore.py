@@ -9,8 +9,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import esm
-from esm.explore import explore
-from esm.vexplore import NotPackable, explore_vectorised
+from esm.check.reference import explore
+from esm.check.vectorised import NotPackable, explore_vectorised
 
 SPECS = sorted(Path(__file__).resolve().parents[1].joinpath("specs").glob("*.esm"))
 
@@ -40,7 +40,7 @@ def test_same_exploration_as_the_reference(path, options):
 
 
 def test_visits_states_in_the_reference_order(monkeypatch):
-    import esm.vexplore as V
+    import esm.check.vectorised as V
 
     monkeypatch.setattr(V, "CHUNK", 3)  # several chunks per level
     system = esm.load(Path(__file__).resolve().parents[1] / "specs" / "hexapod-tripod.esm").system()

@@ -1,0 +1,183 @@
+"""The reference explorer: breadth-first search of the product, plain Python.
+
+It is the oracle that faster engines are tested against. It keeps a parent link per state, so the
+first violation found of each kind has a shortest trace, rebuilt by following parents back.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+from ..lang.evaluate import EvalError, compile_expr
+from ..lang.model import System
+from .product import Product, RuntimeFault, State, Step
+from .trace import Trace
+
+DEFAULT_MAX_STATES = 2_000_000
+
+
+@dataclass
+class Violation:
+    """Something found wrong: a property violated, a deadlock or a run-time fault, with its trace."""
+
+    kind: str  # "invariant", "deadlock", "runtime"
+    name: str  # the property's name, "deadlock", or "runtime"
+    message: str
+    trace: Trace
+
+
+@dataclass
+class Exploration:
+    """What a run of the explorer found, and its statistics."""
+
+    system: System
+    states: int = 0
+    transitions: int = 0
+    depth: int = 0
+    seconds: float = 0.0
+    violations: dict[str, Violation] = field(default_factory=dict)
+    deadlock: Violation | None = None
+    runtime_error: Violation | None = None
+    limit_reached: bool = False
+    interrupted: bool = False
+    complete: bool = False
+    graph: "StateGraph | None" = None
+    engine: str = "reference"
+
+    @property
+    def states_per_second(self) -> float:
+        return self.states / self.seconds if self.seconds > 0 else float(self.states)
+
+
+@dataclass
+class StateGraph:
+    """The explored product as data: states by index, edges (source, step, target)."""
+
+    states: list[State]
+    edges: list[tuple[int, Step, int]]
+
+
+class _Search:
+    """BFS bookkeeping: states in discovery order, their parents and the step from each parent."""
+
+    def __init__(self, product: Product):
+        self.product = product
+        self.index: dict[State, int] = {}
+        self.states: list[State] = []
+        self.parent: list[int] = []
+        self.via: list[Step | None] = []
+        self.level: list[int] = []
+
+    def add(self, state: State, parent: int, step: Step | None) -> tuple[int, bool]:
+        known = self.index.get(state)
+        if known is not None:
+            return known, False
+        i = len(self.states)
+        self.index[state] = i
+        self.states.append(state)
+        self.parent.append(parent)
+        self.via.append(step)
+        self.level.append(self.level[parent] + 1 if parent >= 0 else 0)
+        return i, True
+
+    def trace_to(self, i: int) -> Trace:
+        steps: list[tuple[Step, State]] = []
+        while self.parent[i] >= 0:
+            steps.append((self.via[i], self.states[i]))  # type: ignore[arg-type]
+            i = self.parent[i]
+        steps.reverse()
+        return Trace(self.product.system, self.states[0], steps)
+
+
+def explore(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: bool = True,
+            properties: list[str] | None = None, stop_early: bool = True, keep_graph: bool = False,
+            on_progress: Callable[[Exploration], None] | None = None) -> Exploration:
+    """Breadth-first exploration of `system`'s product, checking invariants, deadlocks and run-time
+    faults. At most `max_states` states are stored: meeting a state beyond them stops the search
+    with `limit_reached` (a product of exactly `max_states` states is explored completely).
+    With `stop_early` the search ends once every check has a verdict (all violated).
+    KeyboardInterrupt ends the search with `interrupted` set and the statistics so far."""
+    product = Product(system)
+    props = [p for p in system.properties if (properties is None or p.name in properties)
+             and p.kind == "invariant"]  # linear-time properties are checked on the graph (liveness.py)
+    checks = [(p, compile_expr(p.formula)) for p in props]
+    result = Exploration(system)
+    search = _Search(product)
+    edges: list[tuple[int, Step, int]] = []
+    start = time.monotonic()
+
+    def verdict(i: int) -> None:
+        for p, fn in checks:
+            if p.name in result.violations:
+                continue
+            try:
+                ok = fn(search.states[i])
+            except EvalError as exc:
+                ok, note = False, f" ({exc})"
+            else:
+                note = ""
+            if not ok:
+                result.violations[p.name] = Violation(
+                    "invariant", p.name, f"property `{p.name}` is violated{note}", _with_violation(
+                        search.trace_to(i), {"kind": "invariant", "property": p.name}))
+
+    def all_found() -> bool:
+        if not checks and not deadlock:
+            return False  # nothing to check: explore everything, for the statistics
+        return len(result.violations) == len(checks) and (not deadlock or result.deadlock is not None)
+
+    search.add(product.initial(), -1, None)
+    verdict(0)
+    frontier = 0
+    try:
+        while frontier < len(search.states):
+            i = frontier
+            frontier += 1
+            state = search.states[i]
+            enabled = 0  # enabled steps, faulty ones included: a state with one is no deadlock
+            for item in product.successors(state):
+                if isinstance(item, RuntimeFault):
+                    enabled += 1
+                    if result.runtime_error is None:
+                        trace = search.trace_to(i)
+                        trace.violation = {"kind": "runtime", "message": item.message,
+                                           "step": [a.text for a in item.step.actions]}
+                        result.runtime_error = Violation("runtime", "runtime", item.message, trace)
+                    continue
+                step, nxt = item
+                if len(search.states) >= max_states and nxt not in search.index:
+                    result.limit_reached = True  # a state beyond the limit: stop before storing it
+                    break
+                enabled += 1
+                result.transitions += 1
+                j, new = search.add(nxt, i, step)
+                if keep_graph:
+                    edges.append((i, step, j))
+                if new:
+                    verdict(j)
+            if enabled == 0 and deadlock and result.deadlock is None and not result.limit_reached:
+                result.deadlock = Violation("deadlock", "deadlock", "deadlock: no step is possible",
+                                            _with_violation(search.trace_to(i), {"kind": "deadlock"}))
+            if result.limit_reached:
+                break
+            if stop_early and all_found():
+                break
+            if on_progress is not None and (frontier & 1023) == 0:
+                result.states, result.depth = len(search.states), search.level[i]
+                result.seconds = time.monotonic() - start
+                on_progress(result)
+    except KeyboardInterrupt:
+        result.interrupted = True
+    result.states = len(search.states)
+    result.depth = max(search.level) if search.level else 0
+    result.seconds = time.monotonic() - start
+    result.complete = frontier >= len(search.states) and not result.interrupted and not result.limit_reached
+    if keep_graph:
+        result.graph = StateGraph(search.states, edges)
+    return result
+
+
+def _with_violation(trace: Trace, violation: dict) -> Trace:
+    trace.violation = violation
+    return trace

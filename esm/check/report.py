@@ -1,0 +1,209 @@
+"""Reporting a CheckResult: a human summary with trace tables, or one JSON object.
+
+The JSON schema is documented in docs/json.md; `schema_version` changes when it does."""
+from __future__ import annotations
+
+import json
+import os
+import sys
+from typing import Any, TextIO
+
+from .reference import Violation
+from .trace import Trace, step_label
+from .verdicts import CheckResult
+
+SCHEMA_VERSION = 1
+
+
+def _use_colour(stream: TextIO) -> bool:
+    if os.environ.get("NO_COLOR"):
+        return False
+    if os.environ.get("FORCE_COLOR"):
+        return True
+    return hasattr(stream, "isatty") and stream.isatty()
+
+
+class _Style:
+    def __init__(self, on: bool):
+        self.on = on
+
+    def _wrap(self, code: str, text: str) -> str:
+        return f"\x1b[{code}m{text}\x1b[0m" if self.on else text
+
+    def good(self, text: str) -> str:
+        return self._wrap("32", text)
+
+    def bad(self, text: str) -> str:
+        return self._wrap("1;31", text)
+
+    def dim(self, text: str) -> str:
+        return self._wrap("2", text)
+
+
+def _verdict_word(holds: bool | None, style: _Style) -> str:
+    if holds is True:
+        return style.good("holds")
+    if holds is False:
+        return style.bad("FAILS")
+    return "unknown (search incomplete)"
+
+
+def format_text(result: CheckResult, stream: TextIO | None = None) -> str:
+    """The human report: one line per property, the deadlock verdict, statistics, failing traces."""
+    style = _Style(_use_colour(stream or sys.stdout))
+    ex = result.exploration
+    lines = [f"system {result.system.name}: {len(result.system.machines)} machines, "
+             f"{len(result.system.variables)} variables"]
+    width = max([len(p.name) for p in result.properties] + [8])
+    for p in result.properties:
+        lines.append(f"  property {p.name:<{width}}  {_verdict_word(p.holds, style)}   {style.dim(p.text)}")
+    if result.deadlock_checked:
+        free = result.deadlock_free
+        word = (style.good("none") if free else style.bad("FOUND") if free is False
+                else "unknown (search incomplete)")
+        lines.append(f"  {'deadlock':<{width + 9}}  {word}")
+    if ex.runtime_error is not None:
+        lines.append(f"  {'run-time error':<{width + 9}}  {style.bad('FOUND')}: {ex.runtime_error.message}")
+    rate = f"{ex.states_per_second:,.0f}"
+    lines.append(f"  {ex.states} states, {ex.transitions} transitions, depth {ex.depth}, "
+                 f"{ex.seconds:.2f} s, {rate} states/s ({ex.engine} engine)")
+    if ex.limit_reached:
+        lines.append(style.bad(f"  limit reached: stopped after {ex.states} states (raise --max-states)"))
+    if ex.interrupted:
+        lines.append(style.bad(f"  interrupted: explored {ex.states} states to depth {ex.depth}"))
+    if not ex.complete and not ex.limit_reached and not ex.interrupted:
+        lines.append("  search stopped once every check had failed")
+    if any(p.kind == "ltl" for p in result.system.properties
+           if p.name in {v.name for v in result.properties}):
+        lines.append(f"  liveness checked under {_fairness_text(result.fairness)}")
+    for v in result.violations:
+        lines.append("")
+        if v.trace.loop_start is not None:
+            cycle = len(v.trace) - v.trace.loop_start
+            lines.append(style.bad(f"{v.message}") + f" — lasso: a prefix of {_steps(v.trace.loop_start)}, "
+                         + ("then the deadlocked state forever (stuttering):" if cycle == 0
+                            else f"then a cycle of {_steps(cycle)}, repeated forever:"))
+        else:
+            lines.append(style.bad(f"{v.message}") + f" — shortest trace, {len(v.trace)} steps:")
+        lines.append(format_trace(v.trace))
+    return "\n".join(lines)
+
+
+def format_trace(trace: Trace) -> str:
+    """A trace as a table: step, machine(s) that moved, the action, the variables that changed."""
+    system = trace.system
+    rows = [("step", "machines", "action", "changed")]
+    initial = " ".join(f"{k}={_show(v)}" for k, v in system.decode(trace.initial).items())
+    rows.append(("0", "(initial)", "", initial))
+    if trace.loop_start == 0:
+        rows.append(("cycle:", "", "", ""))
+    previous = trace.initial
+    for i, (step, state) in enumerate(trace.steps, start=1):
+        label = step_label(step, system)
+        if step.value is not None:
+            label += f"  (value {_show(system.variables[step.actions[1].target].type.decode(step.value))})"
+        changed = " ".join(
+            f"{v.qualname}: {v.show(previous[v.slot])}→{v.show(state[v.slot])}"
+            for v in system.variables if state[v.slot] != previous[v.slot])
+        rows.append((str(i), ", ".join(step.machines), f"{label}   ({_moves(step, system)})",
+                     changed or "—"))
+        previous = state
+        if trace.loop_start == i and i < len(trace.steps):
+            rows.append(("cycle:", "", "", ""))
+    if trace.loop_start is not None:
+        back = (f"the state of step {trace.loop_start} repeats forever (a deadlock: stuttering)"
+                if trace.loop_start == len(trace.steps)
+                else f"back to the state of step {trace.loop_start}: the cycle repeats forever")
+        rows.append(("↺", "", back, ""))
+    if trace.violation and trace.violation.get("kind") == "runtime":
+        rows.append((str(len(trace.steps) + 1), "", f"✗ {trace.violation.get('message')}",
+                     " / ".join(trace.violation.get("step", []))))
+    widths = [max(len(r[c]) for r in rows) for c in range(3)]
+    out = []
+    for r in rows:
+        out.append("  " + "  ".join(r[c].ljust(widths[c]) if c < 3 else r[c] for c in range(4)).rstrip())
+    return "\n".join(out)
+
+
+def _moves(step, system) -> str:
+    """Each moving machine's `source→dest`, with its guard, in the order of the machines column."""
+    parts = []
+    for a in step.actions:
+        activity = system.machine(a.machine).activity
+        guard = f"[{a.guard_text}] " if a.guard_text else ""
+        parts.append(f"{guard}{activity.show(a.source)}→{activity.show(a.dest)}")
+    return "; ".join(parts)
+
+
+def _steps(n: int) -> str:
+    return f"{n} step" + ("" if n == 1 else "s")
+
+
+def _fairness_text(fairness: dict[str, str]) -> str:
+    if not fairness:
+        return "no fairness"
+    kinds = sorted(set(fairness.values()))
+    return "; ".join(f"{k} fairness of " + ", ".join(_units_text([u for u, v in fairness.items() if v == k]))
+                     for k in kinds)
+
+
+def _units_text(units: list[str]) -> list[str]:
+    """Machines by name; actions (units `M: text`) summed up per machine."""
+    machines = [u for u in units if ": " not in u]
+    with_actions = list(dict.fromkeys(u.split(": ", 1)[0] for u in units if ": " in u))
+    return machines + ([f"each action of {', '.join(with_actions)}"] if with_actions else [])
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)
+
+
+def _violation_json(v: Violation | None) -> dict | None:
+    if v is None:
+        return None
+    return {"kind": v.kind, "message": v.message, "trace": v.trace.to_dict()["steps"],
+            "length": len(v.trace)}
+
+
+def to_json_dict(result: CheckResult, spec_file: str | None = None) -> dict[str, Any]:
+    """The `--json` object (schema: docs/json.md)."""
+    ex = result.exploration
+    return {
+        "schema_version": SCHEMA_VERSION,
+        "file": spec_file,
+        "system": result.system.name,
+        "ok": result.ok,
+        "states": ex.states,
+        "transitions": ex.transitions,
+        "depth": ex.depth,
+        "seconds": round(ex.seconds, 6),
+        "states_per_second": round(ex.states_per_second, 1),
+        "engine": ex.engine,
+        "complete": ex.complete,
+        "limit_reached": ex.limit_reached,
+        "interrupted": ex.interrupted,
+        "initial": result.system.decode(result.system.initial_state()),
+        "deadlock": (_violation_json(ex.deadlock) if ex.deadlock else None),
+        "deadlock_checked": result.deadlock_checked,
+        "runtime_error": _violation_json(ex.runtime_error),
+        "properties": {
+            p.name: _property_json(p, result) for p in result.properties
+        },
+        "fairness": dict(result.fairness),
+        "warnings": [w.as_dict() for w in result.system.warnings],
+    }
+
+
+def _property_json(p, result: CheckResult) -> dict[str, Any]:
+    kind = next((q.kind for q in result.system.properties if q.name == p.name), "invariant")
+    out: dict[str, Any] = {"holds": p.holds, "formula": p.text, "kind": kind,
+                           "trace": _violation_json(p.violation)["trace"] if p.violation else None}
+    if kind == "ltl":
+        out["loop_start"] = p.violation.trace.loop_start if p.violation else None
+    return out
+
+
+def format_json(result: CheckResult, spec_file: str | None = None) -> str:
+    return json.dumps(to_json_dict(result, spec_file), indent=2)

@@ -1,0 +1,393 @@
+"""A vectorised breadth-first explorer: whole BFS levels at a time over numpy arrays of states.
+
+States are packed into one int64 key each (mixed radix over the variables' types), so the
+visited set is a sorted array and membership is `searchsorted`. Each level is expanded action by
+action over all of its states at once; the candidates are then put back in the order the
+reference explorer (`esm.check.reference`) would produce them — by source state, then by action — so
+both engines discover the same states in the same order, report the same first violations and
+rebuild the same shortest traces. The reference stays the oracle: tests compare the two.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from ..lang.model import Action, Expr, System, Variable
+from .product import Product, RuntimeFault, Step
+from .reference import DEFAULT_MAX_STATES, Exploration, Violation, _with_violation
+from .trace import Trace
+from .vector_eval import evaluate_many_checked
+
+CHUNK = 1 << 16  # frontier states expanded together; bounds the memory of one expansion
+
+
+class NotPackable(Exception):
+    """The state space's variables have too many values to pack a state into 63 bits."""
+
+
+@dataclass
+class _Move:
+    """A local action or a handshake, as arrays-friendly data."""
+
+    actions: tuple[Action, ...]
+    activities: tuple[tuple[int, int, int], ...]  # (activity slot, source code, dest code)
+    guards: tuple[Expr, ...]
+    updates: tuple[tuple[int, Expr, Variable], ...]  # (slot, value, variable) — for handshakes, the transfer
+
+
+class Packing:
+    """Mixed-radix packing of states (tuples of ints) into int64 keys and back."""
+
+    def __init__(self, variables: list[Variable]):
+        self.lo = np.array([v.type.lo for v in variables], dtype=np.int64)
+        sizes = [v.type.size for v in variables]
+        total = 1
+        for s in sizes:
+            total *= s
+        if total >= 2**63:
+            raise NotPackable(f"the variables have {total:.3g} combinations; at most 2^63 can be packed")
+        self.sizes = np.array(sizes, dtype=np.int64)
+        mult = [1] * len(sizes)
+        for i in range(len(sizes) - 2, -1, -1):
+            mult[i] = mult[i + 1] * sizes[i + 1]
+        self.mult = np.array(mult, dtype=np.int64)
+
+    def pack(self, rows: np.ndarray) -> np.ndarray:
+        return ((rows - self.lo) * self.mult).sum(axis=1)
+
+    def unpack(self, keys: np.ndarray) -> np.ndarray:
+        return (keys[:, None] // self.mult) % self.sizes + self.lo
+
+
+class _Visited:
+    """A set of int64 keys: a sorted main array plus a small sorted buffer merged when it grows,
+    so that inserting n keys costs O(n log n) overall."""
+
+    def __init__(self) -> None:
+        self.main = np.empty(0, dtype=np.int64)
+        self.buffer = np.empty(0, dtype=np.int64)
+
+    def contains(self, keys: np.ndarray) -> np.ndarray:
+        return _member(self.main, keys) | _member(self.buffer, keys)
+
+    def add(self, keys: np.ndarray) -> None:
+        self.buffer = np.sort(np.concatenate([self.buffer, keys]))
+        if len(self.buffer) * 8 > len(self.main):
+            self.main = np.sort(np.concatenate([self.main, self.buffer]))
+            self.buffer = np.empty(0, dtype=np.int64)
+
+
+def _member(sorted_keys: np.ndarray, keys: np.ndarray) -> np.ndarray:
+    if len(sorted_keys) == 0:
+        return np.zeros(len(keys), dtype=bool)
+    pos = np.searchsorted(sorted_keys, keys)
+    pos[pos == len(sorted_keys)] = 0
+    return sorted_keys[pos] == keys
+
+
+def _moves(system: System) -> list[_Move]:
+    """Local actions by machine and action order, then handshakes: the reference's order."""
+    moves = []
+    variables = system.variables
+    for m in system.machines:
+        slot = m.activity.slot
+        for a in m.actions:
+            if a.op in ("none", "event", "assign"):
+                moves.append(_Move((a,), ((slot, a.source, a.dest),), (a.guard,),
+                                   tuple((s, e, variables[s]) for s, e in a.assignments)))
+    for h in system.handshakes:
+        s, r = h.send, h.receive
+        acts = ((system.machine(s.machine).activity.slot, s.source, s.dest),
+                (system.machine(r.machine).activity.slot, r.source, r.dest))
+        updates = ((r.target, s.term, variables[r.target]),) if r.target is not None else ()
+        moves.append(_Move((s, r), acts, (s.guard, r.guard), updates))  # type: ignore[arg-type]
+    return moves
+
+
+@dataclass
+class _Expansion:
+    """The successors of a chunk of frontier states, in the reference's order."""
+
+    source: np.ndarray  # index within the chunk
+    move: np.ndarray
+    keys: np.ndarray  # packed successor states
+    fault_state: np.ndarray  # chunk indexes of states where a move has a run-time fault
+    fault_move: np.ndarray  # … and those moves
+
+
+def _expand(frontier: np.ndarray, frontier_keys: np.ndarray, moves: list[_Move], mult: np.ndarray
+            ) -> _Expansion:
+    """Every enabled move from every frontier state. A successor's key is its source's key plus
+    the change of the few slots the move writes, so successors are never packed in full."""
+    sources, move_ids, keys, faults, fault_moves = [], [], [], [], []
+    at: dict[tuple[int, int], np.ndarray] = {}  # (activity slot, code) -> mask, shared by moves
+
+    def in_activity(slot: int, code: int) -> np.ndarray:
+        if (slot, code) not in at:
+            at[(slot, code)] = frontier[:, slot] == code
+        return at[(slot, code)]
+
+    for mi, move in enumerate(moves):
+        (slot0, src0, _), *rest = move.activities
+        mask = in_activity(slot0, src0)
+        for slot, src, _ in rest:
+            mask = mask & in_activity(slot, src)
+        sel = np.flatnonzero(mask)
+        if len(sel) == 0:
+            continue
+        sub = frontier[sel]
+        enabled = np.ones(len(sel), dtype=bool)
+        error = np.zeros(len(sel), dtype=bool)
+        for guard in move.guards:  # the reference evaluates the second guard only if the first holds
+            value, err = evaluate_many_checked(guard, sub)
+            error |= enabled & err
+            enabled &= (value != 0) & ~err
+        delta = np.full(len(sel), sum((dest - src) * int(mult[slot]) for slot, src, dest in move.activities),
+                        dtype=np.int64)
+        for slot, expr, var in move.updates:
+            value, err = evaluate_many_checked(expr, sub)
+            bad = enabled & (err | (value < var.type.lo) | (value > var.type.hi))
+            error |= bad
+            enabled &= ~bad
+            delta += np.where(enabled, value - sub[:, slot], 0) * mult[slot]
+        if error.any():
+            faults.append(sel[error])
+            fault_moves.append(np.full(int(error.sum()), mi, dtype=np.int32))
+        ok = np.flatnonzero(enabled)
+        if len(ok):
+            sources.append(sel[ok])
+            move_ids.append(np.full(len(ok), mi, dtype=np.int32))
+            keys.append(frontier_keys[sel[ok]] + delta[ok])
+    fault_state = np.concatenate(faults) if faults else np.empty(0, np.int64)
+    fault_move = np.concatenate(fault_moves) if faults else np.empty(0, np.int32)
+    if not sources:
+        return _Expansion(np.empty(0, np.int64), np.empty(0, np.int32), np.empty(0, np.int64),
+                          fault_state, fault_move)
+    source = np.concatenate(sources)
+    move = np.concatenate(move_ids)
+    order = np.lexsort((move, source))
+    return _Expansion(source[order], move[order], np.concatenate(keys)[order], fault_state, fault_move)
+
+
+class _Store:
+    """Discovered states by index: packed key, parent index, move from the parent, BFS level."""
+
+    def __init__(self, capacity: int = 1024):
+        self.keys = np.empty(capacity, dtype=np.int64)
+        self.parent = np.empty(capacity, dtype=np.int64)
+        self.move = np.empty(capacity, dtype=np.int32)
+        self.size = 0
+
+    def append(self, keys: np.ndarray, parents: np.ndarray, moves: np.ndarray) -> None:
+        need = self.size + len(keys)
+        if need > len(self.keys):
+            cap = max(need, 2 * len(self.keys))
+            for name in ("keys", "parent", "move"):
+                old = getattr(self, name)
+                new = np.empty(cap, dtype=old.dtype)
+                new[: self.size] = old[: self.size]
+                setattr(self, name, new)
+        self.keys[self.size: need] = keys
+        self.parent[self.size: need] = parents
+        self.move[self.size: need] = moves
+        self.size = need
+
+
+def explore_vectorised(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: bool = True,
+                       properties: list[str] | None = None, stop_early: bool = True,
+                       on_progress: Callable[[Exploration], None] | None = None) -> Exploration:
+    """Breadth-first exploration as `esm.check.reference.explore` does it (same states, same order, same
+    verdicts and traces), level by level over numpy arrays. Raises NotPackable for state spaces
+    whose states cannot be packed into 63 bits."""
+    search = _VectorSearch(system, max_states, deadlock, properties, stop_early)
+    return search.run(on_progress)
+
+
+class _VectorSearch:
+    def __init__(self, system: System, max_states: int, deadlock: bool,
+                 properties: list[str] | None, stop_early: bool):
+        self.system = system
+        self.packing = Packing(system.variables)
+        self.moves = _moves(system)
+        self.props = [p for p in system.properties if (properties is None or p.name in properties)
+                      and p.kind == "invariant"]
+        self.max_states, self.deadlock, self.stop_early = max_states, deadlock, stop_early
+        self.result = Exploration(system, engine="numpy")
+        self.store = _Store()
+        self.visited = _Visited()
+        self.processed = 0  # frontier states expanded so far
+
+    def trace_to(self, i: int) -> Trace:
+        return _trace(self.system, self.packing, self.moves, self.store, i)
+
+    def run(self, on_progress) -> Exploration:
+        result, store = self.result, self.store
+        start = time.monotonic()
+        initial = np.array([self.system.initial_state()], dtype=np.int64)
+        key = self.packing.pack(initial)
+        store.append(key, np.array([-1]), np.array([-1], dtype=np.int32))
+        self.visited.add(key)
+        for name, k in self._first_violations(initial).items():
+            self._record_invariant(name, k)
+        frontier_start, level, finished = 0, 0, False
+        try:
+            while True:
+                if frontier_start >= store.size:
+                    finished = True
+                    break
+                level_end = store.size
+                stop = False
+                for begin in range(frontier_start, level_end, CHUNK):
+                    stop = self._expand_chunk(begin, min(begin + CHUNK, level_end))
+                    if store.size > level_end:
+                        result.depth = level + 1
+                    if on_progress is not None:
+                        result.states, result.seconds = store.size, time.monotonic() - start
+                        on_progress(result)
+                    if stop:
+                        break
+                if stop:
+                    break
+                frontier_start, level = level_end, level + 1
+        except KeyboardInterrupt:
+            result.interrupted = True
+        result.states = store.size
+        result.seconds = time.monotonic() - start
+        result.complete = (finished or self.processed >= store.size) and not (
+            result.interrupted or result.limit_reached)
+        return result
+
+    def _first_violations(self, rows: np.ndarray) -> dict[str, int]:
+        """For each property not yet violated: the first row of `rows` violating it."""
+        found = {}
+        for p in self.props:
+            if p.name in self.result.violations or not len(rows):
+                continue
+            value, err = evaluate_many_checked(p.formula, rows)
+            bad = np.nonzero((value == 0) | err)[0]
+            if len(bad):
+                found[p.name] = int(bad[0])
+        return found
+
+    def _record_invariant(self, name: str, index: int) -> None:
+        self.result.violations[name] = Violation(
+            "invariant", name, f"property `{name}` is violated",
+            _with_violation(self.trace_to(index), {"kind": "invariant", "property": name}))
+
+    def _expand_chunk(self, begin: int, end: int) -> bool:
+        """Expand frontier states begin..end-1 exactly as the reference would, state by state and
+        move by move; returns True when the reference would have stopped within this chunk."""
+        result, store = self.result, self.store
+        frontier_keys = store.keys[begin:end]
+        frontier = self.packing.unpack(frontier_keys)
+        ex = _expand(frontier, frontier_keys, self.moves, self.packing.mult)
+        uniq, first = np.unique(ex.keys, return_index=True)
+        fresh = np.sort(first[~self.visited.contains(uniq)])  # new states, by candidate position
+        # The reference stops at the first candidate that would be a state beyond max_states.
+        room = max(self.max_states - store.size, 0)
+        limit_at = int(fresh[room]) if room < len(fresh) else None
+        added = fresh[:room] if limit_at is not None else fresh
+        # A state with a faulty step is no deadlock: the run-time error is reported instead.
+        dead = np.setdiff1d(np.arange(len(frontier)), np.concatenate([ex.source, ex.fault_state]))
+        if limit_at is not None:
+            dead = dead[dead < ex.source[limit_at]]
+        # What the reference finds here, and at which frontier state (chunk index) it finds it.
+        violations = self._first_violations(self.packing.unpack(ex.keys[added]))
+        found_at = {name: int(ex.source[added[k]]) for name, k in violations.items()}
+        if self.deadlock and result.deadlock is None and len(dead):
+            found_at["deadlock"] = int(dead[0])
+        stop_after = self._all_found_at(found_at)
+        if stop_after is not None and (limit_at is None or stop_after < ex.source[limit_at]):
+            cut = int(np.searchsorted(ex.source, stop_after, side="right"))
+            fault_bound = (stop_after, len(self.moves))
+            self.processed = begin + stop_after + 1
+        elif limit_at is not None:
+            cut, stop_after = limit_at, None
+            fault_bound = (int(ex.source[limit_at]), int(ex.move[limit_at]))
+            result.limit_reached = True
+        else:
+            cut, fault_bound = len(ex.keys), (len(frontier), 0)
+            self.processed = end
+        result.transitions += cut
+        kept = fresh[fresh < cut]
+        first_new = store.size
+        store.append(ex.keys[kept], begin + ex.source[kept], ex.move[kept])
+        self.visited.add(ex.keys[kept])
+        self._record_fault(ex, begin, fault_bound)
+        if "deadlock" in found_at and (stop_after is None or found_at["deadlock"] <= stop_after):
+            result.deadlock = Violation(
+                "deadlock", "deadlock", "deadlock: no step is possible",
+                _with_violation(self.trace_to(begin + found_at["deadlock"]), {"kind": "deadlock"}))
+        for name, k in violations.items():  # `kept` is a prefix of `added`
+            if k < len(kept):
+                self._record_invariant(name, first_new + k)
+        return stop_after is not None or result.limit_reached
+
+    def _all_found_at(self, found_at: dict[str, int]) -> int | None:
+        """With stop_early: the chunk index of the frontier state after which every check has
+        failed, if that happens in this chunk."""
+        if not self.stop_early or not (self.props or self.deadlock):
+            return None
+        needed = [p.name for p in self.props if p.name not in self.result.violations]
+        if self.deadlock and self.result.deadlock is None:
+            needed.append("deadlock")
+        if not all(n in found_at for n in needed):
+            return None
+        return max(found_at[n] for n in needed)
+
+    def _record_fault(self, ex: "_Expansion", begin: int, bound: tuple[int, int]) -> None:
+        """The first run-time fault (by state, then move) before `bound`, as the reference meets it."""
+        if self.result.runtime_error is not None or not len(ex.fault_state):
+            return
+        order = np.lexsort((ex.fault_move, ex.fault_state))
+        state, move = int(ex.fault_state[order[0]]), int(ex.fault_move[order[0]])
+        if (state, move) < bound:
+            self.result.runtime_error = _runtime_violation(self.system, begin + state, self.trace_to)
+
+
+def _runtime_violation(system: System, index: int, trace_to) -> Violation:
+    trace = trace_to(index)
+    state = trace.states[-1]
+    fault = next(x for x in Product(system).successors(state) if isinstance(x, RuntimeFault))
+    trace.violation = {"kind": "runtime", "message": fault.message,
+                       "step": [a.text for a in fault.step.actions]}
+    return Violation("runtime", "runtime", fault.message, trace)
+
+
+def _trace(system: System, packing: Packing, moves: list[_Move], store: _Store, i: int) -> Trace:
+    path = []
+    while i >= 0:
+        path.append(i)
+        i = int(store.parent[i])
+    path.reverse()
+    rows = packing.unpack(store.keys[np.array(path)])
+    states = [tuple(int(v) for v in row) for row in rows]
+    steps = []
+    for k in range(1, len(path)):
+        move = moves[int(store.move[path[k]])]
+        value = states[k][move.updates[0][0]] if len(move.actions) == 2 and move.updates else None
+        steps.append((Step(move.actions, value), states[k]))
+    return Trace(system, states[0], steps)
+
+
+PROBE_STATES = 20_000
+WIDE = 64  # average states per BFS level above which whole-level expansion pays
+
+
+def choose_engine(system: System) -> str:
+    """"numpy" when the state space is packable and wide (many states per BFS level), else
+    "reference": a deep, narrow search pays numpy's per-level overhead at every level. Decided by
+    a short probe with the reference explorer (at most PROBE_STATES states)."""
+    try:
+        Packing(system.variables)
+    except NotPackable:
+        return "reference"
+    from .reference import explore
+
+    probe = explore(system, max_states=PROBE_STATES, deadlock=False, properties=[], stop_early=False)
+    if probe.complete:
+        return "reference"
+    return "numpy" if probe.states / (probe.depth + 1) >= WIDE else "reference"

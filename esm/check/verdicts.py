@@ -1,0 +1,181 @@
+"""Verdicts: run the explorer on a system and say, for each check, whether it holds."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+from ..lang.model import System
+from .reference import DEFAULT_MAX_STATES, Exploration, Violation, explore
+
+
+@dataclass
+class PropertyVerdict:
+    """`holds` is True, False, or None when the search ended before a verdict."""
+
+    name: str
+    text: str
+    holds: bool | None
+    violation: Violation | None = None
+
+
+@dataclass
+class CheckResult:
+    """The outcome of `esm check` on one system."""
+
+    exploration: Exploration
+    properties: list[PropertyVerdict]
+    deadlock_checked: bool
+    fairness: dict[str, str] = field(default_factory=dict)  # what liveness was checked under
+
+    @property
+    def system(self) -> System:
+        return self.exploration.system
+
+    @property
+    def states(self) -> int:
+        return self.exploration.states
+
+    @property
+    def transitions(self) -> int:
+        return self.exploration.transitions
+
+    @property
+    def deadlock(self) -> Violation | None:
+        return self.exploration.deadlock
+
+    @property
+    def deadlock_free(self) -> bool | None:
+        """True / False, or None when not checked or the search was incomplete without finding one."""
+        if not self.deadlock_checked:
+            return None
+        if self.exploration.deadlock is not None:
+            return False
+        return True if self.exploration.complete else None
+
+    @property
+    def violations(self) -> list[Violation]:
+        found = [p.violation for p in self.properties if p.violation is not None]
+        if self.exploration.deadlock is not None:
+            found.append(self.exploration.deadlock)
+        if self.exploration.runtime_error is not None:
+            found.append(self.exploration.runtime_error)
+        return found
+
+    @property
+    def ok(self) -> bool:
+        """Everything checked holds and the search was complete."""
+        return not self.violations and self.exploration.complete
+
+    def verdict(self, name: str) -> PropertyVerdict:
+        return next(p for p in self.properties if p.name == name)
+
+
+def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: bool = True,
+          properties: list[str] | None = None, engine: str = "auto", fairness: str | None = None,
+          on_progress: Callable[[Exploration], None] | None = None) -> CheckResult:
+    """Explore `system` breadth-first and give a verdict per property, plus deadlock freedom.
+
+    `engine` is "reference" (plain Python BFS, the oracle), "numpy" (whole BFS levels over numpy
+    arrays: the same states, verdicts and traces, faster on wide state spaces) or "auto".
+    Linear-time properties need the whole state graph, so they are checked after a complete
+    exploration by the reference engine, under `fairness` ("none", "weak", "strong" for every
+    machine; None: the file's `fair` declarations)."""
+    if properties is not None:
+        known = {p.name for p in system.properties}
+        missing = [p for p in properties if p not in known]
+        if missing:
+            from ..base.errors import InputError, did_you_mean
+
+            hint = did_you_mean(missing[0], known)
+            raise InputError(f"no property `{missing[0]}` in system `{system.name}`"
+                             + (f"; {hint}" if hint else f" (properties: {', '.join(sorted(known)) or 'none'})"))
+    if fairness not in (None, *FAIRNESS):
+        from ..base.errors import InputError
+
+        raise InputError(f"unknown fairness `{fairness}` (choose from {', '.join(FAIRNESS)})")
+    selected = [p for p in system.properties if properties is None or p.name in properties]
+    linear = [p for p in selected if p.kind == "ltl"]
+    if linear:
+        result = explore(system, max_states=max_states, deadlock=deadlock, properties=properties,
+                         stop_early=False, keep_graph=True, on_progress=on_progress)
+    else:
+        result = _engine(system, engine)(system, max_states=max_states, deadlock=deadlock,
+                                         properties=properties, on_progress=on_progress)
+    verdicts = []
+    for p in selected:
+        if p.kind == "ltl":
+            verdicts.append(_linear_verdict(system, p, result, fairness))
+            continue
+        v = result.violations.get(p.name)
+        holds = False if v else (True if result.complete else None)
+        verdicts.append(PropertyVerdict(p.name, p.text, holds, v))
+    result.graph = None  # the graph was only needed for the linear-time properties
+    from .liveness import fairness_of  # networkx is imported only when checking
+
+    return CheckResult(result, verdicts, deadlock, fairness_of(system, fairness))
+
+
+FAIRNESS = ("none", "weak", "strong", "weak-actions", "strong-actions")
+
+
+def _linear_verdict(system: System, p, result: Exploration, fairness: str | None) -> PropertyVerdict:
+    """A linear-time property needs the whole product: unknown after an incomplete search or a
+    run-time error (the faulty steps are missing from the graph)."""
+    if not result.complete or result.runtime_error is not None or result.graph is None:
+        return PropertyVerdict(p.name, p.text, None)
+    from .liveness import fairness_of, find_violation
+
+    lasso = find_violation(system, p, result.graph, fairness_of(system, fairness))
+    if lasso is None:
+        return PropertyVerdict(p.name, p.text, True)
+    lasso.trace.violation = {"kind": "ltl", "property": p.name, "loop_start": lasso.trace.loop_start,
+                             "stutter": lasso.stutter}
+    shape = "a deadlock" if lasso.stutter else "a cycle"
+    return PropertyVerdict(p.name, p.text, False, Violation(
+        "ltl", p.name, f"property `{p.name}` is violated by a run ending in {shape}", lasso.trace))
+
+
+ENGINES = ("auto", "reference", "numpy")
+
+
+def _engine(system: System, name: str):
+    from .vectorised import NotPackable, choose_engine, explore_vectorised
+
+    if name not in ENGINES:
+        from ..base.errors import InputError
+
+        raise InputError(f"unknown engine `{name}` (engines: {', '.join(ENGINES)})")
+    if name == "auto":
+        name = choose_engine(system)
+    if name == "numpy":
+        def vectorised(system: System, **options) -> Exploration:
+            try:
+                return explore_vectorised(system, **options)
+            except NotPackable as exc:
+                from ..base.errors import InputError
+
+                raise InputError(f"the numpy engine cannot explore system `{system.name}`: {exc}; "
+                                 "use --engine reference") from None
+        return vectorised
+    return explore
+
+
+def failing_invariants(system: System) -> Callable[[tuple[int, ...]], list[str]]:
+    """A function giving the names of the invariants that a state violates. A run-time error
+    while evaluating one (a division by zero) counts as a violation, as it does for the checker."""
+    from ..lang.evaluate import EvalError, compile_expr
+
+    checks = [(p.name, compile_expr(p.formula)) for p in system.properties if p.kind == "invariant"]
+
+    def failing(state: tuple[int, ...]) -> list[str]:
+        bad = []
+        for name, holds in checks:
+            try:
+                ok = holds(state)
+            except EvalError:
+                ok = False
+            if not ok:
+                bad.append(name)
+        return bad
+
+    return failing

@@ -1,0 +1,92 @@
+"""`esm check FILE`: explore the product, report verdicts, set the exit code."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..check.reference import DEFAULT_MAX_STATES, Exploration
+from .exits import EXIT_INTERRUPTED, EXIT_LIMIT, EXIT_OK, EXIT_VIOLATION
+
+
+def register(sub) -> None:
+    p = sub.add_parser("check", help="check a spec's properties and deadlock freedom",
+                       description="Explore the synchronous product of a system breadth-first; report "
+                                   "each property, deadlocks and run-time errors with shortest traces.")
+    p.add_argument("file", help="the .esm spec")
+    p.add_argument("--system", help="the system to check (default: the file's last system)")
+    p.add_argument("--property", action="append", dest="properties", metavar="NAME",
+                   help="check only this property (repeatable)")
+    p.add_argument("--max-states", type=_positive, default=DEFAULT_MAX_STATES, metavar="N",
+                   help=f"stop after N states (default {DEFAULT_MAX_STATES:,})")
+    p.add_argument("--no-deadlock", action="store_true", help="do not report deadlocks")
+    p.add_argument("--engine", choices=("auto", "reference", "numpy"), default="auto",
+                   help="exploration engine: the plain-Python reference, numpy (whole BFS levels at "
+                        "once; same results), or auto (numpy for wide state spaces; the default)")
+    p.add_argument("--fairness", choices=("none", "weak", "strong", "weak-actions", "strong-actions"),
+                   help="check linear-time properties under this fairness of every machine (or, "
+                        "with -actions, of every action on its own), overriding the file's `fair` "
+                        "declarations (default: the file's; none if it declares none)")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--trace-out", metavar="FILE",
+                   help="write the first counterexample as a replayable trace (JSON)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no warnings or progress on stderr")
+    p.set_defaults(func=run)
+
+
+def _positive(text: str) -> int:
+    try:
+        n = int(text.replace("_", "").replace(",", ""))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError("must be at least 1")
+    return n
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..api import load
+    from ..base.progress import Progress
+    from ..check.report import format_json, format_text
+
+    spec = load(args.file)
+    if not args.quiet:
+        for w in spec.warnings:
+            print(w.render(spec.source), file=sys.stderr)
+    spec.system(args.system)  # an unknown --system is an input error before any work
+    latest: list[Exploration] = []
+    progress = Progress(lambda: _progress_line(latest[-1]) if latest else "exploring…",
+                        enabled=not args.quiet)
+
+    def on_progress(ex: Exploration) -> None:
+        latest[:] = [ex]
+        progress.tick()
+
+    result = spec.check(args.system, max_states=args.max_states, deadlock=not args.no_deadlock,
+                        properties=args.properties, engine=args.engine, fairness=args.fairness,
+                        on_progress=on_progress)
+    progress.done()
+    if args.trace_out and result.violations:
+        from ..base.files import atomic_output
+
+        with atomic_output(args.trace_out) as out:
+            out.write(result.violations[0].trace.to_json() + "\n")
+    elif args.trace_out and not args.quiet:
+        print(f"esm: no counterexample, so {args.trace_out} was not written", file=sys.stderr)
+    print(format_json(result, args.file) if args.json else format_text(result, sys.stdout))
+    return exit_code(result)
+
+
+def _progress_line(ex: Exploration) -> str:
+    return (f"… {ex.states:,} states, {ex.transitions:,} transitions, depth {ex.depth}, "
+            f"{ex.states_per_second:,.0f} states/s")
+
+
+def exit_code(result) -> int:
+    """0 all holds; 1 something violated; 3 a limit stopped the search; 130 interrupted."""
+    if result.violations:
+        return EXIT_VIOLATION
+    if result.exploration.interrupted:
+        return EXIT_INTERRUPTED
+    if result.exploration.limit_reached:
+        return EXIT_LIMIT
+    return EXIT_OK

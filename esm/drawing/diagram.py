@@ -1,0 +1,493 @@
+"""State diagrams as Graphviz graphs: the machines of a system, and its reachable product.
+
+The *machines view* draws every ESM of a system as a cluster (activities as nodes, actions as
+edges labelled `[guard] operation`) with each channel drawn once, from the machine that sends on
+it to the one that receives — the picture of the seed's Figure 8.4. The *product view* draws the
+reachable synchronous product with its initial state, deadlocks and property violations marked.
+Either view can highlight a trace (e.g. a counterexample from `esm check --trace-out`).
+
+Graphs are `graphviz.Digraph` objects built from plain data; only `render` and the SVG helpers
+run Graphviz's `dot` program. Node and cluster names are generated (`m0_a1`, `s5`), never taken
+from the spec, so that names such as `Leg[0]` cannot collide with the DOT syntax.
+"""
+from __future__ import annotations
+
+import os
+from collections import defaultdict
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Hashable, Sequence
+
+import graphviz
+
+from ..base.errors import EsmError, InputError, did_you_mean
+from ..base.files import atomic_output
+from ..check.product import State, Step
+from ..check.reference import DEFAULT_MAX_STATES, StateGraph, explore
+from ..check.trace import Trace, step_label
+from ..check.verdicts import failing_invariants
+from ..lang.model import Action, Machine, System
+
+__all__ = ["DEFAULT_MAX_NODES", "FORMATS", "DiagramTooLarge", "GraphvizMissing", "ProductView",
+           "action_label", "machines_graph", "machines_svg", "product_graph", "render", "svg"]
+
+DEFAULT_MAX_NODES = 200
+FORMATS = ("svg", "png", "pdf", "dot")
+
+TRACE_COLOR = "#1f5fd6"
+CHANNEL_COLOR = "#7a7a7a"
+DEADLOCK_FILL = "#f9c98b"
+VIOLATION_FILL = "#f4a6a6"
+MAX_STEP_NUMBERS = 6  # step numbers shown on one edge before "…"
+
+
+class DiagramTooLarge(EsmError):
+    """The product has more states than the diagram's threshold; exit code 3, as for a limit."""
+
+    exit_code = 3
+
+
+class GraphvizMissing(EsmError):
+    """Graphviz's `dot` is not installed; the `.dot` source was written all the same."""
+
+
+# ---------------------------------------------------------------- labels
+
+
+def action_label(action: Action) -> str:
+    """`[guard] operation` as written; `[guard]` or `operation` alone; `τ` for a bare internal step."""
+    guard = f"[{action.guard_text}]" if action.guard_text else ""
+    return " ".join(part for part in (guard, action.op_text) if part) or "τ"
+
+
+def _product_step_label(step: Step, system: System) -> str:
+    """The event or handshake of a step; an internal step shows its guard, since `τ` alone
+    would not tell apart a machine's several internal steps."""
+    label = step_label(step, system)
+    action = step.actions[0]
+    if step.kind == "local" and not action.op_text and action.guard_text:
+        return f"τ [{action.guard_text}]"
+    return label
+
+
+def _numbered(label: str, numbers: Sequence[int]) -> str:
+    """The label with the trace's step numbers in front: `(1, 4) c_E?alpha_E`."""
+    if not numbers:
+        return label
+    shown = ", ".join(map(str, numbers[:MAX_STEP_NUMBERS]))
+    more = ", …" if len(numbers) > MAX_STEP_NUMBERS else ""
+    return f"({shown}{more}) {label}"
+
+
+def _lines(*parts: str) -> str:
+    """A multi-line DOT label from plain text lines (each escaped, so backslashes stay literal)."""
+    return "\\n".join(graphviz.escape(p) for p in parts if p)
+
+
+def _action_key(action: Action) -> tuple[str, int]:
+    return (action.machine, action.index)
+
+
+def _step_key(step: Step) -> tuple:
+    # Actions are mutable dataclasses (unhashable), so a step is identified by its actions'
+    # (machine, index) pairs and the value it passes.
+    return (tuple(_action_key(a) for a in step.actions), step.value)
+
+
+# ---------------------------------------------------------------- the machines view
+
+
+def machines_graph(system: System, trace: Trace | None = None) -> graphviz.Digraph:
+    """Every machine of `system` as a cluster, with the channels between them.
+
+    With `trace`, the actions the trace used are drawn bold in blue, labelled with the numbers of
+    the steps that used them."""
+    g = graphviz.Digraph(name=_dot_name(system.name), comment=f"machines of system {system.name}")
+    g.attr(compound="true", rankdir="TB", fontname="Helvetica", newrank="true",
+           label=_lines(f"system {system.name}: {_plural(len(system.machines), 'machine')}"), labelloc="t")
+    g.attr("node", shape="ellipse", fontname="Helvetica", fontsize="12")
+    g.attr("edge", fontname="Helvetica", fontsize="10")
+    used = _actions_used(trace)
+    for i, machine in enumerate(system.machines):
+        _machine_cluster(g, i, machine, used)
+    for channel, (si, send), (ri, receive) in _channels(system):
+        g.edge(_activity_id(si, send.source), _activity_id(ri, receive.source),
+               label=_lines(channel), ltail=f"cluster_m{si}", lhead=f"cluster_m{ri}",
+               style="dashed", color=CHANNEL_COLOR, fontcolor=CHANNEL_COLOR, penwidth="1.5",
+               arrowhead="vee", constraint="false", **{"class": "channel"})
+    return g
+
+
+def _machine_cluster(g: graphviz.Digraph, i: int, machine: Machine,
+                     used: dict[tuple[str, int], list[int]]) -> None:
+    """One machine as `cluster_m<i>`: an entry arrow to the initial activity, then its actions."""
+    with g.subgraph(name=f"cluster_m{i}") as c:
+        c.attr(label=_lines(machine.name), style="rounded", color="#444444", fontname="Helvetica-Bold")
+        c.node(f"m{i}_init", label="", shape="point", width="0.12", **{"class": "entry"})
+        for code, activity in enumerate(machine.activities):
+            initial = code == machine.activity.init
+            c.node(_activity_id(i, code), label=_lines(activity), penwidth="2" if initial else "1",
+                   **{"class": "activity initial" if initial else "activity"})
+        c.edge(f"m{i}_init", _activity_id(i, machine.activity.init), **{"class": "entry"})
+        for action in machine.actions:
+            steps = used.get(_action_key(action), [])
+            style = {"color": TRACE_COLOR, "fontcolor": TRACE_COLOR, "penwidth": "2.5",
+                     "class": "action trace"} if steps else {"class": "action"}
+            c.edge(_activity_id(i, action.source), _activity_id(i, action.dest),
+                   label=_lines(_numbered(action_label(action), steps)), **style)
+
+
+def _activity_id(machine_index: int, code: int) -> str:
+    return f"m{machine_index}_a{code}"
+
+
+def _dot_name(name: str) -> str:
+    return "".join(ch if ch.isalnum() or ch == "_" else "_" for ch in name) or "G"
+
+
+def _actions_used(trace: Trace | None) -> dict[tuple[str, int], list[int]]:
+    """For each action a trace used, the (1-based) numbers of the steps that used it."""
+    used: dict[tuple[str, int], list[int]] = defaultdict(list)
+    if trace is not None:
+        for number, (step, _) in enumerate(trace.steps, start=1):
+            for action in step.actions:
+                used[_action_key(action)].append(number)
+    return used
+
+
+def _channels(system: System) -> list[tuple[str, tuple[int, Action], tuple[int, Action]]]:
+    """Each channel with a sender and a receiver in `system`: (name, (machine index, first send),
+    (machine index, first receive)), in the order the machines declare their channels."""
+    sends: dict[str, tuple[int, Action]] = {}
+    receives: dict[str, tuple[int, Action]] = {}
+    order: list[str] = []
+    for i, machine in enumerate(system.machines):
+        order.extend(c for c in machine.channels if c not in order)
+        for action in machine.actions:
+            ends = sends if action.op == "send" else receives if action.op == "receive" else None
+            if ends is not None and action.channel is not None:
+                ends.setdefault(action.channel, (i, action))
+    return [(c, sends[c], receives[c]) for c in order if c in sends and c in receives]
+
+
+# ---------------------------------------------------------------- the product view
+
+
+@dataclass
+class _Node:
+    """A node of the product view: one product state, or a group of them in a quotient."""
+
+    states: list[int] = field(default_factory=list)
+    initial: bool = False
+    deadlocks: int = 0  # how many of its states are deadlocks
+    violates: dict[str, int] = field(default_factory=dict)  # property -> how many states violate it
+    on_trace: bool = False
+
+
+@dataclass
+class _Edge:
+    source: Hashable
+    dest: Hashable
+    label: str
+    count: int = 0
+    trace_steps: list[int] = field(default_factory=list)
+
+
+def product_graph(system: System, trace: Trace | None = None, max_nodes: int = DEFAULT_MAX_NODES,
+                  group: Sequence[str] | None = None) -> graphviz.Digraph:
+    """The reachable product of `system` as a graph: a node per state, an edge per transition.
+
+    The initial state has an entry arrow, deadlocks are orange and states that violate an
+    invariant red (each names the properties it violates); `trace` is drawn bold in blue with
+    numbered steps. A product of more than `max_nodes` states raises DiagramTooLarge. With
+    `group` (machine names) the quotient is drawn instead: one node per combination of those
+    machines' activities, one edge per distinct (group, label, group) transition."""
+    machines = _group_machines(system, group)
+    states = _reachable(system, max_nodes if machines is None else None)
+    nodes, edges = _view(system, states, machines)
+    if len(nodes) > max_nodes:
+        raise DiagramTooLarge(_too_large_message(
+            system, f"the quotient by {', '.join(machines or ())} has {len(nodes)} groups", max_nodes))
+    if trace is not None:
+        _mark_trace(system, states, machines, nodes, edges, trace)
+    return _draw_product(system, states, machines, nodes, edges)
+
+
+def _group_machines(system: System, group: Sequence[str] | None) -> list[str] | None:
+    """The machines a quotient groups by, checked; None for the full product."""
+    if group is None:
+        return None
+    names = [m.name for m in system.machines]
+    chosen = [g.strip() for g in group if g.strip()]
+    if not chosen:
+        raise InputError("--group needs at least one machine name")
+    for name in chosen:
+        if name not in names:
+            hint = did_you_mean(name, names)
+            raise InputError(f"no machine `{name}` in system `{system.name}` (machines: "
+                             f"{', '.join(names)})" + (f"; {hint}" if hint else ""))
+    return list(dict.fromkeys(chosen))
+
+
+def _reachable(system: System, max_nodes: int | None) -> StateGraph:
+    """Explore the whole product (never stopping at the first violation, since every state is
+    drawn), stopping early when it has more than `max_nodes` states."""
+    limit = DEFAULT_MAX_STATES if max_nodes is None else max_nodes
+    result = explore(system, keep_graph=True, max_states=limit, stop_early=False)
+    if result.interrupted:
+        raise KeyboardInterrupt
+    assert result.graph is not None
+    if max_nodes is not None and result.limit_reached:
+        raise DiagramTooLarge(_too_large_message(
+            system, f"the product has more than {max_nodes} states", max_nodes))
+    if result.limit_reached:
+        raise DiagramTooLarge(f"system `{system.name}`: the product has more than "
+                              f"{DEFAULT_MAX_STATES:,} states, too many to explore for a quotient; "
+                              f"check it with `esm check` instead")
+    return result.graph
+
+
+def _too_large_message(system: System, what: str, max_nodes: int) -> str:
+    example = ",".join(m.name for m in system.machines[:2])
+    return (f"system `{system.name}`: {what}, over the diagram's limit of {max_nodes} (a diagram "
+            f"that large is not readable). To proceed: raise the limit with --max-nodes N "
+            f"(max_nodes=N in Python), draw the quotient by some machines' activities with "
+            f"--group {example} (group=[...]), or check it without a picture with `esm check`.")
+
+
+def _node_key(system: System, state: State, index: int, machines: list[str] | None) -> Hashable:
+    if machines is None:
+        return index
+    return tuple(system.activity_of(state, m) for m in machines)
+
+
+def _view(system: System, graph: StateGraph, machines: list[str] | None
+          ) -> tuple[dict[Hashable, _Node], dict[tuple, _Edge]]:
+    """The nodes (with their marks) and edges to draw; in a quotient, equal edges are merged."""
+    keys = [_node_key(system, s, i, machines) for i, s in enumerate(graph.states)]
+    nodes: dict[Hashable, _Node] = {}
+    for i, key in enumerate(keys):
+        nodes.setdefault(key, _Node()).states.append(i)
+    nodes[keys[0]].initial = True
+    has_step = {src for src, _, _ in graph.edges}
+    violated = _violations(system, graph.states)
+    for i, key in enumerate(keys):
+        node = nodes[key]
+        node.deadlocks += i not in has_step
+        for p in violated[i]:
+            node.violates[p] = node.violates.get(p, 0) + 1
+    edges: dict[tuple, _Edge] = {}
+    for src, step, dst in graph.edges:
+        ident = _edge_ident(system, keys[src], step, keys[dst], machines)
+        edge = edges.setdefault(ident, _Edge(keys[src], keys[dst], _product_step_label(step, system)))
+        edge.count += 1
+    return nodes, edges
+
+
+def _edge_ident(system: System, src: Hashable, step: Step, dst: Hashable,
+                machines: list[str] | None) -> tuple:
+    """What makes two transitions one edge: the same step in the full product, the same label
+    in a quotient."""
+    if machines is None:
+        return (src, _step_key(step), dst)
+    return (src, _product_step_label(step, system), dst)
+
+
+def _violations(system: System, states: list[State]) -> list[list[str]]:
+    """For each state, the invariants it violates (a run-time error while evaluating counts as a
+    violation, as it does for the checker)."""
+    failing = failing_invariants(system)
+    return [failing(state) for state in states]
+
+
+def _mark_trace(system: System, graph: StateGraph, machines: list[str] | None,
+                nodes: dict[Hashable, _Node], edges: dict[tuple, _Edge], trace: Trace) -> None:
+    """Mark the nodes and edges along `trace`, numbering the edges by step."""
+    index = {s: i for i, s in enumerate(graph.states)}
+
+    def key(state: State) -> Hashable:
+        return _node_key(system, state, index[state], machines)
+
+    missing = [s for s in trace.states if s not in index]
+    if missing:
+        raise InputError(f"the trace leaves the reachable product of `{system.name}`")
+    previous = trace.initial
+    nodes[key(previous)].on_trace = True
+    for number, (step, state) in enumerate(trace.steps, start=1):
+        ident = _edge_ident(system, key(previous), step, key(state), machines)
+        edges[ident].trace_steps.append(number)
+        nodes[key(state)].on_trace = True
+        previous = state
+
+
+def _draw_product(system: System, graph: StateGraph, machines: list[str] | None,
+                  nodes: dict[Hashable, _Node], edges: dict[tuple, _Edge]) -> graphviz.Digraph:
+    g = graphviz.Digraph(name=_dot_name(system.name) + "_product",
+                         comment=f"reachable product of system {system.name}")
+    g.attr(rankdir="TB", fontname="Helvetica", labelloc="t",
+           label=_lines(_product_title(system, graph, machines, nodes, edges),
+                        "entry arrow: initial · orange: deadlock · red: violates a property"
+                        " · blue: trace"))
+    g.attr("node", shape="box", style="rounded", fontname="Helvetica", fontsize="11")
+    g.attr("edge", fontname="Helvetica", fontsize="9")
+    ids = {key: f"s{n}" for n, key in enumerate(nodes)}
+    g.node("init", label="", shape="point", width="0.12", **{"class": "entry"})
+    for key, node in nodes.items():
+        g.node(ids[key], label=_lines(*_state_lines(system, graph, key, node, machines)),
+               tooltip=_tooltip(node), **_node_style(node))
+        if node.initial:
+            g.edge("init", ids[key], **{"class": "entry"})
+    for edge in edges.values():
+        label = edge.label if edge.count == 1 or machines is None else f"{edge.label} ×{edge.count}"
+        style = {"color": TRACE_COLOR, "fontcolor": TRACE_COLOR, "penwidth": "2.5",
+                 "class": "step trace"} if edge.trace_steps else {"class": "step"}
+        g.edge(ids[edge.source], ids[edge.dest], label=_lines(_numbered(label, edge.trace_steps)),
+               **style)
+    return g
+
+
+def _product_title(system: System, graph: StateGraph, machines: list[str] | None,
+                   nodes: dict, edges: dict) -> str:
+    counts = f"{len(graph.states)} states, {len(graph.edges)} transitions"
+    if machines is None:
+        return f"system {system.name}: reachable product, {counts}"
+    return (f"system {system.name}: reachable product ({counts}) grouped by the activities of "
+            f"{', '.join(machines)}: {len(nodes)} groups, {len(edges)} edges")
+
+
+def _state_lines(system: System, graph: StateGraph, key: Hashable, node: _Node,
+                 machines: list[str] | None) -> list[str]:
+    """A state: its activities on one line, its data values on the next, then its marks."""
+    if machines is None:
+        state = graph.states[node.states[0]]
+        lines = [" ".join(system.activity_of(state, m.name) for m in system.machines),
+                 _data_line(system, state)]
+    else:
+        lines = [" ".join(key), _plural(len(node.states), "state")]  # type: ignore[arg-type]
+    # In a quotient, a mark says how many of the group's states it concerns.
+    def among(count: int) -> str:
+        return "" if machines is None else f" ({count} of {len(node.states)})"
+
+    if node.deadlocks:
+        lines.append("deadlock" + among(node.deadlocks))
+    lines.extend(f"✗ {p}{among(n)}" for p, n in node.violates.items())
+    return lines
+
+
+def _plural(count: int, noun: str) -> str:
+    return f"{count} {noun}{'' if count == 1 else 's'}"
+
+
+def _data_line(system: System, state: State) -> str:
+    """`y_E=S_E y_D=S_D`; a data variable is qualified only when its name is not unique."""
+    data = [v for m in system.machines for v in m.data]
+    names = [v.name for v in data]
+    return " ".join(f"{v.name if names.count(v.name) == 1 else v.qualname}={v.show(state[v.slot])}"
+                    for v in data)
+
+
+def _tooltip(node: _Node) -> str:
+    shown = ", ".join(f"#{i}" for i in node.states[:20]) + (", …" if len(node.states) > 20 else "")
+    return f"product state {shown}" if len(node.states) == 1 else f"product states {shown}"
+
+
+def _node_style(node: _Node) -> dict[str, str]:
+    classes = ["state"] + [name for name, on in (("initial", node.initial), ("deadlock", node.deadlocks > 0),
+                                                 ("violation", bool(node.violates)),
+                                                 ("trace", node.on_trace)) if on]
+    style: dict[str, str] = {"class": " ".join(classes)}
+    fill = VIOLATION_FILL if node.violates else DEADLOCK_FILL if node.deadlocks else None
+    if fill:
+        style.update(style="rounded,filled", fillcolor=fill)
+    if node.on_trace:
+        style.update(color=TRACE_COLOR, penwidth="2.5")
+    elif node.initial:
+        style.update(penwidth="2")
+    return style
+
+
+@dataclass
+class ProductView:
+    """The product diagram of a system, for Python and Jupyter (which shows it as SVG).
+
+        >>> import esm
+        >>> from esm.drawing.diagram import ProductView
+        >>> view = ProductView(esm.load("specs/biped.esm").system())
+        >>> view.graph.name
+        'Biped_product'
+    """
+
+    system: System
+    trace: Trace | None = None
+    max_nodes: int = DEFAULT_MAX_NODES
+    group: Sequence[str] | None = None
+
+    @cached_property
+    def graph(self) -> graphviz.Digraph:
+        """The diagram (the product is explored once, on first use)."""
+        return product_graph(self.system, self.trace, self.max_nodes, self.group)
+
+    def render(self, path: str | os.PathLike) -> list[Path]:
+        return render(self.graph, path)
+
+    def _repr_svg_(self) -> str | None:
+        return svg(self.graph)
+
+
+# ---------------------------------------------------------------- rendering
+
+
+def svg(graph: graphviz.Digraph) -> str | None:
+    """The graph as SVG text, or None when Graphviz's `dot` is not installed (so that Jupyter
+    falls back to the text form instead of showing an error)."""
+    try:
+        return graph.pipe(format="svg", quiet=True).decode("utf-8")
+    except graphviz.ExecutableNotFound:
+        return None
+
+
+def machines_svg(system: System) -> str | None:
+    """The machines view of `system` as SVG (None without Graphviz); used by `_repr_svg_`."""
+    return svg(machines_graph(system))
+
+
+def output_format(path: str | os.PathLike) -> str:
+    """The format an output path asks for, from its suffix; an InputError for any other suffix."""
+    suffix = Path(path).suffix.lower().lstrip(".")
+    if suffix not in FORMATS:
+        raise InputError(f"{path}: cannot tell the format from the suffix; use one of "
+                         + ", ".join(f".{f}" for f in FORMATS))
+    return suffix
+
+
+def render(graph: graphviz.Digraph, path: str | os.PathLike) -> list[Path]:
+    """Write `graph` to `path` (.svg, .png, .pdf or .dot) and return the files written.
+
+    The DOT source is always written, beside `path` with the suffix `.dot`, before Graphviz runs;
+    without Graphviz's `dot` program the result is GraphvizMissing, and the `.dot` file stays."""
+    target = Path(path)
+    fmt = output_format(target)
+    source = target.with_suffix(".dot")
+    with atomic_output(source) as out:
+        out.write(graph.source)
+    if fmt == "dot":
+        return [source]
+    data = _run_dot(graph, fmt, source, target)
+    with atomic_output(target, "wb") as out:
+        out.write(data)
+    return [source, target]
+
+
+def _run_dot(graph: graphviz.Digraph, fmt: str, source: Path, target: Path) -> bytes:
+    try:
+        return graph.pipe(format=fmt, quiet=True)
+    except graphviz.ExecutableNotFound:
+        raise GraphvizMissing(
+            f"Graphviz's `dot` program was not found on PATH, so {target} was not made; the diagram's "
+            f"source was written to {source}. Install Graphviz (Debian/Ubuntu: "
+            f"`sudo apt-get install graphviz`; macOS: `brew install graphviz`) and run "
+            f"`dot -T{fmt} {source} -o {target}`, or ask for `-o {source}` only.") from None
+    except graphviz.CalledProcessError as exc:
+        detail = (exc.stderr or b"").decode("utf-8", "replace").strip()
+        raise EsmError(f"Graphviz's `dot` failed on {source}: {detail or exc}") from None

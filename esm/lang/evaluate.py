@@ -1,0 +1,75 @@
+"""The interpreter of the expression IR over a single state: the reference semantics, used by the
+resolver to fold constants and by the reference explorer. Spec text is never passed to `eval`."""
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+from .model import Binary, Const, Count, Expr, Slot, Unary
+
+State = Sequence[int]
+
+
+class EvalError(Exception):
+    """A run-time error while evaluating an expression (division by zero)."""
+
+
+def _div(a: int, b: int) -> int:
+    if b == 0:
+        raise EvalError("division by zero")
+    q = abs(a) // abs(b)
+    return q if (a >= 0) == (b >= 0) else -q  # truncates toward zero, as C and Promela do
+
+
+def _mod(a: int, b: int) -> int:
+    if b == 0:
+        raise EvalError("division by zero (in %)")
+    return a - b * _div(a, b)
+
+
+_BINARY: dict[str, Callable[[int, int], int]] = {
+    "=": lambda a, b: int(a == b),
+    "!=": lambda a, b: int(a != b),
+    "<": lambda a, b: int(a < b),
+    "<=": lambda a, b: int(a <= b),
+    ">": lambda a, b: int(a > b),
+    ">=": lambda a, b: int(a >= b),
+    "+": lambda a, b: a + b,
+    "-": lambda a, b: a - b,
+    "*": lambda a, b: a * b,
+    "/": _div,
+    "%": _mod,
+}
+
+
+def compile_expr(expr: Expr) -> Callable[[State], int]:
+    """Turn an IR tree into a closure over a state; the closure is the interpreter, pre-walked."""
+    if isinstance(expr, Const):
+        value = expr.value
+        return lambda s: value
+    if isinstance(expr, Slot):
+        index = expr.index
+        return lambda s: s[index]
+    if isinstance(expr, Unary):
+        arg = compile_expr(expr.arg)
+        if expr.op == "not":
+            return lambda s: 0 if arg(s) else 1
+        return lambda s: -arg(s)
+    if isinstance(expr, Count):
+        parts = [compile_expr(a) for a in expr.args]
+        return lambda s: sum(p(s) for p in parts)
+    if isinstance(expr, Binary):
+        left, right = compile_expr(expr.left), compile_expr(expr.right)
+        if expr.op == "and":
+            return lambda s: 1 if left(s) and right(s) else 0
+        if expr.op == "or":
+            return lambda s: 1 if left(s) or right(s) else 0
+        if expr.op == "implies":
+            return lambda s: 1 if (not left(s)) or right(s) else 0
+        fn = _BINARY[expr.op]
+        return lambda s: fn(left(s), right(s))
+    raise TypeError(f"not an expression: {expr!r}")
+
+
+def evaluate(expr: Expr, state: State) -> int:
+    """Evaluate `expr` in `state` (the reference interpreter)."""
+    return compile_expr(expr)(state)

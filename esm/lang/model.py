@@ -1,0 +1,295 @@
+"""The checked model: what the front end (parse, resolve, type-check) hands to the back end.
+
+Nothing here knows about lark or syntax trees. Values of every type are encoded as small
+integers (an enumeration value by its index, a boolean as 0/1, an integer as itself), so a
+product state is a tuple of ints — one slot per variable — and can be packed into numpy arrays.
+Expressions are a tiny IR (`Expr`) that a scalar interpreter and a vectorised one both evaluate.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Union
+
+from ..base.errors import NOWHERE, Pos
+
+# ---------------------------------------------------------------- types
+
+
+@dataclass(frozen=True)
+class EnumType:
+    """An enumeration; two enumerations with the same values are the same type."""
+
+    values: tuple[str, ...]
+
+    @property
+    def size(self) -> int:
+        return len(self.values)
+
+    @property
+    def lo(self) -> int:
+        return 0
+
+    @property
+    def hi(self) -> int:
+        return len(self.values) - 1
+
+    def same_as(self, other: "Type") -> bool:
+        return isinstance(other, EnumType) and set(other.values) == set(self.values)
+
+    def decode(self, code: int) -> str:
+        return self.values[code]
+
+    def encode(self, value: str) -> int:
+        return self.values.index(value)
+
+    def __str__(self) -> str:
+        shown = ", ".join(self.values[:8]) + (", …" if len(self.values) > 8 else "")
+        return "{" + shown + "}"
+
+
+@dataclass(frozen=True)
+class RangeType:
+    """A bounded integer type LO..HI (inclusive)."""
+
+    lo: int
+    hi: int
+
+    @property
+    def size(self) -> int:
+        return self.hi - self.lo + 1
+
+    def same_as(self, other: "Type") -> bool:
+        return isinstance(other, RangeType)
+
+    def decode(self, code: int) -> int:
+        return code
+
+    def encode(self, value: int) -> int:
+        return value
+
+    def __str__(self) -> str:
+        return f"{self.lo}..{self.hi}"
+
+
+@dataclass(frozen=True)
+class BoolType:
+    lo: int = 0
+    hi: int = 1
+
+    @property
+    def size(self) -> int:
+        return 2
+
+    def same_as(self, other: "Type") -> bool:
+        return isinstance(other, BoolType)
+
+    def decode(self, code: int) -> bool:
+        return bool(code)
+
+    def encode(self, value: bool) -> int:
+        return int(value)
+
+    def __str__(self) -> str:
+        return "bool"
+
+
+Type = Union[EnumType, RangeType, BoolType]
+BOOL = BoolType()
+
+# ---------------------------------------------------------------- expressions (IR)
+
+
+@dataclass(frozen=True)
+class Const:
+    value: int
+
+
+@dataclass(frozen=True)
+class Slot:
+    """The value of state slot `index` (a variable)."""
+
+    index: int
+
+
+@dataclass(frozen=True)
+class Unary:
+    op: str  # "not", "neg"
+    arg: "Expr"
+
+
+@dataclass(frozen=True)
+class Binary:
+    op: str  # "and" "or" "implies" "=" "!=" "<" "<=" ">" ">=" "+" "-" "*" "/" "%"
+    left: "Expr"
+    right: "Expr"
+
+
+@dataclass(frozen=True)
+class Count:
+    """How many of `args` are true (used for `count(...)` over families)."""
+
+    args: tuple["Expr", ...]
+
+
+Expr = Union[Const, Slot, Unary, Binary, Count]
+TRUE = Const(1)
+
+# ---------------------------------------------------------------- machines
+
+
+@dataclass
+class Variable:
+    """An activity or data variable of a machine; `slot` is its index in a product state."""
+
+    machine: str
+    name: str
+    type: Type
+    init: int
+    kind: str  # "activity" or "data"
+    slot: int = -1
+    pos: Pos = NOWHERE
+
+    @property
+    def qualname(self) -> str:
+        return f"{self.machine}.{self.name}"
+
+    def show(self, code: int) -> str:
+        """The value `code` as the user writes it."""
+        value = self.type.decode(code)
+        if isinstance(value, bool):
+            return "true" if value else "false"
+        return str(value)
+
+
+@dataclass
+class Action:
+    """A basic action SOURCE -> DEST : [guard] operation, with codes for SOURCE and DEST.
+
+    `op` is one of "none", "event", "assign", "send", "receive".
+    For "event" and "assign", `event` is the label. For "send": `channel`, and either `event`
+    (a command label) or `term` (an expression). For "receive": `channel`, and either `event`
+    or `target` (the slot of the data variable that takes the value).
+    """
+
+    machine: str
+    index: int  # position within the machine's actions, for deterministic order
+    source: int
+    dest: int
+    guard: Expr = TRUE
+    op: str = "none"
+    event: str | None = None
+    assignments: tuple[tuple[int, Expr], ...] = ()
+    channel: str | None = None
+    term: Expr | None = None
+    term_type: "Type | None" = None
+    target: int | None = None
+    text: str = ""  # as written, for reports and diagrams
+    guard_text: str = ""  # the guard as written ("" when omitted)
+    op_text: str = ""  # the operation as written ("" when none)
+    pos: Pos = NOWHERE
+
+
+def action_unit(action: Action) -> str:
+    """The name of an action as a unit of fairness (`fair weak actions`): machine and text."""
+    return f"{action.machine}: {action.text}"
+
+
+@dataclass
+class Machine:
+    """One basic ESM (X, Y, C, L, A). Members of a family have `family` and `index` set."""
+
+    name: str
+    activity: Variable
+    data: list[Variable]
+    channels: list[str]
+    events: list[str]
+    actions: list[Action]
+    family: str | None = None
+    index: tuple[int, ...] = ()
+    pos: Pos = NOWHERE
+
+    @property
+    def variables(self) -> list[Variable]:
+        return [self.activity, *self.data]
+
+    @property
+    def activities(self) -> tuple[str, ...]:
+        return tuple(str(v) for v in self.activity.type.values)  # type: ignore[union-attr]
+
+
+@dataclass
+class Handshake:
+    """A send action and a receive action that match statically (same channel and message)."""
+
+    send: Action
+    receive: Action
+
+
+# ---------------------------------------------------------------- linear-time formulas
+
+
+@dataclass(frozen=True)
+class Atom:
+    """A state formula as a leaf of a linear-time formula: true or false in one state."""
+
+    expr: Expr
+
+
+@dataclass(frozen=True)
+class Temporal:
+    """A linear-time operator over formulas: `op` is one of "not", "and", "or", "implies"
+    (one or two args), "next", "always", "eventually" (one) or "until" (two)."""
+
+    op: str
+    args: tuple["LtlFormula", ...]
+
+
+LtlFormula = Union[Atom, Temporal]
+
+
+@dataclass
+class Property:
+    """`always P` (kind "invariant": `formula` is P as an expression over state slots), or any
+    other linear-time formula (kind "ltl": `ltl` is its tree, `formula` is unused)."""
+
+    name: str
+    kind: str
+    formula: Expr
+    text: str
+    pos: Pos = NOWHERE
+    ltl: LtlFormula | None = None
+
+
+@dataclass
+class System:
+    """A checked system: its machines, the product's variables in slot order, and its properties."""
+
+    name: str
+    machines: list[Machine]
+    properties: list[Property]
+    handshakes: list[Handshake] = field(default_factory=list)
+    filename: str = "<input>"
+    warnings: list = field(default_factory=list)
+    fairness: dict[str, str] = field(default_factory=dict)  # machine -> "weak" | "strong"
+
+    @property
+    def variables(self) -> list[Variable]:
+        return [v for m in self.machines for v in m.variables]
+
+    def machine(self, name: str) -> Machine:
+        for m in self.machines:
+            if m.name == name:
+                return m
+        raise KeyError(name)
+
+    def initial_state(self) -> tuple[int, ...]:
+        return tuple(v.init for v in self.variables)
+
+    def decode(self, state: tuple[int, ...]) -> dict[str, object]:
+        """The state as {qualified variable name: value} (enumeration values as names)."""
+        return {v.qualname: v.type.decode(state[v.slot]) for v in self.variables}
+
+    def activity_of(self, state: tuple[int, ...], machine: str) -> str:
+        """The activity machine `machine` is in, in `state`."""
+        var = self.machine(machine).activity
+        return str(var.type.decode(state[var.slot]))

@@ -1,0 +1,536 @@
+"""Text → syntax tree. The grammar is `grammar.lark` (LALR); a Transformer builds `syntax` nodes."""
+from __future__ import annotations
+
+import functools
+import os
+import sys
+from pathlib import Path
+from typing import Iterator
+
+from lark import Lark, Token, Transformer, v_args
+from lark.exceptions import (
+    UnexpectedCharacters,
+    UnexpectedEOF,
+    UnexpectedInput,
+    UnexpectedToken,
+    VisitError,
+)
+
+from ..base.errors import Diagnostic, Pos, SpecError
+from . import syntax as S
+
+KEYWORDS = frozenset(
+    "esm activity data channels events actions system property always eventually next until "
+    "never not and or true false type init fair const for in forall exists count bool TRUE FALSE".split()
+)
+MAX_NESTING = 200  # deeper brackets are refused before parsing: the tree walkers recurse
+
+
+class _ActionLines:
+    """Post-lexer: a newline separates actions inside `actions { … }` (and `for … { … }` in it),
+    and is layout everywhere else."""
+
+    always_accept = ("NEWLINE",)
+
+    def process(self, stream: Iterator[Token]) -> Iterator[Token]:
+        stack: list[str] = []
+        previous = ""
+        for tok in stream:
+            if tok.type in ("NEWLINE", "_SEP"):
+                in_actions = bool(stack) and stack[-1] == "actions"
+                if in_actions and previous not in ("{", ";"):
+                    previous = ";"
+                    yield Token.new_borrow_pos("_SEP", tok.value, tok)
+                elif tok.type == "_SEP" and not in_actions:
+                    yield tok  # a stray `;` is a syntax error, reported where it stands
+                continue
+            value = tok.value
+            if value == "{":
+                inside_actions = bool(stack) and stack[-1] == "actions"
+                stack.append("actions" if previous == "actions" or inside_actions else "brace")
+            elif value in ("(", "["):
+                stack.append("paren")
+            elif value in ("}", ")", "]") and stack:
+                stack.pop()
+            previous = value
+            yield tok
+
+
+def _cache_file(grammar: str) -> str | bool:
+    """Where lark keeps the built LALR tables between runs (keyed by grammar and lark version), so
+    that each `esm` command does not rebuild them. The cache is a pickle, so it lives in the user's
+    own cache directory, never in a shared one; False (no cache) when that cannot be made."""
+    import hashlib
+
+    import lark
+
+    key = hashlib.sha256(f"{lark.__version__}\n{grammar}".encode()).hexdigest()[:16]
+    try:
+        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+        directory = base / "esm"
+        directory.mkdir(mode=0o700, parents=True, exist_ok=True)
+    except (OSError, RuntimeError):
+        return False
+    return str(directory / f"grammar-{key}.lark-cache") if os.access(directory, os.W_OK) else False
+
+
+@functools.lru_cache(maxsize=1)
+def _parser() -> Lark:
+    grammar = (Path(__file__).with_name("grammar.lark")).read_text(encoding="utf-8")
+    return Lark(grammar, parser="lalr", lexer="contextual", postlex=_ActionLines(),
+                propagate_positions=True, maybe_placeholders=False, cache=_cache_file(grammar))
+
+
+def _pos(meta_or_tok) -> Pos:
+    if isinstance(meta_or_tok, Token):
+        return Pos(meta_or_tok.line or 0, meta_or_tok.column or 0,
+                   meta_or_tok.end_line or 0, meta_or_tok.end_column or 0)
+    if getattr(meta_or_tok, "empty", True):
+        return Pos()
+    return Pos(meta_or_tok.line, meta_or_tok.column, meta_or_tok.end_line, meta_or_tok.end_column)
+
+
+def _slice(source_lines: list[str], pos: Pos) -> str:
+    """The source text between two positions, with layout squeezed to single spaces."""
+    if not pos:
+        return ""
+    if pos.line == pos.end_line:
+        text = source_lines[pos.line - 1][pos.column - 1: pos.end_column - 1]
+    else:
+        parts = [source_lines[pos.line - 1][pos.column - 1:]]
+        parts += source_lines[pos.line: pos.end_line - 1]
+        parts.append(source_lines[pos.end_line - 1][: pos.end_column - 1])
+        text = " ".join(p.split("#")[0] for p in parts)
+    return " ".join(text.split())
+
+
+_FAIR_ACTIONS = object()  # marks `fair KIND actions …` in the transformer's children
+
+
+class _Keyword(Exception):
+    def __init__(self, tok: Token):
+        self.tok = tok
+
+
+@v_args(meta=True)
+class _ToSyntax(Transformer):
+    """Parse tree → `syntax` dataclasses."""
+
+    def __init__(self, source: str):
+        super().__init__()
+        self.lines = source.splitlines() or [""]
+
+    def text(self, meta) -> str:
+        return _slice(self.lines, _pos(meta))
+
+    # -- names
+
+    def NAME(self, tok: Token):
+        if tok.value in KEYWORDS:
+            raise _Keyword(tok)
+        return tok
+
+    def name(self, meta, children):
+        ident, *indexes = children
+        return S.Name(str(ident), list(indexes), _pos(meta))
+
+    def qualified(self, meta, children):
+        if len(children) == 1:
+            return S.Qualified(None, children[0], _pos(meta))
+        machine, var = children  # both `name`s: `Leg[2].x`, `C.y[3]`
+        return S.Qualified(machine, var, _pos(meta))
+
+    def decl_name(self, meta, children):
+        ident, *indexes = children
+        return S.Name(str(ident), list(indexes), _pos(meta))
+
+    def name_list(self, meta, children):
+        return list(children)
+
+    # -- expressions
+
+    def int_lit(self, meta, children):
+        return S.IntLit(int(children[0]), _pos(meta))
+
+    def true_lit(self, meta, children):
+        return S.BoolLit(True, _pos(meta))
+
+    def false_lit(self, meta, children):
+        return S.BoolLit(False, _pos(meta))
+
+    def neg(self, meta, children):
+        return S.UnaryOp("neg", children[0], _pos(meta))
+
+    def not_(self, meta, children):
+        return S.UnaryOp("not", children[0], _pos(meta))
+
+    def arith(self, meta, children):
+        left, op, right = children
+        return S.BinaryOp(str(op), left, right, _pos(meta))
+
+    compare = arith
+
+    def and_(self, meta, children):
+        return S.BinaryOp("and", children[0], children[1], _pos(meta))
+
+    def or_(self, meta, children):
+        return S.BinaryOp("or", children[0], children[1], _pos(meta))
+
+    def implies(self, meta, children):
+        return S.BinaryOp("implies", children[0], children[1], _pos(meta))
+
+    def in_activity(self, meta, children):
+        qual, activity = children
+        if qual.machine is not None:
+            raise VisitError("in_activity", None, _Positioned(
+                "expected a machine before `@`, not a variable", qual.pos,
+                "write `M@A` with M a machine name, e.g. `P_E@S_E`"))
+        return S.InActivity(qual.name, activity, _pos(meta))
+
+    def range(self, meta, children):
+        return S.Range(children[0], children[1], _pos(meta))
+
+    def forall(self, meta, children):
+        return S.Quantifier("forall", str(children[0]), children[1], children[2], _pos(meta))
+
+    def exists(self, meta, children):
+        return S.Quantifier("exists", str(children[0]), children[1], children[2], _pos(meta))
+
+    def count_where(self, meta, children):
+        return S.Quantifier("count", str(children[0]), children[1], children[2], _pos(meta))
+
+    def count_family(self, meta, children):
+        return S.CountFamily(str(children[0]), children[1], _pos(meta))
+
+    # -- temporal formulas
+
+    def always(self, meta, children):
+        return S.Temporal("always", [children[-1]], _pos(meta))
+
+    def never(self, meta, children):
+        return S.Temporal("never", [children[-1]], _pos(meta))
+
+    def eventually(self, meta, children):
+        return S.Temporal("eventually", [children[-1]], _pos(meta))
+
+    def next(self, meta, children):
+        return S.Temporal("next", [children[-1]], _pos(meta))
+
+    def until(self, meta, children):
+        return S.Temporal("until", [children[0], children[1]], _pos(meta))
+
+    # -- types
+
+    def enum_value(self, meta, children):
+        return children[0]
+
+    def enum_type(self, meta, children):
+        return S.EnumTypeExpr(list(children), _pos(meta))
+
+    def range_type(self, meta, children):
+        return S.RangeTypeExpr(children[0], _pos(meta))
+
+    def bool_type(self, meta, children):
+        return S.BoolTypeExpr(_pos(meta))
+
+    def type_of(self, meta, children):
+        return S.TypeOf(children[0], _pos(meta))
+
+    def named_type(self, meta, children):
+        return S.NamedType(str(children[0]), _pos(meta))
+
+    # -- operations and actions
+
+    def event_op(self, meta, children):
+        return S.Operation("event", label=children[0], pos=_pos(meta))
+
+    def assignment(self, meta, children):
+        target, value = children
+        return (target, value, target.pos)
+
+    def assign_op(self, meta, children):
+        ident, *rest = children
+        indexes = [c for c in rest if not isinstance(c, tuple)]
+        assignments = [c for c in rest if isinstance(c, tuple)]
+        label = S.Name(str(ident), indexes, _pos(ident))
+        return S.Operation("assign", label=label, assignments=assignments, pos=_pos(meta))
+
+    def send_op(self, meta, children):
+        return S.Operation("send", channel=children[0], message=children[1], pos=_pos(meta))
+
+    def receive_op(self, meta, children):
+        return S.Operation("receive", channel=children[0], target=children[1], pos=_pos(meta))
+
+    def guard(self, meta, children):
+        return children[0]
+
+    def arrow_action(self, meta, children):
+        source, dest, *rest = children
+        guard = next((c for c in rest if not isinstance(c, S.Operation)), None)
+        operation = next((c for c in rest if isinstance(c, S.Operation)), None)
+        return S.ActionDecl(source, dest, guard, operation, "arrow", self.text(meta),
+                            _slice(self.lines, _node_pos(guard)),
+                            _slice(self.lines, _node_pos(operation)), pos=_pos(meta))
+
+    def quad_action(self, meta, children):
+        source, guard, op, dest = children
+        operation = op if isinstance(op, S.Operation) else None
+        slot_op = guard if isinstance(guard, S.Operation) else None
+        return S.ActionDecl(source, dest, None if slot_op else guard, operation, "quad",
+                            self.text(meta), "" if slot_op else _slice(self.lines, _node_pos(guard)),
+                            _slice(self.lines, _node_pos(operation)), slot_op, _pos(meta))
+
+    def wrapped_quad_action(self, meta, children):
+        return self.quad_action(meta, children[1:])
+
+    def for_actions(self, meta, children):
+        var, rng, *body = children
+        return S.ForActions(str(var), rng, list(body), _pos(meta))
+
+    def actions_block(self, meta, children):
+        return ("actions", list(children))
+
+    # -- declarations
+
+    def activity_decl(self, meta, children):
+        return S.VarDecl("activity", str(children[0]), children[1],
+                         children[2] if len(children) > 2 else None, _pos(meta))
+
+    def data_decl(self, meta, children):
+        return S.VarDecl("data", children[0], children[1],
+                         children[2] if len(children) > 2 else None, _pos(meta))
+
+    def channels_decl(self, meta, children):
+        return ("channels", children[0])
+
+    def events_decl(self, meta, children):
+        return ("events", children[0])
+
+    def family_param(self, meta, children):
+        return S.FamilyParam(str(children[0]), children[1], _pos(meta))
+
+    def family_params(self, meta, children):
+        return ("params", list(children))
+
+    def esm_decl(self, meta, children):
+        name, *members = children
+        decl = S.EsmDecl(str(name), [], [], [], [], [], [], 0, _pos(meta), _pos(name))
+        for member in members:
+            if isinstance(member, S.VarDecl):
+                (decl.activities if member.kind == "activity" else decl.data).append(member)
+            elif member[0] == "params":
+                decl.params = member[1]
+            elif member[0] == "channels":
+                decl.channels += member[1]
+            elif member[0] == "events":
+                decl.events += member[1]
+            else:
+                decl.actions += member[1]
+                decl.actions_blocks += 1
+        return decl
+
+    def const_decl(self, meta, children):
+        return S.ConstDecl(str(children[0]), children[1], _pos(meta))
+
+    def type_decl(self, meta, children):
+        return S.TypeDecl(str(children[0]), children[1], _pos(meta))
+
+    def system_part(self, meta, children):
+        return S.SystemPart(str(children[0]), list(children[1:]), _pos(meta))
+
+    def system_decl(self, meta, children):
+        return S.SystemDecl(str(children[0]), list(children[1:]), _pos(meta))
+
+    def property_decl(self, meta, children):
+        return S.PropertyDecl(str(children[0]), children[1], _slice(self.lines, _node_pos(children[1])),
+                              _pos(meta))
+
+    def fair_actions(self, meta, children):
+        return _FAIR_ACTIONS
+
+    def fair_decl(self, meta, children):
+        kind, *rest = children
+        parts = [c for c in rest if c is not _FAIR_ACTIONS]
+        return S.FairDecl(str(kind), parts, _pos(kind), _pos(meta), actions=_FAIR_ACTIONS in rest)
+
+    def start(self, meta, children):
+        spec = S.SpecFile("", "")
+        for item in children:
+            if isinstance(item, S.EsmDecl):
+                spec.machines.append(item)
+            elif isinstance(item, S.ConstDecl):
+                spec.consts.append(item)
+            elif isinstance(item, S.TypeDecl):
+                spec.types.append(item)
+            elif isinstance(item, S.SystemDecl):
+                spec.systems.append(item)
+            elif isinstance(item, S.FairDecl):
+                spec.fairness.append(item)
+            else:
+                spec.properties.append(item)
+        return spec
+
+
+def _node_pos(node) -> Pos:
+    return getattr(node, "pos", Pos()) if node is not None else Pos()
+
+
+class _Positioned(Exception):
+    def __init__(self, message: str, pos: Pos, hint: str | None = None):
+        self.message, self.pos, self.hint = message, pos, hint
+
+
+# ---------------------------------------------------------------- errors
+
+_TOKEN_WORDS = {
+    "NAME": "a name", "INT": "a number", "LBRACE": "`{`", "RBRACE": "`}`", "LPAR": "`(`",
+    "RPAR": "`)`", "LSQB": "`[`", "RSQB": "`]`", "COLON": "`:`", "COMMA": "`,`", "_SEP": "a new line or `;`",
+    "EQUAL": "`=`", "COMPARE": "a comparison", "MORETHAN": "`>`", "__ANON_0": "`->`",
+    "$END": "the end of the file", "DOT": "`.`", "BANG": "`!`", "QMARK": "`?`",
+}
+
+
+def _describe(tok_type: str, parser: Lark) -> str:
+    if tok_type in _TOKEN_WORDS:
+        return _TOKEN_WORDS[tok_type]
+    for term in parser.terminals:
+        if term.name == tok_type and term.pattern.type == "str":
+            return f"`{term.pattern.value}`"
+    return tok_type.lower()
+
+
+def _expected_text(expected: set[str], parser: Lark) -> str:
+    words = sorted({_describe(t, parser) for t in expected
+                    if not t.startswith("__IGNORE") and t != "NEWLINE"})
+    if len(words) > 8:
+        words = words[:8] + ["…"]
+    return ", ".join(words)
+
+
+def _syntax_error(exc: UnexpectedInput, source: str, filename: str) -> Diagnostic:
+    parser = _parser()
+    if isinstance(exc, UnexpectedCharacters):
+        char = source[exc.pos_in_stream] if exc.pos_in_stream < len(source) else ""
+        hint = None
+        if char == "=" and source[exc.pos_in_stream: exc.pos_in_stream + 2] == "==":
+            hint = "equality is a single `=`"
+        elif char in "&|":
+            hint = "write `and` / `or`"
+        elif char == "!":
+            hint = "`!` sends on a channel (`c!m`); for inequality write `!=`, for negation `not`"
+        return Diagnostic("error", f"unexpected character {char!r}", Pos(exc.line, exc.column,
+                          exc.line, exc.column + 1), hint, filename)
+    if isinstance(exc, UnexpectedEOF) or (isinstance(exc, UnexpectedToken) and exc.token.type == "$END"):
+        lines = source.splitlines() or [""]
+        line = len(lines)
+        col = len(lines[-1]) + 1 if lines else 1
+        expected = _expected_text(set(exc.expected), parser)
+        return Diagnostic("error", "the file ends in the middle of a declaration",
+                          Pos(line, col), f"expected {expected}; is a `}}` or `)` missing?", filename)
+    assert isinstance(exc, UnexpectedToken)
+    tok = exc.token
+    before = (getattr(exc, "token_history", None) or [None])[-1]
+    if isinstance(before, Token) and before.type == "NAME" and before.value in KEYWORDS:
+        # The contextual lexer read a keyword as a name because the keyword cannot stand here.
+        word = before.value
+        if word in ("forall", "exists"):
+            hint = f"a quantifier inside `and`, `or` or `not` needs parentheses: `… and ({word} i in 0..N : …)`"
+        elif word in ("always", "never", "eventually", "next", "until"):
+            hint = "temporal operators apply to whole formulas (`always P`), not inside an expression"
+        else:
+            hint = "it is a reserved word; choose another name"
+        return Diagnostic("error", f"`{word}` cannot stand here", _pos(before), hint, filename)
+    found = "a new line" if tok.type == "_SEP" and tok.value != ";" else f"`{tok.value}`"
+    expected = _expected_text(set(exc.expected), parser)
+    hint = f"expected {expected}"
+    if tok.type == "NAME" and "COMMA" in exc.expected:
+        hint += "; is a `,` missing?"
+    pos = _pos(tok)
+    start = tok.start_pos or 0
+    if tok.value == "==" or (tok.value == "=" and start > 0 and source[start - 1] == "="):
+        hint = "equality is a single `=`"
+        if tok.value == "=":  # the lexer split `==`: point at its first `=`
+            found, pos = "`==`", Pos(pos.line, pos.column - 1, pos.end_line, pos.end_column)
+    elif tok.value in ("||", "&&"):
+        hint = "write `and` / `or`; `||` only joins the machines of a system"
+    elif tok.value == "!":
+        hint = "`!` sends on a channel (`c!m`); for inequality write `!=`, for negation `not`"
+    return Diagnostic("error", f"unexpected {found}", pos, hint, filename)
+
+
+def _nesting_error(source: str, filename: str) -> Diagnostic | None:
+    depth = 0
+    line, col = 1, 0
+    for ch in source:
+        col += 1
+        if ch == "\n":
+            line, col = line + 1, 0
+        elif ch in "([{":
+            depth += 1
+            if depth > MAX_NESTING:
+                return Diagnostic("error", f"brackets nested more than {MAX_NESTING} deep",
+                                  Pos(line, col), "simplify the expression", filename)
+        elif ch in ")]}":
+            depth = max(0, depth - 1)
+    return None
+
+
+def parse(source: str, filename: str = "<input>") -> S.SpecFile:
+    """Parse ESM text into a `SpecFile`; raises SpecError (with position and hint) on bad syntax."""
+    if not source.strip() or all(l.strip().startswith(("#", "//")) or not l.strip()
+                                 for l in source.splitlines()):
+        raise SpecError([Diagnostic("error", "the file declares nothing", Pos(1, 1), 
+                                    "a spec declares at least one `esm NAME { … }`", filename)], source)
+    deep = _nesting_error(source, filename)
+    if deep:
+        raise SpecError([deep], source)
+    try:
+        tree = _parser().parse(source)
+    except UnexpectedInput as exc:
+        raise SpecError([_syntax_error(exc, source, filename)], source) from None
+    old_limit = sys.getrecursionlimit()
+    try:
+        sys.setrecursionlimit(max(old_limit, 20000))
+        spec = _ToSyntax(source).transform(tree)
+    except VisitError as exc:
+        inner = exc.orig_exc
+        if isinstance(inner, _Keyword):
+            tok = inner.tok
+            raise SpecError([Diagnostic("error", f"`{tok.value}` is a reserved word", _pos(tok),
+                                        "choose another name", filename)], source) from None
+        if isinstance(inner, VisitError) and isinstance(inner.orig_exc, _Positioned):
+            inner = inner.orig_exc
+        if isinstance(inner, _Positioned):
+            raise SpecError([Diagnostic("error", inner.message, inner.pos, inner.hint, filename)],
+                            source) from None
+        raise
+    except RecursionError:
+        raise SpecError([Diagnostic("error", "expression nested too deeply", Pos(1, 1),
+                                    "simplify the expression", filename)], source) from None
+    finally:
+        sys.setrecursionlimit(old_limit)
+    deep = _depth_error(spec, filename)
+    if deep:
+        raise SpecError([deep], source)
+    spec.filename, spec.source = filename, source
+    return spec
+
+
+def _depth_error(spec: S.SpecFile, filename: str) -> Diagnostic | None:
+    """Refuse expressions nested deeper than MAX_NESTING (`not not …`, long `and` chains): the
+    resolver and the interpreters walk them recursively. Iterative, so any depth is safe here."""
+    stack: list[tuple[object, int]] = [(spec, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if isinstance(node, (list, tuple)):
+            stack.extend((child, depth) for child in node)
+            continue
+        if not hasattr(node, "__dataclass_fields__") or isinstance(node, Pos):
+            continue
+        if depth > MAX_NESTING:
+            return Diagnostic("error", f"expression nested more than {MAX_NESTING} deep",
+                              getattr(node, "pos", Pos()), "simplify the expression: split it, or use "
+                              "a quantifier (`forall i in 0..N : …`)", filename)
+        stack.extend((getattr(node, f), depth + 1) for f in node.__dataclass_fields__
+                     if f not in ("pos", "source", "filename", "text"))
+    return None

@@ -1,0 +1,59 @@
+"""What the parts of the resolver share: limits, the scopes names are looked up in, and the
+machine instances being built."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional
+
+from ...base.errors import Pos
+from .. import model as M
+from .. import syntax as S
+
+MAX_EXPANSION = 10_000  # members of a range that a family, a `for` or a quantifier may expand to
+MAX_ACTIONS = 100_000  # basic actions of a whole file once families and `for` loops are expanded
+MAX_NAMES = 500_000  # indexed names (`c[0..9]`) a whole file may expand to, summed over its families
+MAX_INT = 2**62  # bounds of integer types, so that packed states fit numpy's int64
+INT = M.RangeType(-MAX_INT, MAX_INT)  # the type of integer expressions
+
+
+class _Bail(Exception):
+    """Abandon the current declaration: an error was recorded and nothing sensible follows."""
+
+
+# ---------------------------------------------------------------- scopes
+
+
+@dataclass
+class _Instance:
+    """A machine instance being built: its declaration, index environment and variables."""
+
+    decl: S.EsmDecl
+    name: str
+    env: dict[str, int]
+    index: tuple[int, ...]
+    variables: dict[str, M.Variable] = field(default_factory=dict)
+    channels: dict[str, Pos] = field(default_factory=dict)
+    events: dict[str, Pos] = field(default_factory=dict)
+    machine: Optional[M.Machine] = None
+
+
+@dataclass
+class _Scope:
+    """What names mean while compiling an expression."""
+
+    env: dict[str, int]  # constants, family parameters, `for` and quantifier variables
+    variables: dict[str, M.Variable]  # names visible unqualified (a machine's own, or the system's)
+    slot_of: dict[int, int] | None = None  # id(variable) -> slot; None: local (machine) numbering
+    machines: dict[str, _Instance] | None = None  # for properties: the system's machines
+    families: dict[str, list[_Instance]] | None = None
+    ambiguous: dict[str, list[str]] = field(default_factory=dict)
+    where: str = "guard"
+
+
+def _negative_index_hint(name: str) -> str | None:
+    """`c[-1]` usually comes from `c[(i-1)%N]`: `%` truncates toward zero, as in C and Promela."""
+    if "[-" in name or ", -" in name:
+        return ("a negative index: `%` truncates toward zero (as in C), so `(i-1)%N` is -1 for"
+                " i = 0; write `(i+N-1)%N`")
+    return None
+

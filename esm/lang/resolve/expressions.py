@@ -1,0 +1,272 @@
+"""Expressions: type-checked and compiled to the IR of `esm.lang.model`, enumeration values resolved by context."""
+from __future__ import annotations
+
+from dataclasses import replace
+
+from ...base.errors import Pos, did_you_mean
+from .. import model as M
+from .. import syntax as S
+from ..evaluate import EvalError, evaluate
+from .common import INT, _Bail, _Instance, _Scope
+
+
+class Expressions:
+    """Type checking and compilation of expressions; part of the Resolver."""
+
+    def agree(self, want: M.Type, got: M.Type) -> bool:
+        return want.same_as(got)
+
+    def type_mismatch(self, node: S.Node, want: M.Type, got: M.Type, where: str) -> None:
+        self.error(f"type mismatch in {where}: expected {_kind(want)}, got {_kind(got)}",
+                   getattr(node, "pos", Pos()))
+
+    def compile(self, node: S.Node, scope: _Scope, expected: M.Type | None) -> tuple[M.Expr, M.Type]:
+        """Type-check and compile an expression to the IR; raises _Bail after recording an error."""
+        if isinstance(node, S.IntLit):
+            return M.Const(node.value), INT
+        if isinstance(node, S.BoolLit):
+            return M.Const(int(node.value)), M.BOOL
+        if isinstance(node, S.Qualified):
+            return self._compile_name(node, scope, expected)
+        if isinstance(node, S.UnaryOp):
+            if node.op == "not":
+                arg, t = self.compile(node.arg, scope, M.BOOL)
+                self._want(node.arg, t, M.BOOL, "`not`")
+                return _fold(M.Unary("not", arg)), M.BOOL
+            arg, t = self.compile(node.arg, scope, INT)
+            self._want(node.arg, t, INT, "`-`")
+            return _fold(M.Unary("neg", arg)), INT
+        if isinstance(node, S.BinaryOp):
+            return self._compile_binary(node, scope)
+        if isinstance(node, S.InActivity):
+            return self._compile_in_activity(node, scope)
+        if isinstance(node, S.Quantifier):
+            return self._compile_quantifier(node, scope)
+        if isinstance(node, S.CountFamily):
+            return self._compile_count_family(node, scope)
+        if isinstance(node, S.Temporal):
+            self.error(f"`{node.op}` is a temporal operator; it cannot appear inside a state formula",
+                       node.pos, "temporal operators apply to whole formulas: `always P`")
+            raise _Bail
+        self.error("expected an expression", getattr(node, "pos", Pos()))
+        raise _Bail
+
+    def _want(self, node: S.Node, got: M.Type, want: M.Type, what: str) -> None:
+        if not want.same_as(got):
+            self.error(f"{what} needs {_kind(want)}, not {_kind(got)}", getattr(node, "pos", Pos()))
+            raise _Bail
+
+    def _compile_binary(self, node: S.BinaryOp, scope: _Scope) -> tuple[M.Expr, M.Type]:
+        op = node.op
+        if op in ("and", "or", "implies"):
+            left, lt = self.compile(node.left, scope, M.BOOL)
+            right, rt = self.compile(node.right, scope, M.BOOL)
+            self._want(node.left, lt, M.BOOL, f"`{_OP_WORD.get(op, op)}`")
+            self._want(node.right, rt, M.BOOL, f"`{_OP_WORD.get(op, op)}`")
+            return _fold(M.Binary(op, left, right)), M.BOOL
+        if op in ("=", "!="):
+            # An enumeration value takes the type of the other side: compile that side first.
+            if self._is_bare_value(node.left, scope) and not self._is_bare_value(node.right, scope):
+                right, rt = self.compile(node.right, scope, None)
+                left, lt = self.compile(node.left, scope, rt)
+            else:
+                left, lt = self.compile(node.left, scope, None)
+                right, rt = self.compile(node.right, scope, lt)
+            if not lt.same_as(rt):
+                self.error(f"cannot compare {_kind(lt)} with {_kind(rt)}", node.pos,
+                           _enum_hint(lt, rt))
+                raise _Bail
+            return _fold(M.Binary(op, left, right)), M.BOOL
+        left, lt = self.compile(node.left, scope, INT)
+        right, rt = self.compile(node.right, scope, INT)
+        self._want(node.left, lt, INT, f"`{op}`")
+        self._want(node.right, rt, INT, f"`{op}`")
+        if op in ("<", "<=", ">", ">="):
+            return _fold(M.Binary(op, left, right)), M.BOOL
+        if op in ("/", "%") and isinstance(right, M.Const) and right.value == 0:
+            self.error("division by zero", node.right.pos)
+            raise _Bail
+        return _fold(M.Binary(op, left, right)), INT
+
+    def _is_bare_value(self, node: S.Node, scope: _Scope) -> bool:
+        if not (isinstance(node, S.Qualified) and node.machine is None and not node.name.indexes):
+            return False
+        ident = node.name.ident
+        return (ident not in scope.env and ident not in scope.variables and ident not in self.consts
+                and ident not in scope.ambiguous)
+
+    def _compile_name(self, node: S.Qualified, scope: _Scope, expected: M.Type | None):
+        if node.machine is not None:
+            return self._compile_qualified_var(node, scope)
+        ident = node.name.ident
+        if not node.name.indexes:
+            if ident in scope.env:
+                return M.Const(scope.env[ident]), INT
+            if ident in self.consts:
+                return M.Const(self.consts[ident]), INT
+        try:
+            name = self.name_str(node.name, scope.env)
+        except _Bail:
+            raise
+        var = scope.variables.get(name)
+        if var is not None:
+            return self._var_expr(var, scope), var.type
+        if name in scope.ambiguous:
+            owners = scope.ambiguous[name]
+            self.error(f"`{name}` is ambiguous: it is a variable of {', '.join(owners[:4])}"
+                       + ("…" if len(owners) > 4 else ""), node.pos,
+                       f"qualify it: `{owners[0]}.{name}`")
+            raise _Bail
+        return self._enum_value(node, name, scope, expected)
+
+    def _enum_value(self, node: S.Qualified, name: str, scope: _Scope, expected: M.Type | None):
+        if isinstance(expected, M.EnumType):
+            if name in expected.values:
+                return M.Const(expected.encode(name)), expected
+        candidates = [t for t in self.enum_types.values() if name in t.values]
+        if isinstance(expected, M.EnumType) and candidates:
+            self.error(f"`{name}` is not a value of the type {expected}", node.pos,
+                       did_you_mean(name, expected.values) or f"the values are {expected}")
+            raise _Bail
+        if len(candidates) == 1 and not isinstance(expected, (M.RangeType, M.BoolType)):
+            t = candidates[0]
+            return M.Const(t.encode(name)), t
+        if len(candidates) > 1:
+            self.error(f"cannot tell which enumeration `{name}` belongs to", node.pos,
+                       "compare it with a variable of the type you mean")
+            raise _Bail
+        known = [*scope.variables, *scope.env, *self.consts]
+        if isinstance(expected, M.EnumType):
+            known += list(expected.values)
+            if scope.where == "initial value":
+                self.error(f"initial value `{name}` is not in the type {expected}", node.pos,
+                           did_you_mean(name, expected.values) or f"the values are {expected}")
+                raise _Bail
+        what = "variable" if scope.where != "property" else "variable or machine"
+        self.error(f"unknown {what} `{name}` in {scope.where}", node.pos, did_you_mean(name, known)
+                   or ("a guard sees only its own machine's variables; the other machines' state comes by "
+                       "messages" if scope.where == "guard" else None))
+        raise _Bail
+
+    def _var_expr(self, var: M.Variable, scope: _Scope) -> M.Expr:
+        if scope.slot_of is None:
+            return M.Slot(list(scope.variables.values()).index(var))
+        return M.Slot(scope.slot_of[id(var)])
+
+    def _machine(self, name: S.Name, scope: _Scope) -> _Instance:
+        if scope.machines is None:
+            self.error("a guard sees only its own machine's variables", name.pos,
+                       "other machines' state reaches a machine by messages")
+            raise _Bail
+        mname = self.name_str(name, scope.env)
+        inst = scope.machines.get(mname)
+        if inst is None or inst.machine is None:
+            hint = did_you_mean(mname, scope.machines)
+            if mname in self.instances:
+                hint = f"`{mname}` is not part of this system"
+            self.error(f"unknown machine `{mname}`", name.pos, hint)
+            raise _Bail
+        return inst
+
+    def _compile_qualified_var(self, node: S.Qualified, scope: _Scope):
+        inst = self._machine(node.machine, scope)  # type: ignore[arg-type]
+        vname = self.name_str(node.name, scope.env)
+        var = inst.variables.get(vname)
+        if var is None:
+            self.error(f"machine `{inst.name}` has no variable `{vname}`", node.name.pos,
+                       did_you_mean(vname, inst.variables))
+            raise _Bail
+        return self._var_expr(var, scope), var.type
+
+    def _compile_in_activity(self, node: S.InActivity, scope: _Scope):
+        inst = self._machine(node.machine, scope)
+        activity = inst.machine.activity  # type: ignore[union-attr]
+        code = self._activity_code(inst, node.activity, scope.env)
+        return M.Binary("=", self._var_expr(activity, scope), M.Const(code)), M.BOOL
+
+    def _compile_quantifier(self, node: S.Quantifier, scope: _Scope):
+        self._fresh_bound_name(node.var, scope.env, node.pos)
+        values = self.const_range(node.range, scope.env)
+        parts = []
+        for v in values:
+            inner = replace(scope, env={**scope.env, node.var: v})
+            expr, t = self.compile(node.body, inner, M.BOOL)
+            self._want(node.body, t, M.BOOL, f"`{node.kind}`")
+            parts.append(expr)
+        if node.kind == "count":
+            return M.Count(tuple(parts)), INT
+        op = "and" if node.kind == "forall" else "or"
+        # A balanced tree, so that the interpreters' recursion stays shallow over wide ranges.
+        level: list[M.Expr] = parts or [M.Const(1 if op == "and" else 0)]
+        while len(level) > 1:
+            paired = [_fold(M.Binary(op, a, b)) for a, b in zip(level[::2], level[1::2])]
+            level = paired + ([level[-1]] if len(level) % 2 else [])
+        return _fold(level[0]) if isinstance(level[0], M.Binary) else level[0], M.BOOL
+
+    def _compile_count_family(self, node: S.CountFamily, scope: _Scope):
+        if scope.families is None:
+            self.error("`count` over a family is for properties", node.pos)
+            raise _Bail
+        members = scope.families.get(node.family)
+        if not members:
+            self.error(f"no family `{node.family}` in this system", node.pos,
+                       did_you_mean(node.family, scope.families or {}))
+            raise _Bail
+        parts = []
+        for inst in members:
+            code = self._activity_code(inst, node.activity, scope.env)
+            parts.append(M.Binary("=", self._var_expr(inst.machine.activity, scope), M.Const(code)))  # type: ignore[union-attr]
+        return M.Count(tuple(parts)), INT
+
+
+_OP_WORD = {"implies": "->"}
+
+
+def _kind(t: M.Type) -> str:
+    if isinstance(t, M.BoolType):
+        return "a boolean"
+    if isinstance(t, M.RangeType):
+        return "an integer"
+    return f"a value of {t}"
+
+
+def _enum_hint(a: M.Type, b: M.Type) -> str | None:
+    if isinstance(a, M.EnumType) and isinstance(b, M.EnumType):
+        return "two enumerations are the same type only when they hold the same values"
+    return None
+
+
+def _fold(e: M.Expr) -> M.Expr:
+    """Constant folding, so that guards like `[TRUE]` and expanded quantifiers stay small."""
+    if isinstance(e, M.Unary) and isinstance(e.arg, M.Const):
+        return M.Const(evaluate(e, ()))
+    if isinstance(e, M.Binary):
+        l, r = e.left, e.right
+        if isinstance(l, M.Const) and isinstance(r, M.Const):
+            try:
+                return M.Const(evaluate(e, ()))
+            except EvalError:
+                return e
+        if e.op == "and":
+            if isinstance(l, M.Const):
+                return r if l.value else M.Const(0)
+            if isinstance(r, M.Const):
+                return l if r.value else M.Const(0)
+        if e.op == "or":
+            if isinstance(l, M.Const):
+                return M.Const(1) if l.value else r
+            if isinstance(r, M.Const):
+                return M.Const(1) if r.value else l
+    return e
+
+
+def _slots_in(e: M.Expr) -> set[int]:
+    if isinstance(e, M.Slot):
+        return {e.index}
+    if isinstance(e, M.Unary):
+        return _slots_in(e.arg)
+    if isinstance(e, M.Binary):
+        return _slots_in(e.left) | _slots_in(e.right)
+    if isinstance(e, M.Count):
+        return set().union(*(_slots_in(a) for a in e.args)) if e.args else set()
+    return set()

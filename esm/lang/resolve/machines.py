@@ -1,0 +1,355 @@
+"""Machines: families expanded, variables typed, actions checked (the static rules of section 5)."""
+from __future__ import annotations
+
+import itertools
+
+from ...base.errors import Pos, did_you_mean
+from .. import model as M
+from .. import syntax as S
+from ..evaluate import EvalError, compile_expr
+from ..unparse import unparse
+from .common import MAX_ACTIONS, _Bail, _Instance, _negative_index_hint, _Scope
+from .expressions import _slots_in
+
+
+class Machines:
+    """Machine instances, their variables and their actions; part of the Resolver."""
+
+    def _expand_machines(self) -> None:
+        for decl in self.spec.machines:
+            if decl.name in self.families or decl.name in self.instances:
+                self.error(f"machine `{decl.name}` is declared twice", decl.name_pos)
+                continue
+            try:
+                members = self._family_members(decl)
+            except _Bail:
+                continue
+            insts = []
+            for env_extra, index in members:
+                name = decl.name if not decl.params else f"{decl.name}[{', '.join(map(str, index))}]"
+                inst = _Instance(decl, name, {**self.consts, **env_extra}, index)
+                self.instances[name] = inst
+                insts.append(inst)
+            if decl.params:
+                self.families[decl.name] = insts
+
+    def _family_members(self, decl: S.EsmDecl) -> list[tuple[dict[str, int], tuple[int, ...]]]:
+        if not decl.params:
+            return [({}, ())]
+        ranges = [self.const_range(p.range, dict(self.consts), 1024) for p in decl.params]
+        names = [p.name for p in decl.params]
+        combos = list(itertools.islice(itertools.product(*ranges), 1025))
+        if len(combos) > 1024:
+            self.error(f"family `{decl.name}` has more than 1024 members", decl.pos)
+            raise _Bail
+        return [(dict(zip(names, c)), tuple(c)) for c in combos]
+
+    def _declare_variables(self, inst: _Instance) -> None:
+        decl = inst.decl
+        if not decl.activities:
+            self.error(f"machine `{inst.name}` has no `activity` declaration", decl.name_pos,
+                       "every machine declares exactly one: `activity x : {A, B} = A`")
+            return
+        for extra in decl.activities[1:]:
+            self.error(f"machine `{decl.name}` declares a second activity variable", extra.pos,
+                       "a machine has exactly one activity; use `data` for other variables")
+        for vdecl in [decl.activities[0], *decl.data]:
+            try:
+                names = ([vdecl.name] if isinstance(vdecl.name, str)
+                         else self.expand_decl_names(vdecl.name, inst.env))
+            except _Bail:
+                continue
+            for vname in names:
+                if vname in inst.variables:
+                    self.error(f"variable `{vname}` is declared twice in `{inst.name}`", vdecl.pos)
+                    continue
+                # Types may refer to other machines' variables; they are filled in by _types().
+                inst.variables[vname] = M.Variable(inst.name, vname, M.BOOL, 0, vdecl.kind, pos=vdecl.pos)
+
+    def _variable_types(self, inst: _Instance) -> None:
+        """Fill in the types and initial values of `inst`'s variables. A `type(M.v)` may need
+        another machine's types first, so this runs on demand, once per machine."""
+        if inst.name in self._typed:
+            return
+        self._typed.add(inst.name)
+        decl = inst.decl
+        if not decl.activities:
+            return
+        for vdecl in [decl.activities[0], *decl.data]:
+            names: list[str] = []
+            try:
+                names = ([vdecl.name] if isinstance(vdecl.name, str)
+                         else self.expand_decl_names(vdecl.name, inst.env))
+                vtype, declared = self.type_of(vdecl.type, inst.env)
+            except _Bail:
+                for n in names:
+                    inst.variables.pop(n, None)
+                continue
+            if vdecl.kind == "activity" and not isinstance(vtype, M.EnumType):
+                self.error("an activity variable needs an enumeration type, its activities",
+                           vdecl.type.pos, "write `activity x : {A, B, C} = A`")
+                continue
+            for vname in names:
+                var = inst.variables.get(vname)
+                if var is None:
+                    continue
+                var.type = vtype
+                var.init = self._initial_value(vdecl, vtype, declared, inst)
+
+    def _initial_value(self, vdecl: S.VarDecl, vtype: M.Type, declared: list[str] | None,
+                       inst: _Instance) -> int:
+        if vdecl.init is None:
+            # Documented choice: an omitted initial value is the type's first value as written.
+            if declared is not None:
+                return vtype.encode(declared[0])  # type: ignore[arg-type]
+            return vtype.lo
+        scope = _Scope(dict(inst.env), {}, where="initial value")
+        try:
+            expr, etype = self.compile(vdecl.init, scope, vtype)
+        except _Bail:
+            return vtype.lo
+        if not self.agree(vtype, etype):
+            self.type_mismatch(vdecl.init, vtype, etype, "initial value")
+            return vtype.lo
+        if not isinstance(expr, M.Const):
+            self.error("an initial value must be a constant", vdecl.init.pos)
+            return vtype.lo
+        if not vtype.lo <= expr.value <= vtype.hi:
+            self.error(f"initial value {expr.value} is outside the type {vtype}", vdecl.init.pos)
+            return vtype.lo
+        return expr.value
+
+    def _build_machine(self, inst: _Instance) -> None:
+        decl = inst.decl
+        if not decl.activities or decl.activities[0].name not in inst.variables:
+            return
+        activity = inst.variables[decl.activities[0].name]  # type: ignore[index]
+        if not isinstance(activity.type, M.EnumType):
+            return
+        self._declare_names(inst, decl.channels, inst.channels, "channel")
+        self._declare_names(inst, decl.events, inst.events, "event")
+        for name, pos in [*inst.channels.items(), *inst.events.items()]:
+            if name in inst.variables:
+                self.error(f"`{name}` is declared both as a variable and as a "
+                           f"{'channel' if name in inst.channels else 'event'}", pos)
+        if decl.actions_blocks > 1:
+            self.warning(f"machine `{decl.name}` has {decl.actions_blocks} `actions` blocks; "
+                         "they are joined", decl.name_pos)
+        actions: list[M.Action] = []
+        for adecl, env in self._flatten_actions(decl.actions, inst.env):
+            self._expanded_actions += 1
+            if self._expanded_actions > MAX_ACTIONS:
+                self.error(f"more than {MAX_ACTIONS:,} basic actions once families and `for` loops "
+                           "are expanded", adecl.pos, "nested `for` loops multiply; use fewer or "
+                           "smaller ranges")
+                break
+            try:
+                actions.append(self._action(inst, adecl, env, len(actions)))
+            except _Bail:
+                pass
+        data = [v for v in inst.variables.values() if v is not activity]
+        inst.machine = M.Machine(inst.name, activity, data, list(inst.channels), list(inst.events),
+                                 actions, decl.name if decl.params else None, inst.index, decl.pos)
+        for a in actions:
+            self._warn_never_enabled(inst, a)
+
+    def _declare_names(self, inst: _Instance, names: list[S.Name], into: dict[str, Pos], what: str):
+        for n in names:
+            try:
+                expanded = self.expand_decl_names(n, inst.env)
+            except _Bail:
+                continue
+            for name in expanded:
+                if name in into:
+                    self.error(f"{what} `{name}` is declared twice in `{inst.name}`", n.pos)
+                into[name] = n.pos
+
+    def _flatten_actions(self, items, env: dict[str, int]):
+        for item in items:
+            if isinstance(item, S.ForActions):
+                try:
+                    self._fresh_bound_name(item.var, env, item.pos)
+                    values = self.const_range(item.range, env)
+                except _Bail:
+                    continue
+                for v in values:
+                    yield from self._flatten_actions(item.body, {**env, item.var: v})
+            else:
+                yield item, env
+
+    def _fresh_bound_name(self, var: str, env: dict[str, int], pos: Pos) -> None:
+        """A `for` or quantifier variable may not hide a family index, an outer variable or a constant."""
+        if var in env or var in self.consts:
+            self.error(f"`{var}` already names a constant or an index here; a `for` or quantifier "
+                       "variable needs a new name", pos,
+                       "e.g. `j` inside a family indexed by `i`")
+            raise _Bail
+
+    # ---------------------------------------------------------------- one action
+
+    def _activity_code(self, inst: _Instance, name: S.Name, env: dict[str, int]) -> int:
+        activity = inst.variables[inst.decl.activities[0].name]  # type: ignore[index]
+        text = self.name_str(name, env)
+        atype = activity.type
+        assert isinstance(atype, M.EnumType)
+        if text not in atype.values:
+            self.error(f"`{text}` is not an activity of `{inst.name}`", name.pos,
+                       did_you_mean(text, atype.values) or
+                       f"the activities are {', '.join(atype.values[:10])}")
+            raise _Bail
+        return atype.encode(text)
+
+    def _action(self, inst: _Instance, a: S.ActionDecl, env: dict[str, int], index: int) -> M.Action:
+        source = self._activity_code(inst, a.source, env)
+        dest = self._activity_code(inst, a.dest, env)
+        scope = _Scope(dict(env), inst.variables)
+        guard_node, op = a.guard, a.operation
+        if a.form == "quad":
+            guard_node, op = self._quad_slots(inst, a, env)
+        guard: M.Expr = M.TRUE
+        if guard_node is not None:
+            guard, gtype = self.compile(guard_node, scope, M.BOOL)
+            if not isinstance(gtype, M.BoolType):
+                self.error(f"a guard must be true or false, not of type {gtype}", guard_node.pos,
+                           "compare it: `[y = V]`")
+        action = M.Action(inst.name, index, source, dest, guard, pos=a.pos)
+        if op is not None:
+            self._operation(inst, op, env, scope, action)
+        action.guard_text = unparse(guard_node, env) if guard_node is not None else ""
+        action.op_text = unparse(op, env) if op is not None else ""
+        activity = inst.variables[inst.decl.activities[0].name]  # type: ignore[index]
+        guard_part = f"[{action.guard_text}] " if action.guard_text else ""
+        tail = f"{guard_part}{action.op_text}".strip()
+        action.text = (f"{activity.show(source)} -> {activity.show(dest)}" + (f" : {tail}" if tail else ""))
+        return action
+
+    def _quad_slots(self, inst: _Instance, a: S.ActionDecl, env: dict[str, int]):
+        """In the paper's form an event label or a receive in the guard slot is the operation."""
+        guard_node, op = a.guard, a.operation
+        slot_op = a.guard_slot_op
+        if slot_op is None and isinstance(guard_node, S.Qualified) and guard_node.machine is None:
+            name = self.name_str(guard_node.name, env)
+            if name in inst.events and name not in inst.variables:
+                slot_op = S.Operation("event", label=guard_node.name, pos=guard_node.pos)
+        if slot_op is not None:
+            if op is not None:
+                self.error("this action has two operations: one in the guard slot and one in the "
+                           "operation slot", op.pos, "an action has at most one operation; write `-` "
+                           "in one of the slots")
+                raise _Bail
+            return None, slot_op
+        return guard_node, op
+
+    def _operation(self, inst: _Instance, op: S.Operation, env: dict[str, int], scope: _Scope,
+                   action: M.Action) -> None:
+        action.op = op.kind
+        if op.kind in ("event", "assign"):
+            action.event = self._event(inst, op.label, env)  # type: ignore[arg-type]
+            assignments = []
+            targets: set[str] = set()
+            for target_name, value, pos in op.assignments:
+                tname = self.name_str(target_name, env)
+                var = inst.variables.get(tname)
+                if var is None or var.kind != "data":
+                    self.error(f"`{tname}` is not a data variable of `{inst.name}`", pos,
+                               did_you_mean(tname, [v.name for v in inst.variables.values()
+                                                    if v.kind == "data"])
+                               or ("the activity changes by the action's destination, not by assignment"
+                                   if var is not None else None))
+                    continue
+                if tname in targets:
+                    self.error(f"`{tname}` is assigned twice in one action", pos)
+                targets.add(tname)
+                expr, etype = self.compile(value, scope, var.type)
+                if not self.agree(var.type, etype):
+                    self.type_mismatch(value, var.type, etype, f"assignment to `{tname}`")
+                assignments.append((self._local_slot(inst, var), expr))
+            action.assignments = tuple(assignments)
+            return
+        action.channel = self._channel(inst, op.channel, env)  # type: ignore[arg-type]
+        if op.kind == "send":
+            msg = op.message
+            if (isinstance(msg, S.Qualified) and msg.machine is None
+                    and self.name_str(msg.name, env) not in inst.variables
+                    and self.name_str(msg.name, env) in inst.events):
+                action.event = self.name_str(msg.name, env)
+            elif isinstance(msg, S.Qualified) and msg.machine is None and self._undeclared_event_like(
+                    inst, msg, env, scope):
+                action.event = self._event(inst, msg.name, env)
+            else:
+                action.term, action.term_type = self.compile(msg, scope, None)
+            return
+        target = op.target
+        assert target is not None
+        tname = self.name_str(target, env)
+        var = inst.variables.get(tname)
+        if var is not None:
+            if var.kind != "data":
+                self.error(f"cannot receive into the activity variable `{tname}`", target.pos,
+                           "receive into a data variable, or an event label")
+                raise _Bail
+            action.target = self._local_slot(inst, var)
+        else:
+            action.event = self._event(inst, target, env)
+
+    def _undeclared_event_like(self, inst: _Instance, msg: S.Qualified, env, scope) -> bool:
+        """A bare name sent that is neither a variable, a constant nor an enumeration value is
+        taken for an (undeclared) event label, so the error says so."""
+        name = self.name_str(msg.name, env)
+        return (name not in env and name not in self.consts and name not in scope.variables
+                and not any(name in t.values for t in self.enum_types.values()))
+
+    def _event(self, inst: _Instance, label: S.Name, env: dict[str, int]) -> str:
+        return self._declared(inst, label, env, inst.events, "event", "events")
+
+    def _channel(self, inst: _Instance, channel: S.Name, env: dict[str, int]) -> str:
+        return self._declared(inst, channel, env, inst.channels, "channel", "channels")
+
+    def _declared(self, inst: _Instance, name_node: S.Name, env: dict[str, int], declared: dict,
+                  what: str, keyword: str) -> str:
+        """The name of an event or channel as used, which the machine must declare."""
+        name = self.name_str(name_node, env)
+        if name not in declared:
+            self.error(f"unknown {what} `{name}` in `{inst.name}`", name_node.pos,
+                       _negative_index_hint(name) or did_you_mean(name, declared)
+                       or f"declare it: `{keyword} …, {name}`")
+            raise _Bail
+        return name
+
+    def _local_slot(self, inst: _Instance, var: M.Variable) -> int:
+        return list(inst.variables.values()).index(var)
+
+    # ---------------------------------------------------------------- warnings on actions
+
+    def _warn_never_enabled(self, inst: _Instance, action: M.Action) -> None:
+        """Warn when no values of the machine's own variables make the guard true."""
+        if isinstance(action.guard, M.Const):
+            if not action.guard.value:
+                self.warning(f"action `{action.text}` can never be enabled: its guard is false",
+                             action.pos)
+            return
+        variables = list(inst.variables.values())
+        used = sorted(_slots_in(action.guard))
+        sizes = [1 if i == 0 else variables[i].type.size for i in used]
+        total = 1
+        for s in sizes:
+            total *= s
+        if total > 4096:
+            return  # too many valuations to enumerate; stay silent rather than guess
+        fn = compile_expr(action.guard)
+        state = [v.init for v in variables]
+        state[0] = action.source
+        choices = [[action.source] if i == 0 else range(variables[i].type.lo, variables[i].type.hi + 1)
+                   for i in used]
+        for values in itertools.product(*choices):
+            for i, v in zip(used, values):
+                state[i] = v
+            try:
+                if fn(state):
+                    return
+            except EvalError:
+                continue
+        self.warning(f"action `{action.text}` can never be enabled: no values of "
+                     f"`{inst.name}`'s variables satisfy its guard", action.pos)
+
+

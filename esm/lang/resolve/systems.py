@@ -1,0 +1,319 @@
+"""Systems: their machines laid out in a product state, the channel rules, handshakes and properties."""
+from __future__ import annotations
+
+from dataclasses import replace
+
+from ...base.errors import Pos, did_you_mean
+from .. import model as M
+from .. import syntax as S
+from .common import _Bail, _Instance, _Scope
+from .expressions import _fold, _kind
+
+
+class Systems:
+    """Systems, channels, handshakes and properties; part of the Resolver."""
+
+    def _systems(self) -> dict[str, M.System]:
+        decls = list(self.spec.systems)
+        systems: dict[str, M.System] = {}
+        if not decls:
+            if not self.spec.machines:
+                self.error("the file declares no machine", Pos(1, 1), "declare one: `esm NAME { … }`")
+                return {}
+            name = "main"
+            parts = [inst for inst in self.instances.values()]
+            systems[name] = self._system(name, parts, Pos())
+            return systems
+        for d in decls:
+            if d.name in systems:
+                self.error(f"system `{d.name}` is declared twice", d.pos)
+                continue
+            parts = self._system_parts(d)
+            systems[d.name] = self._system(d.name, parts, d.pos)
+        return systems
+
+    def _system_parts(self, d: S.SystemDecl) -> list[_Instance]:
+        parts: list[_Instance] = []
+        for part in d.parts:
+            try:
+                names = self._part_names(part)
+            except _Bail:
+                continue
+            for n in names:
+                inst = self.instances.get(n)
+                if inst is None:
+                    self.error(f"unknown machine `{n}` in system `{d.name}`", part.pos,
+                               did_you_mean(n, [*self.instances, *self.families]))
+                    continue
+                if inst in parts:
+                    self.error(f"machine `{n}` appears twice in system `{d.name}`", part.pos,
+                               "a machine appears in a system at most once")
+                    continue
+                parts.append(inst)
+        return parts
+
+    def _part_names(self, part: S.SystemPart) -> list[str]:
+        if not part.indexes:
+            if part.name in self.families:
+                return [i.name for i in self.families[part.name]]
+            return [part.name]
+        return self.expand_decl_names(S.Name(part.name, part.indexes, part.pos), dict(self.consts))
+
+    def _system(self, name: str, parts: list[_Instance], pos: Pos) -> M.System:
+        parts = [p for p in parts if p.machine is not None]
+        machines: list[M.Machine] = []
+        slot = 0
+        slot_of: dict[int, int] = {}
+        for inst in parts:
+            m = _relocated(inst.machine, slot)  # type: ignore[arg-type]
+            for v_orig, v in zip(inst.variables.values(), m.variables):
+                slot_of[id(v_orig)] = v.slot
+            slot += len(m.variables)
+            machines.append(m)
+        system = M.System(name, machines, [], filename=self.spec.filename)
+        self._channel_rules(system, parts)
+        system.handshakes = self._handshakes(system)
+        system.properties = self._properties(system, parts, slot_of)
+        system.fairness = self._fairness(system)
+        return system
+
+    def _channel_rules(self, system: M.System, parts: list[_Instance]) -> None:
+        senders: dict[str, list[M.Action]] = {}
+        receivers: dict[str, list[M.Action]] = {}
+        for m in system.machines:
+            for a in m.actions:
+                if a.op == "send":
+                    senders.setdefault(a.channel, []).append(a)  # type: ignore[arg-type]
+                elif a.op == "receive":
+                    receivers.setdefault(a.channel, []).append(a)  # type: ignore[arg-type]
+        for channel in sorted(set(senders) | set(receivers)):
+            s_machines = _owners(senders.get(channel, []))
+            r_machines = _owners(receivers.get(channel, []))
+            for group, what in ((senders.get(channel, []), "sends"), (receivers.get(channel, []), "receives")):
+                owners = _owners(group)
+                if len(owners) > 1:
+                    second = next(a for a in group if a.machine == owners[1])
+                    self.error(f"channel `{channel}` has {what} in two machines, `{owners[0]}` and "
+                               f"`{owners[1]}`", second.pos,
+                               "a channel connects exactly two machines, in one direction")
+            both = set(s_machines) & set(r_machines)
+            for mname in both:
+                a = next(x for x in receivers[channel] if x.machine == mname)
+                self.error(f"machine `{mname}` both sends and receives on channel `{channel}`", a.pos,
+                           "there is no internal communication: use another channel, to another machine")
+
+    def _handshakes(self, system: M.System) -> list[M.Handshake]:
+        sends = [a for m in system.machines for a in m.actions if a.op == "send"]
+        receives = [a for m in system.machines for a in m.actions if a.op == "receive"]
+        by_channel: dict[str, list[M.Action]] = {}
+        for r in receives:
+            by_channel.setdefault(r.channel, []).append(r)  # type: ignore[arg-type]
+        variables = system.variables
+        result = []
+        matched: set[int] = set()
+        for s in sends:
+            for r in by_channel.get(s.channel, []):  # type: ignore[arg-type]
+                if r.machine == s.machine:
+                    continue
+                if _matches(s, r, variables):
+                    result.append(M.Handshake(s, r))
+                    matched.update((id(s), id(r)))
+        for s in sends:
+            data_receives = [r for r in by_channel.get(s.channel, [])  # type: ignore[arg-type]
+                             if r.target is not None and r.machine != s.machine]
+            if id(s) not in matched and s.term is not None and data_receives:
+                r = data_receives[0]
+                self.error(f"type mismatch in message: `{s.op_text}` sends {_kind(s.term_type)}, but "
+                           f"`{r.op_text}` in `{r.machine}` receives {_kind(variables[r.target].type)}",
+                           s.pos, "a send matches a receive into a variable of the message's type")
+                matched.add(id(s))
+        for a in [*sends, *receives]:
+            if id(a) not in matched:
+                self.warning(_unmatched_message(a, system), a.pos,
+                             "check the channel name and the message's label or type")
+        return result
+
+    def _properties(self, system: M.System, parts: list[_Instance], slot_of: dict[int, int]
+                    ) -> list[M.Property]:
+        visible: dict[str, M.Variable] = {}
+        owners: dict[str, list[str]] = {}
+        for inst in parts:
+            for vname, var in inst.variables.items():
+                owners.setdefault(vname, []).append(inst.name)
+                visible[vname] = var
+        ambiguous = {n: o for n, o in owners.items() if len(o) > 1}
+        for n in ambiguous:
+            visible.pop(n)
+        families: dict[str, list[_Instance]] = {}
+        for inst in parts:
+            if inst.decl.params:
+                families.setdefault(inst.decl.name, []).append(inst)
+        scope = _Scope(dict(self.consts), visible, slot_of, {i.name: i for i in parts}, families,
+                       ambiguous, "property")
+        props: list[M.Property] = []
+        names: set[str] = set()
+        for p in self.spec.properties:
+            if p.name in names:
+                self.error(f"property `{p.name}` is declared twice", p.pos)
+                continue
+            names.add(p.name)
+            try:
+                props.append(self._property(p, scope))
+            except _Bail:
+                pass
+        return props
+
+    def _property(self, p: S.PropertyDecl, scope: _Scope) -> M.Property:
+        f = p.formula
+        if not _has_temporal(f):
+            self.error("a property must say when it holds", f.pos, f"write `always {p.text}` for an invariant")
+            raise _Bail
+        body, negate = _invariant_body(f)
+        if body is not None:
+            expr, t = self.compile(body, scope, M.BOOL)
+            self._want(body, t, M.BOOL, "a property")
+            if negate:
+                expr = _fold(M.Unary("not", expr))
+            return M.Property(p.name, "invariant", expr, p.text, p.pos)
+        return M.Property(p.name, "ltl", M.TRUE, p.text, p.pos, ltl=self._ltl(f, scope))
+
+    def _ltl(self, node: S.Node, scope: _Scope) -> M.LtlFormula:
+        """The linear-time tree of `node`; its maximal state subformulas become compiled atoms."""
+        if not _has_temporal(node):
+            expr, t = self.compile(node, scope, M.BOOL)
+            self._want(node, t, M.BOOL, "a property")
+            return M.Atom(expr)
+        if isinstance(node, S.Temporal):
+            args = tuple(self._ltl(a, scope) for a in node.args)
+            if node.op == "never":
+                return M.Temporal("always", (M.Temporal("not", args),))
+            return M.Temporal(node.op, args)
+        if isinstance(node, S.UnaryOp) and node.op == "not":
+            return M.Temporal("not", (self._ltl(node.arg, scope),))
+        if isinstance(node, S.BinaryOp) and node.op in ("and", "or", "implies"):
+            return M.Temporal(node.op, (self._ltl(node.left, scope), self._ltl(node.right, scope)))
+        if isinstance(node, S.Quantifier) and node.kind in ("forall", "exists"):
+            self._fresh_bound_name(node.var, scope.env, node.pos)
+            parts = [self._ltl(node.body, replace(scope, env={**scope.env, node.var: v}))
+                     for v in self.const_range(node.range, scope.env)]
+            if not parts:
+                return M.Atom(M.Const(int(node.kind == "forall")))
+            return _balanced("and" if node.kind == "forall" else "or", parts)
+        self.error("a temporal operator cannot stand inside this expression", getattr(node, "pos", Pos()),
+                   "temporal operators combine with `not`, `and`, `or`, `->` and quantifiers only")
+        raise _Bail
+
+    def _fairness(self, system: M.System) -> dict[str, str]:
+        """Fairness unit -> "weak" | "strong" from the file's `fair` declarations (strong wins).
+        A unit is a machine, or with `fair KIND actions` each action of the machine on its own."""
+        fairness: dict[str, str] = {}
+        in_system = {m.name for m in system.machines}
+        for d in self.spec.fairness:
+            if d.kind not in ("weak", "strong"):
+                self.error(f"unknown fairness `{d.kind}`", d.kind_pos,
+                           "write `fair weak` or `fair strong`, optionally followed by machines")
+                continue
+            names = [m.name for m in system.machines] if not d.parts else self._fair_names(d)
+            for n in names:
+                if n not in in_system:
+                    continue
+                units = [M.action_unit(a) for a in system.machine(n).actions] if d.actions else [n]
+                for unit in units:
+                    if fairness.get(unit) != "strong":
+                        fairness[unit] = d.kind
+        return fairness
+
+    def _fair_names(self, d: S.FairDecl) -> list[str]:
+        names: list[str] = []
+        for part in d.parts:
+            try:
+                found = self._part_names(part)
+            except _Bail:
+                continue
+            for n in found:
+                if n not in self.instances:
+                    self.error(f"unknown machine `{n}` in `fair`", part.pos,
+                               did_you_mean(n, [*self.instances, *self.families]))
+                else:
+                    names.append(n)
+        return names
+
+
+def _has_temporal(node: S.Node) -> bool:
+    """Whether a temporal operator occurs in `node` outside any arithmetic (where it is an error)."""
+    if isinstance(node, S.Temporal):
+        return True
+    if isinstance(node, S.UnaryOp) and node.op == "not":
+        return _has_temporal(node.arg)
+    if isinstance(node, S.BinaryOp) and node.op in ("and", "or", "implies"):
+        return _has_temporal(node.left) or _has_temporal(node.right)
+    if isinstance(node, S.Quantifier) and node.kind in ("forall", "exists"):
+        return _has_temporal(node.body)
+    return False
+
+
+def _invariant_body(f: S.Node) -> tuple[S.Node | None, bool]:
+    """(P, negate) when `f` is `always P`, `never P` or `always never P` with P a state formula."""
+    if not (isinstance(f, S.Temporal) and f.op in ("always", "never")):
+        return None, False
+    negate = f.op == "never"
+    body = f.args[0]
+    if isinstance(body, S.Temporal) and body.op == "never" and not negate:
+        body, negate = body.args[0], True
+    if _has_temporal(body):
+        return None, False
+    return body, negate
+
+
+def _balanced(op: str, parts: list[M.LtlFormula]) -> M.LtlFormula:
+    if len(parts) == 1:
+        return parts[0]
+    mid = len(parts) // 2
+    return M.Temporal(op, (_balanced(op, parts[:mid]), _balanced(op, parts[mid:])))
+
+
+def _shift(e: M.Expr, offset: int) -> M.Expr:
+    if isinstance(e, M.Slot):
+        return M.Slot(e.index + offset)
+    if isinstance(e, M.Unary):
+        return M.Unary(e.op, _shift(e.arg, offset))
+    if isinstance(e, M.Binary):
+        return M.Binary(e.op, _shift(e.left, offset), _shift(e.right, offset))
+    if isinstance(e, M.Count):
+        return M.Count(tuple(_shift(a, offset) for a in e.args))
+    return e
+
+
+def _relocated(m: M.Machine, offset: int) -> M.Machine:
+    """A copy of machine `m` whose variables occupy slots offset, offset+1, … of a product state."""
+    variables = [replace(v, slot=offset + i) for i, v in enumerate(m.variables)]
+    actions = []
+    for a in m.actions:
+        actions.append(replace(
+            a, guard=_shift(a.guard, offset),
+            assignments=tuple((s + offset, _shift(e, offset)) for s, e in a.assignments),
+            term=_shift(a.term, offset) if a.term is not None else None,
+            target=a.target + offset if a.target is not None else None))
+    return replace(m, activity=variables[0], data=variables[1:], actions=actions)
+
+
+def _owners(actions: list[M.Action]) -> list[str]:
+    seen: list[str] = []
+    for a in actions:
+        if a.machine not in seen:
+            seen.append(a.machine)
+    return seen
+
+
+def _matches(send: M.Action, receive: M.Action, variables: list[M.Variable]) -> bool:
+    if send.event is not None or receive.event is not None:
+        return send.event is not None and send.event == receive.event
+    target_type = variables[receive.target].type  # type: ignore[index]
+    return send.term_type is not None and target_type.same_as(send.term_type)
+
+
+def _unmatched_message(a: M.Action, system: M.System) -> str:
+    verb = "send" if a.op == "send" else "receive"
+    peer = "receive" if a.op == "send" else "send"
+    return (f"{verb} `{a.op_text}` in `{a.machine}` can never happen: no {peer} on `{a.channel}` in "
+            f"system `{system.name}` matches it")

@@ -1,0 +1,275 @@
+"""The syntax tree: plain dataclasses, each carrying its position. Nothing after parsing sees lark."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional, Union
+
+from ..base.errors import NOWHERE, Pos
+
+# ---------------------------------------------------------------- expressions
+
+
+@dataclass
+class Name:
+    """`ident`, `ident[i, j]`; indexes are expressions, evaluated when families are expanded."""
+
+    ident: str
+    indexes: list["Node"] = field(default_factory=list)
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class Qualified:
+    """`v`, `M.v` or `Leg[2].x`: `machine` is None for an unqualified name."""
+
+    machine: Optional[Name]
+    name: Name
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class IntLit:
+    value: int
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class BoolLit:
+    value: bool
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class UnaryOp:
+    op: str  # "not", "neg"
+    arg: "Node"
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class BinaryOp:
+    op: str  # "and" "or" "implies" and comparison / arithmetic operators
+    left: "Node"
+    right: "Node"
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class InActivity:
+    """`M@A`: machine M is in activity A."""
+
+    machine: Name
+    activity: Name
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class Range:
+    lo: "Node"
+    hi: "Node"
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class Quantifier:
+    """`forall i in LO..HI : body`, `exists …`, or `count(i in LO..HI : body)`."""
+
+    kind: str  # "forall", "exists", "count"
+    var: str
+    range: Range
+    body: "Node"
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class CountFamily:
+    """`count(Family, A)`: how many members of Family are in activity A."""
+
+    family: str
+    activity: Name
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class Temporal:
+    """`always P`, `never P`, `eventually P`, `next P`, `P until Q` (args has one or two formulas)."""
+
+    op: str
+    args: list["Node"]
+    pos: Pos = NOWHERE
+
+
+Node = Union[Name, Qualified, IntLit, BoolLit, UnaryOp, BinaryOp, InActivity, Quantifier,
+             CountFamily, Temporal, Range]
+
+# ---------------------------------------------------------------- types
+
+
+@dataclass
+class EnumTypeExpr:
+    values: list[Name]
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class RangeTypeExpr:
+    range: Range
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class BoolTypeExpr:
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class TypeOf:
+    """`type(M.v)`: the type of variable v of machine M (the paper's tipo(x))."""
+
+    var: Qualified
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class NamedType:
+    name: str
+    pos: Pos = NOWHERE
+
+
+TypeExpr = Union[EnumTypeExpr, RangeTypeExpr, BoolTypeExpr, TypeOf, NamedType]
+
+# ---------------------------------------------------------------- actions
+
+
+@dataclass
+class Operation:
+    """kind: "event" (label), "assign" (label, assignments), "send" (channel, message),
+    "receive" (channel, target)."""
+
+    kind: str
+    label: Optional[Name] = None
+    assignments: list[tuple[Name, Node, Pos]] = field(default_factory=list)
+    channel: Optional[Name] = None
+    message: Optional[Node] = None
+    target: Optional[Name] = None
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class ActionDecl:
+    """One basic action, from either the arrow form or the paper's quadruple form.
+
+    In the quadruple form `guard` may hold a bare name or a receive that means an operation;
+    the resolver decides (`guard_slot_op`)."""
+
+    source: Name
+    dest: Name
+    guard: Optional[Node]
+    operation: Optional[Operation]
+    form: str  # "arrow" or "quad"
+    text: str = ""
+    guard_text: str = ""
+    op_text: str = ""
+    guard_slot_op: Optional[Operation] = None
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class ForActions:
+    var: str
+    range: Range
+    body: list[Union["ActionDecl", "ForActions"]]
+    pos: Pos = NOWHERE
+
+
+# ---------------------------------------------------------------- declarations
+
+
+@dataclass
+class VarDecl:
+    kind: str  # "activity" or "data"
+    name: Union[str, Name]  # a data variable may be indexed: `data y[0..5] : …`
+    type: TypeExpr
+    init: Optional[Node]
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class FamilyParam:
+    name: str
+    range: Range
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class EsmDecl:
+    name: str
+    params: list[FamilyParam]
+    activities: list[VarDecl]
+    data: list[VarDecl]
+    channels: list[Name]
+    events: list[Name]
+    actions: list[Union[ActionDecl, ForActions]]
+    actions_blocks: int = 0
+    pos: Pos = NOWHERE
+    name_pos: Pos = NOWHERE
+
+
+@dataclass
+class ConstDecl:
+    name: str
+    value: Node
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class TypeDecl:
+    name: str
+    type: TypeExpr
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class SystemPart:
+    name: str
+    indexes: list[Node]
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class SystemDecl:
+    name: str
+    parts: list[SystemPart]
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class PropertyDecl:
+    name: str
+    formula: Node
+    text: str = ""
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class FairDecl:
+    """`fair weak` / `fair strong M1, M2` / `fair weak actions M`: `parts` empty means every machine
+    of the system; with `actions`, each action of those machines is a fairness unit of its own."""
+
+    kind: str
+    parts: list[SystemPart]
+    kind_pos: Pos = NOWHERE
+    pos: Pos = NOWHERE
+    actions: bool = False
+
+
+@dataclass
+class SpecFile:
+    filename: str
+    source: str
+    machines: list[EsmDecl] = field(default_factory=list)
+    consts: list[ConstDecl] = field(default_factory=list)
+    types: list[TypeDecl] = field(default_factory=list)
+    systems: list[SystemDecl] = field(default_factory=list)
+    properties: list[PropertyDecl] = field(default_factory=list)
+    fairness: list[FairDecl] = field(default_factory=list)

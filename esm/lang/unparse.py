@@ -1,0 +1,102 @@
+"""Syntax nodes back to text, with family and loop indexes substituted (`c[i]` → `c[3]`).
+
+Used for the labels of actions in traces, reports and diagrams, so that each member of a family
+shows its own channels and events."""
+from __future__ import annotations
+
+from . import syntax as S
+
+_PREC = {"implies": 1, "or": 2, "and": 3, "not": 4, "=": 5, "!=": 5, "<": 5, "<=": 5, ">": 5,
+         ">=": 5, "+": 6, "-": 6, "*": 7, "/": 7, "%": 7, "neg": 8}
+_WORD = {"implies": "->"}
+
+
+def unparse(node, env: dict[str, int] | None = None) -> str:
+    """The text of an expression or operation, indexes evaluated where `env` binds them."""
+    return _show(node, env or {}, 0)
+
+
+def _index(node, env: dict[str, int]) -> str:
+    value = _const(node, env)
+    return str(value) if value is not None else _show(node, env, 0)
+
+
+def _const(node, env: dict[str, int]) -> int | None:
+    if isinstance(node, S.IntLit):
+        return node.value
+    if isinstance(node, S.Qualified) and node.machine is None and not node.name.indexes:
+        return env.get(node.name.ident)
+    if isinstance(node, S.UnaryOp) and node.op == "neg":
+        v = _const(node.arg, env)
+        return -v if v is not None else None
+    if isinstance(node, S.BinaryOp) and node.op in ("+", "-", "*", "/", "%"):
+        a, b = _const(node.left, env), _const(node.right, env)
+        if a is None or b is None or (node.op in "/%" and b == 0):
+            return None
+        from .evaluate import _div, _mod
+        return {"+": a + b, "-": a - b, "*": a * b, "/": _div(a, b) if b else 0,
+                "%": _mod(a, b) if b else 0}[node.op]
+    return None
+
+
+def _name(n: S.Name, env: dict[str, int]) -> str:
+    if not n.indexes:
+        return n.ident
+    return f"{n.ident}[{', '.join(_index(i, env) for i in n.indexes)}]"
+
+
+def _show(node, env: dict[str, int], outer: int) -> str:
+    if node is None:
+        return ""
+    if isinstance(node, S.Name):
+        return _name(node, env)
+    if isinstance(node, S.IntLit):
+        return str(node.value)
+    if isinstance(node, S.BoolLit):
+        return "TRUE" if node.value else "FALSE"
+    if isinstance(node, S.Qualified):
+        if node.machine is None and not node.name.indexes and node.name.ident in env:
+            return str(env[node.name.ident])
+        inner = _name(node.name, env)
+        return f"{_name(node.machine, env)}.{inner}" if node.machine is not None else inner
+    if isinstance(node, S.InActivity):
+        return f"{_name(node.machine, env)}@{_name(node.activity, env)}"
+    if isinstance(node, S.UnaryOp):
+        prec = _PREC[node.op]
+        text = ("not " if node.op == "not" else "-") + _show(node.arg, env, prec)
+        return f"({text})" if prec < outer else text
+    if isinstance(node, S.BinaryOp):
+        prec = _PREC[node.op]
+        right_prec = prec + (0 if node.op == "implies" else 1)
+        left_prec = prec + (1 if node.op == "implies" else 0)
+        text = f"{_show(node.left, env, left_prec)} {_WORD.get(node.op, node.op)} {_show(node.right, env, right_prec)}"
+        return f"({text})" if prec < outer else text
+    if isinstance(node, S.Range):
+        return f"{_show(node.lo, env, 6)}..{_show(node.hi, env, 6)}"
+    if isinstance(node, S.Quantifier):
+        body = _show(node.body, {k: v for k, v in env.items() if k != node.var}, 0)
+        rng = _show(node.range, env, 0)
+        if node.kind == "count":
+            return f"count({node.var} in {rng} : {body})"
+        text = f"{node.kind} {node.var} in {rng} : {body}"
+        return f"({text})" if outer else text
+    if isinstance(node, S.CountFamily):
+        return f"count({node.family}, {_name(node.activity, env)})"
+    if isinstance(node, S.Temporal):
+        if node.op == "until":
+            return f"{_show(node.args[0], env, 1)} until {_show(node.args[1], env, 0)}"
+        return f"{node.op} {_show(node.args[0], env, 9)}"
+    if isinstance(node, S.Operation):
+        return _operation(node, env)
+    raise TypeError(f"cannot unparse {node!r}")
+
+
+def _operation(op: S.Operation, env: dict[str, int]) -> str:
+    if op.kind == "event":
+        return _name(op.label, env)  # type: ignore[arg-type]
+    if op.kind == "assign":
+        parts = ", ".join(f"{_name(t, env)} : {_show(e, env, 0)}" for t, e, _ in op.assignments)
+        return f"{_name(op.label, env)}[{parts}]"  # type: ignore[arg-type]
+    if op.kind == "send":
+        return f"{_name(op.channel, env)}!{_show(op.message, env, 0)}"  # type: ignore[arg-type]
+    return f"{_name(op.channel, env)}?{_name(op.target, env)}"  # type: ignore[arg-type]

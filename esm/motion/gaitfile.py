@@ -1,0 +1,461 @@
+"""Gait files (`gaits/*.toml`): Girard's parameters, each leg's DH chain and its binding to a spec.
+
+`load_gait(path)` reads and validates a gait file on its own (no spec needed); `bind_gait(gait,
+system)` then checks the bound names against a checked `System`. Both report every problem as a
+`SpecError` positioned at the offending key. The format is documented in docs/animation.md.
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..base.errors import Diagnostics, Pos, SpecError, did_you_mean
+from ..base.files import read_text
+from .kinematics import Chain, Link, euler_xyz
+from .timed import LegClock
+
+try:  # Python 3.11+
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
+
+__all__ = ["Gait", "LegSpec", "load_gait", "parse_gait", "bind_gait"]
+
+TOP_KEYS = ("name", "period", "velocity", "stride", "step_height", "body", "defaults", "legs")
+BODY_KEYS = ("height", "length")
+LEG_KEYS = ("machine", "support", "transfer", "lift", "touchdown", "phase", "hip", "foot",
+            "chain", "base", "rest")
+LINK_KEYS = ("a", "alpha", "d")
+BINDING_KEYS = ("machine", "support", "transfer", "lift", "touchdown")
+# A leg whose chain frame 0 has x pointing down and z sideways hangs straight down at θ = 0 and
+# swings in the side (x–y) plane: the planar leg of the seed's Fig. 5.3.
+DEFAULT_BASE = (0.0, 0.0, -90.0)
+
+
+@dataclass(frozen=True)
+class LegSpec(LegClock):
+    """One leg: its binding to a machine and its phase (the `LegClock` the timed run needs), its
+    name, where it hangs and its DH chain.
+
+    `hip` is the chain's attachment point in the body frame (x forward, y up, z sideways);
+    `foot` is where the foot stands at mid-support relative to the hip, on the ground (x, z);
+    `base` the X–Y–Z Euler angles (radians) of frame 0; `rest` the first IK guess (radians)."""
+
+    name: str
+    hip: tuple[float, float, float]
+    foot: tuple[float, float]
+    links: tuple[Link, ...]
+    base: tuple[float, float, float]
+    rest: tuple[float, ...]
+
+    def chain(self) -> Chain:
+        """The leg's chain with frame 0 at the hip, in body coordinates."""
+        base = euler_xyz(*self.base)
+        base[:3, 3] = self.hip
+        return Chain(self.links, base)
+
+
+@dataclass(frozen=True)
+class Gait:
+    """A validated gait: Girard's parameters (8.1–8.3) and the legs, in file order."""
+
+    name: str
+    period: float
+    velocity: float
+    stride: float
+    step_height: float
+    body_height: float
+    body_length: float
+    legs: tuple[LegSpec, ...]
+    filename: str = "<gait>"
+    source: str = field(default="", repr=False)
+
+    @property
+    def support_time(self) -> float:
+        """Seed 8.1: the time a foot stays down, stride / velocity."""
+        return self.stride / self.velocity
+
+    @property
+    def support_phase(self) -> float:
+        """Seed 8.2: the fraction of the period a foot is down (the duty factor)."""
+        return self.support_time / self.period
+
+    @property
+    def transfer_time(self) -> float:
+        """Seed 8.3: the time a leg is in the air, P − support time."""
+        return self.period - self.support_time
+
+    def leg(self, name: str) -> LegSpec:
+        for leg in self.legs:
+            if leg.name == name:
+                return leg
+        raise KeyError(name)
+
+    def locate(self, table: tuple[str, ...] = (), key: str | None = None) -> Pos:
+        """The position of `key` in `[table]` (or of the table's header) in the gait's text."""
+        return _locate(self.source, table, key)
+
+    def error(self, message: str, table: tuple[str, ...] = (), key: str | None = None,
+              hint: str | None = None) -> SpecError:
+        """A SpecError about this gait file, positioned at `key` of `[table]`."""
+        diags = Diagnostics(self.filename, self.source)
+        diags.error(message, self.locate(table, key), hint)
+        return SpecError(diags.items, self.source)
+
+    def leg_error(self, leg: LegSpec, message: str, key: str | None = None,
+                  hint: str | None = None) -> SpecError:
+        """A SpecError about one leg, at its key (or in [defaults] when the leg inherits it)."""
+        diags = Diagnostics(self.filename, self.source)
+        diags.error(message, _leg_key_pos(self.source, leg.name, key), hint)
+        return SpecError(diags.items, self.source)
+
+
+# ---------------------------------------------------------------- loading
+
+
+def load_gait(path: str) -> Gait:
+    """Read and validate the gait file at `path` (a SpecError lists every problem found)."""
+    return parse_gait(read_text(path), str(path))
+
+
+def parse_gait(text: str, filename: str = "<gait>") -> Gait:
+    """Validate the text of a gait file; see docs/animation.md for the format."""
+    diags = Diagnostics(filename, text)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        message, pos = _toml_error(exc)
+        diags.error(f"not valid TOML: {message}", pos, "see docs/animation.md for the gait format")
+        diags.raise_if_errors()
+        raise AssertionError("unreachable")
+    reader = _Reader(diags, text)
+    gait = reader.gait(data, filename)
+    diags.raise_if_errors()
+    assert gait is not None
+    _check_reach(gait, diags)
+    diags.raise_if_errors()
+    return gait
+
+
+def _toml_error(exc: Exception) -> tuple[str, Pos]:
+    message = str(exc)
+    found = re.search(r"\(at line (\d+), column (\d+)\)", message)
+    if found:
+        message = message[: found.start()].strip()
+        return message, Pos(int(found.group(1)), int(found.group(2)))
+    line = getattr(exc, "lineno", 0) or 0
+    return message, Pos(line, getattr(exc, "colno", 1) or 1) if line else Pos()
+
+
+class _Reader:
+    """Turns the TOML data into a Gait, recording an error for each bad or missing value."""
+
+    def __init__(self, diags: Diagnostics, text: str):
+        self.diags = diags
+        self.text = text
+
+    def err(self, message: str, table: tuple[str, ...], key: str | None, hint: str | None = None) -> None:
+        self.diags.error(message, _locate(self.text, table, key), hint)
+
+    def unknown_keys(self, data: dict, allowed: tuple[str, ...], table: tuple[str, ...]) -> None:
+        where = f"[{'.'.join(table)}]" if table else "the gait file"
+        for key in data:
+            if key not in allowed:
+                misplaced = isinstance(data[key], dict) and set(data[key]) & set(allowed)
+                hint = (f"`{', '.join(sorted(set(data[key]) & set(allowed)))}` belong{'s' if len(misplaced) == 1 else ''} "
+                        f"directly in {where}: remove the `[{'.'.join((*table, key))}]` header"
+                        if misplaced else
+                        did_you_mean(key, allowed) or f"known keys: {', '.join(allowed)}")
+                self.err(f"unknown key `{key}` in {where}", table, key, hint)
+
+    def number(self, data: dict, key: str, table: tuple[str, ...], *, default: float | None = None,
+               positive: bool = False, low: float | None = None, high: float | None = None,
+               where: str | None = None) -> float | None:
+        where = where or (f"[{'.'.join(table)}]" if table else "the gait file")
+        if key not in data:
+            if default is None:
+                self.err(f"missing `{key}` in {where}", table, None, f"add `{key} = …`")
+            return default
+        value = data[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            self.err(f"`{key}` must be a number, not {_show(value)}", table, key)
+            return None
+        value = float(value)
+        if positive and value <= 0:
+            self.err(f"`{key}` must be positive, not {_num(value)}", table, key)
+            return None
+        if low is not None and value < low or high is not None and value >= high:
+            self.err(f"`{key}` = {_num(value)} is outside [{_num(low)}, {_num(high)})", table, key)
+            return None
+        return value
+
+    def numbers(self, data: dict, key: str, table: tuple[str, ...], size: int | None,
+                default: tuple[float, ...] | None = None) -> tuple[float, ...] | None:
+        if key not in data:
+            if default is None:
+                self.err(f"missing `{key}` in [{'.'.join(table)}]", table, None, f"add `{key} = [...]`")
+            return default
+        value = data[key]
+        ok = isinstance(value, list) and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+        if not ok or (size is not None and len(value) != size):
+            shape = f"a list of {size} numbers" if size is not None else "a list of numbers"
+            self.err(f"`{key}` must be {shape}, not {_show(value)}", table, key)
+            return None
+        return tuple(float(v) for v in value)
+
+    def name(self, data: dict, key: str, table: tuple[str, ...]) -> str | None:
+        if key not in data:
+            self.err(f"missing `{key}` in [{'.'.join(table)}]", table, None,
+                     f"add `{key} = \"…\"` naming the spec's {_BINDING_WORDS[key]}")
+            return None
+        value = data[key]
+        if not isinstance(value, str) or not value:
+            self.err(f"`{key}` must be a name in quotes, not {_show(value)}", table, key)
+            return None
+        return value
+
+    def gait(self, data: dict, filename: str) -> Gait | None:
+        self.unknown_keys(data, TOP_KEYS, ())
+        name = data.get("name", filename)
+        if not isinstance(name, str):
+            self.err("`name` must be a string", (), "name")
+            name = filename
+        period = self.number(data, "period", (), positive=True)
+        velocity = self.number(data, "velocity", (), positive=True)
+        stride = self.number(data, "stride", (), positive=True)
+        step_height = self.number(data, "step_height", (), positive=True)
+        if None not in (period, velocity, stride):
+            support = stride / velocity  # type: ignore[operator]
+            if support >= period:  # type: ignore[operator]
+                self.err(f"the support time stride / velocity = {_num(support)} s is not shorter than "
+                         f"the period {_num(period)} s, which leaves no time for the transfer (8.3)",
+                         (), "stride", "shorten the stride, raise the velocity or lengthen the period")
+        body = self.table(data, "body", ())
+        body_height = body_length = None
+        if body is not None:
+            self.unknown_keys(body, BODY_KEYS, ("body",))
+            body_height = self.number(body, "height", ("body",), positive=True)
+            body_length = self.number(body, "length", ("body",), default=0.3, positive=True)
+        defaults = self.table(data, "defaults", (), required=False) or {}
+        self.unknown_keys(defaults, LEG_KEYS, ("defaults",))
+        legs_data = self.table(data, "legs", ())
+        legs: list[LegSpec] = []
+        if legs_data is not None:
+            if not legs_data:
+                self.err("the gait has no legs", ("legs",), None, "add a [legs.NAME] table per leg")
+            for leg_name, leg_data in legs_data.items():
+                table = ("legs", leg_name)
+                if not isinstance(leg_data, dict):
+                    self.err(f"`legs.{leg_name}` must be a table", ("legs",), leg_name)
+                    continue
+                self.unknown_keys(leg_data, LEG_KEYS, table)
+                leg = self.leg(leg_name, {**defaults, **leg_data}, table, leg_data)
+                if leg is not None:
+                    legs.append(leg)
+            self.check_distinct(legs)
+        if self.diags.errors:
+            return None
+        return Gait(name, period, velocity, stride, step_height, body_height, body_length,  # type: ignore[arg-type]
+                    tuple(legs), filename, self.text)
+
+    def table(self, data: dict, key: str, table: tuple[str, ...], required: bool = True) -> dict | None:
+        if key not in data:
+            if required:
+                self.err(f"missing table [{'.'.join(table + (key,))}]", table, None,
+                         f"add a [{'.'.join(table + (key,))}] table")
+            return None
+        if not isinstance(data[key], dict):
+            self.err(f"`{key}` must be a table", table, key)
+            return None
+        return data[key]
+
+    def leg(self, name: str, data: dict, table: tuple[str, ...], own: dict) -> LegSpec | None:
+        before = len(self.diags.errors)
+
+        def where(key: str) -> tuple[str, ...]:
+            return table if key in own or key not in data else ("defaults",)
+
+        names = {k: self.name(data, k, where(k)) for k in BINDING_KEYS}
+        phase = self.number(data, "phase", where("phase"), low=0.0, high=1.0, where=f"[legs.{name}]")
+        hip = self.numbers(data, "hip", where("hip"), 3)
+        foot = self.numbers(data, "foot", where("foot"), 2, default=(0.0, 0.0))
+        links = self.links(data, where("chain"))
+        base = self.numbers(data, "base", where("base"), 3, default=DEFAULT_BASE)
+        rest = None
+        if links is not None:
+            default_rest = tuple(15.0 * (-1) ** i for i in range(len(links)))
+            rest = self.numbers(data, "rest", where("rest"), len(links), default=default_rest)
+        if len(self.diags.errors) > before:
+            return None
+        return LegSpec(machine=names["machine"], support=names["support"], transfer=names["transfer"],  # type: ignore[arg-type]
+                       lift=names["lift"], touchdown=names["touchdown"], phase=phase,  # type: ignore[arg-type]
+                       name=name, hip=hip, foot=foot, links=links,  # type: ignore[arg-type]
+                       base=tuple(math.radians(v) for v in base),  # type: ignore[union-attr]
+                       rest=tuple(math.radians(v) for v in rest))  # type: ignore[union-attr]
+
+    def links(self, data: dict, table: tuple[str, ...]) -> tuple[Link, ...] | None:
+        if "chain" not in data:
+            self.err(f"missing `chain` in [{'.'.join(table)}]", table, None,
+                     "add `chain = [{ a = 0.4 }, { a = 0.4 }]` (segment lengths in metres)")
+            return None
+        chain = data["chain"]
+        if not isinstance(chain, list) or not chain or not all(isinstance(s, dict) for s in chain):
+            self.err("`chain` must be a non-empty list of segments like { a = 0.4, alpha = 0, d = 0 }",
+                     table, "chain")
+            return None
+        links = []
+        for i, seg in enumerate(chain, start=1):
+            for key in seg:
+                if key not in LINK_KEYS:
+                    self.err(f"unknown key `{key}` in segment {i} of `chain`", table, "chain",
+                             did_you_mean(key, LINK_KEYS) or "a segment has a, alpha (degrees) and d")
+            values = [self.number(seg, k, table, default=None if k == "a" else 0.0,
+                                  where=f"segment {i} of `chain`") for k in LINK_KEYS]
+            if "a" in seg and values[0] is not None and values[0] < 0:
+                self.err(f"segment {i} of `chain`: length `a` must not be negative", table, "chain")
+            if None in values:
+                return None
+            links.append(Link(values[0], math.radians(values[1]), values[2]))  # type: ignore[arg-type]
+        return tuple(links)
+
+    def check_distinct(self, legs: list[LegSpec]) -> None:
+        seen: dict[str, str] = {}
+        for leg in legs:
+            if leg.machine in seen:
+                self.err(f"legs `{seen[leg.machine]}` and `{leg.name}` are both bound to machine "
+                         f"`{leg.machine}`", ("legs", leg.name), "machine", "each leg needs its own machine")
+            seen[leg.machine] = leg.name
+            if leg.support == leg.transfer:
+                self.err(f"leg `{leg.name}`: support and transfer are the same activity `{leg.support}`",
+                         ("legs", leg.name), "transfer")
+
+
+_BINDING_WORDS = {"machine": "machine for this leg", "support": "support activity (foot down)",
+                  "transfer": "transfer activity (foot in the air)", "lift": "lift event (α)",
+                  "touchdown": "touchdown event (β)"}
+
+
+def _check_reach(gait: Gait, diags: Diagnostics) -> None:
+    """The planted foot sweeps half a stride either side of its mid-support point; both ends must
+    lie within the leg's reach (a necessary condition; the IK checks every frame)."""
+    for leg in gait.legs:
+        chain = leg.chain()
+        hip = chain.base[:3, 3] + np.array([0.0, gait.body_height, 0.0])
+        for end, dx in (("start", gait.stride / 2), ("end", -gait.stride / 2)):
+            target = np.array([leg.foot[0] + leg.hip[0] + dx, 0.0, leg.foot[1] + leg.hip[2]])
+            distance = float(np.linalg.norm(target - hip))
+            if distance > chain.reach + 1e-9:
+                diags.error(f"leg `{leg.name}`: the foot target at the {end} of support is out of reach: "
+                            f"{_num(distance)} m from the hip, and the leg reaches {_num(chain.reach)} m",
+                            _leg_key_pos(gait.source, leg.name, "chain"),
+                            "lower body.height, shorten the stride or lengthen the segments")
+                break
+
+
+# ---------------------------------------------------------------- binding to a spec
+
+
+def bind_gait(gait: Gait, system: Any) -> None:
+    """Check that every bound name exists in `system` (an `esm.lang.model.System`): the machine, its
+    support and transfer activities, and its lift and touchdown events. Raises a SpecError."""
+    diags = Diagnostics(gait.filename, gait.source)
+    names = [m.name for m in system.machines]
+
+    def bad(leg: LegSpec, key: str, message: str, hint: str | None) -> None:
+        diags.error(message, _leg_key_pos(gait.source, leg.name, key), hint)
+
+    for leg in gait.legs:
+        if leg.machine not in names:
+            # Suggest only machines that no other leg is bound to.
+            taken = {other.machine for other in gait.legs if other is not leg}
+            free = [n for n in names if n not in taken]
+            bad(leg, "machine", f"leg `{leg.name}`: system `{system.name}` has no machine `{leg.machine}`",
+                did_you_mean(leg.machine, free) or f"machines: {', '.join(names)}")
+            continue
+        machine = system.machine(leg.machine)
+        activities = machine.activities
+        for key in ("support", "transfer"):
+            value = getattr(leg, key)
+            if value not in activities:
+                bad(leg, key, f"leg `{leg.name}`: machine `{leg.machine}` has no activity `{value}`",
+                    did_you_mean(value, activities) or f"its activities: {', '.join(activities)}")
+        for key in ("lift", "touchdown"):
+            value = getattr(leg, key)
+            if value not in machine.events:
+                bad(leg, key, f"leg `{leg.name}`: machine `{leg.machine}` has no event `{value}`",
+                    did_you_mean(value, machine.events) or f"its events: {', '.join(machine.events)}")
+    diags.raise_if_errors()
+
+
+# ---------------------------------------------------------------- positions of keys in the text
+
+_HEADER = re.compile(r"^\s*\[\s*([^\[\]]+?)\s*\]\s*(#.*)?$")
+
+
+def _split_dotted(text: str) -> tuple[str, ...]:
+    return tuple(part.strip().strip('"').strip("'") for part in text.split("."))
+
+
+def _table_spans(source: str) -> list[tuple[tuple[str, ...], int]]:
+    """Each table header's path and 0-based line number, with the top level first."""
+    spans: list[tuple[tuple[str, ...], int]] = [((), -1)]
+    for i, line in enumerate(source.splitlines()):
+        found = _HEADER.match(line)
+        if found:
+            spans.append((_split_dotted(found.group(1)), i))
+    return spans
+
+
+def _locate_key(source: str, table: tuple[str, ...], key: str) -> Pos | None:
+    lines = source.splitlines()
+    spans = _table_spans(source)
+    pattern = re.compile(r"^\s*(\"?%s\"?)\s*=" % re.escape(key))
+    for index, (path, start) in enumerate(spans):
+        end = spans[index + 1][1] if index + 1 < len(spans) else len(lines)
+        if path == table:
+            for i in range(start + 1, end):
+                found = pattern.match(lines[i])
+                if found:
+                    return Pos(i + 1, found.start(1) + 1, i + 1, found.end(1) + 1)
+        # `[legs]` followed by `left = { ... }`, or dotted keys `legs.left.machine = ...`
+        if path == table[:-1] and table:
+            for i in range(start + 1, end):
+                if re.match(r"^\s*\"?%s\"?\s*=" % re.escape(table[-1]), lines[i]):
+                    col = lines[i].find(key)
+                    return Pos(i + 1, col + 1 if col >= 0 else 1)
+    return None
+
+
+def _leg_key_pos(source: str, leg: str, key: str | None) -> Pos:
+    """Where leg `leg` sets `key`: in its own table, else in [defaults], else its table's header."""
+    table = ("legs", leg)
+    if key is not None and _locate_key(source, table, key) is None:
+        if _locate_key(source, ("defaults",), key) is not None:
+            table = ("defaults",)
+    return _locate(source, table, key)
+
+
+def _locate(source: str, table: tuple[str, ...], key: str | None) -> Pos:
+    if key is not None:
+        found = _locate_key(source, table, key)
+        if found is not None:
+            return found
+    lines = source.splitlines()
+    for path, start in _table_spans(source):
+        if path == table and start >= 0:
+            return Pos(start + 1, 1, start + 1, len(lines[start]) + 1)
+    return Pos(1, 1) if lines else Pos()
+
+
+def _show(value: Any) -> str:
+    text = repr(value) if not isinstance(value, str) else f'"{value}"'
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _num(value: float | None) -> str:
+    return "" if value is None else f"{value:.4g}"

@@ -1,0 +1,249 @@
+"""The timed run of the product machine: the product decides which steps can happen, Girard's
+timing (seed 8.1–8.3) decides when.
+
+Timing rules (docs/animation.md):
+- a leg's lift event may happen once the leg has been in support for the support time (the first
+  lift of leg i at its relative phase R_i · P), and its touchdown event once it has been in transfer
+  for the transfer time; every other step takes no time;
+- steps happen as soon as they may (the run is urgent): at each instant the run takes the shortest
+  path of zero-time steps to a lift or touchdown that is due, and takes that too;
+- when no due lift or touchdown can be reached by zero-time steps (a controller polling a leg that
+  is still in the air), no more zero-time steps are taken at that instant — each state is visited
+  once per instant, so a polling loop can neither hang the run nor stall time — and time advances
+  to the next instant at which a lift or touchdown falls due.
+
+The result is a `Trace` with `times`, a path of the checked product that `load_trace` replays.
+"""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ..base.errors import InputError
+from ..check.product import Product, State, Step
+from ..check.trace import Trace
+from ..lang.model import System
+
+__all__ = ["LegClock", "Timing", "LegEvent", "Phase", "TimedRun", "timed_run", "schedule_trace"]
+
+EPS = 1e-9
+LIFT, TOUCHDOWN = "lift", "touchdown"
+
+
+@dataclass(frozen=True)
+class LegClock:
+    """The part of a leg the timed run needs: its machine, activities, events and relative phase."""
+
+    machine: str
+    support: str
+    transfer: str
+    lift: str
+    touchdown: str
+    phase: float
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Girard's times: the period P, the support time (8.1) and the transfer time (8.3), seconds."""
+
+    period: float
+    support_time: float
+
+    @property
+    def transfer_time(self) -> float:
+        return self.period - self.support_time
+
+
+@dataclass(frozen=True)
+class LegEvent:
+    """A lift or touchdown of leg `leg` (an index into the legs) at `time`, step `step` of the trace."""
+
+    time: float
+    leg: int
+    kind: str
+    step: int
+
+
+@dataclass(frozen=True)
+class Phase:
+    """A stretch of time a leg's machine spends in one activity; `end` is None if it never leaves."""
+
+    activity: str
+    airborne: bool
+    start: float
+    end: float | None
+
+
+@dataclass
+class TimedRun:
+    """A timed path of the product with the lifts and touchdowns picked out.
+
+    `stalled_at` is the instant after which no lift or touchdown could ever happen again (the
+    timed run is stuck), or None if the run went on to `duration`."""
+
+    trace: Trace
+    legs: tuple[LegClock, ...]
+    events: list[LegEvent]
+    duration: float
+    stalled_at: float | None = None
+    _times: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self._times = np.asarray(self.trace.times or [], dtype=float)
+
+    def state_indices(self, times: np.ndarray) -> np.ndarray:
+        """For each instant, the index into `trace.states` of the state the run is in then (after
+        every step taken at or before it)."""
+        return np.searchsorted(self._times, np.asarray(times, dtype=float) + EPS, side="right")
+
+    def phases(self, leg: int) -> list[Phase]:
+        """The activities of leg `leg`'s machine over time, from the states of the trace."""
+        clock = self.legs[leg]
+        system = self.trace.system
+        times = [0.0] + self._times.tolist()
+        out: list[Phase] = []
+        for time, state in zip(times, self.trace.states):
+            activity = system.activity_of(state, clock.machine)
+            if out and out[-1].activity == activity:
+                continue
+            if out:
+                last = out[-1]
+                out[-1] = Phase(last.activity, last.airborne, last.start, time)
+            out.append(Phase(activity, activity == clock.transfer, time, None))
+        return out
+
+
+def _classifier(system: System, legs: Sequence[LegClock]) -> Callable[[Step], tuple[int, str] | None]:
+    """Which leg a step lifts or sets down, by the step's event and the machines it involves."""
+    table = {}
+    for i, leg in enumerate(legs):
+        table[(leg.machine, leg.lift)] = (i, LIFT)
+        table[(leg.machine, leg.touchdown)] = (i, TOUCHDOWN)
+
+    def classify(step: Step) -> tuple[int, str] | None:
+        if step.event is None:
+            return None
+        for machine in step.machines:
+            found = table.get((machine, step.event))
+            if found is not None:
+                return found
+        return None
+
+    return classify
+
+
+class _Clocks:
+    """When each leg's next lift or touchdown falls due."""
+
+    def __init__(self, system: System, legs: Sequence[LegClock], timing: Timing, state: State):
+        self.timing = timing
+        self.due: list[float] = []
+        for leg in legs:
+            airborne = system.activity_of(state, leg.machine) == leg.transfer
+            self.due.append(timing.transfer_time if airborne else leg.phase * timing.period)
+
+    def is_due(self, leg: int, now: float) -> bool:
+        return self.due[leg] <= now + EPS
+
+    def fired(self, leg: int, kind: str, now: float) -> None:
+        # After a lift the leg must stay up for the transfer time; after a touchdown, down for the
+        # support time (8.1, 8.3).
+        self.due[leg] = now + (self.timing.transfer_time if kind == LIFT else self.timing.support_time)
+
+    def next_after(self, now: float) -> float | None:
+        later = [d for d in self.due if d > now + EPS]
+        return min(later) if later else None
+
+
+def _path_to_due_event(product: Product, start: State, now: float, clocks: _Clocks,
+                       classify: Callable[[Step], tuple[int, str] | None]):
+    """The shortest path of zero-time steps from `start` ending with a lift or touchdown that is due
+    at `now`, or None. Visits each state once, so polling loops end the search."""
+    parents: dict[State, tuple[State, Step] | None] = {start: None}
+    queue = deque([start])
+    while queue:
+        state = queue.popleft()
+        for step, nxt in product.steps(state):
+            timed = classify(step)
+            if timed is None:
+                if nxt not in parents:
+                    parents[nxt] = (state, step)
+                    queue.append(nxt)
+                continue
+            if not clocks.is_due(timed[0], now):
+                continue
+            path = [(step, nxt)]
+            while parents[state] is not None:
+                before, via = parents[state]  # type: ignore[misc]
+                path.append((via, state))
+                state = before
+            path.reverse()
+            return path, timed
+    return None
+
+
+def timed_run(system: System, legs: Sequence[LegClock], timing: Timing, duration: float,
+              max_steps: int = 1_000_000, progress: Callable[[], None] | None = None) -> TimedRun:
+    """Run the product of `system` under Girard's timing from time 0 to `duration` seconds."""
+    product = Product(system)
+    classify = _classifier(system, legs)
+    state = product.initial()
+    clocks = _Clocks(system, legs, timing, state)
+    steps: list[tuple[Step, State]] = []
+    times: list[float] = []
+    events: list[LegEvent] = []
+    now, stalled = 0.0, None
+    while now <= duration + EPS:
+        found = _path_to_due_event(product, state, now, clocks, classify)
+        if found is None:
+            upcoming = clocks.next_after(now)
+            if upcoming is None:
+                stalled = now
+                break
+            now = upcoming
+            continue
+        path, (leg, kind) = found
+        steps.extend(path)
+        times.extend([now] * len(path))
+        events.append(LegEvent(now, leg, kind, len(steps) - 1))
+        clocks.fired(leg, kind, now)
+        state = path[-1][1]
+        if len(steps) > max_steps:
+            raise InputError(f"the timed run took more than {max_steps} steps before {duration} s")
+        if progress is not None:
+            progress()
+    trace = Trace(system, product.initial(), steps, times)
+    return TimedRun(trace, tuple(legs), events, duration, stalled)
+
+
+def schedule_trace(trace: Trace, legs: Sequence[LegClock], timing: Timing,
+                   duration: float | None = None) -> TimedRun:
+    """Give the steps of an untimed trace (a counterexample) the instants the timing rules allow:
+    each lift or touchdown as soon as it is due but not before the step before it, every other
+    step at the instant of the step before it. A trace that already has times keeps them."""
+    system = trace.system
+    classify = _classifier(system, legs)
+    clocks = _Clocks(system, legs, timing, trace.initial)
+    times: list[float] = []
+    events: list[LegEvent] = []
+    now = 0.0
+    for index, (step, _state) in enumerate(trace.steps):
+        timed = classify(step)
+        if trace.times is not None:
+            if trace.times[index] + EPS < now:
+                raise InputError(f"trace step {index + 1} is at {trace.times[index]} s, before the "
+                                 f"step before it ({now} s)")
+            now = trace.times[index]
+        elif timed is not None:
+            now = max(now, clocks.due[timed[0]])
+        if timed is not None:
+            clocks.fired(timed[0], timed[1], now)
+            events.append(LegEvent(now, timed[0], timed[1], index))
+        times.append(now)
+    timed_trace = Trace(system, trace.initial, list(trace.steps), times, trace.violation,
+                        trace.loop_start)
+    end = duration if duration is not None else now + timing.period
+    return TimedRun(timed_trace, tuple(legs), events, end)
