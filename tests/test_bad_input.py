@@ -65,9 +65,9 @@ def test_unreadable_file_via_read_error(capsys, tmp_path, monkeypatch):
     path = tmp_path / "spec.esm"
     path.write_text(BIPED)
 
-    def refuse(self):
+    def refuse(path):
         raise PermissionError(13, "Permission denied")
-    monkeypatch.setattr(Path, "read_bytes", refuse)
+    monkeypatch.setattr("esm.base.files._read_capped", refuse)
     code, _, err = check_file(capsys, path)
     assert code == EXIT_INPUT and err.strip() == f"esm: error: {path}: permission denied"
 

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import functools
-import os
 import sys
 from pathlib import Path
 from typing import Iterator
@@ -56,29 +55,48 @@ class _ActionLines:
             yield tok
 
 
-def _cache_file(grammar: str) -> str | bool:
-    """Where lark keeps the built LALR tables between runs (keyed by grammar and lark version), so
-    that each `esm` command does not rebuild them. The cache is a pickle, so it lives in the user's
-    own cache directory, never in a shared one; False (no cache) when that cannot be made."""
+_LALR_OPTIONS = {"parser": "lalr", "lexer": "contextual", "maybe_placeholders": False}
+
+
+def _cache_name(grammar: str) -> str:
+    """The cache file's name, keyed by the grammar, lark's version and Python's (pickle protocol)."""
     import hashlib
 
     import lark
 
-    key = hashlib.sha256(f"{lark.__version__}\n{grammar}".encode()).hexdigest()[:16]
-    try:
-        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-        directory = base / "esm"
-        directory.mkdir(mode=0o700, parents=True, exist_ok=True)
-    except (OSError, RuntimeError):
-        return False
-    return str(directory / f"grammar-{key}.lark-cache") if os.access(directory, os.W_OK) else False
+    key = hashlib.sha256(f"{lark.__version__}\n{sys.version_info[:2]}\n{grammar}".encode()).hexdigest()
+    return f"grammar-{key[:16]}.lark-cache"
 
 
 @functools.lru_cache(maxsize=1)
 def _parser() -> Lark:
+    """The LALR parser. Its tables are kept between runs in the user's cache directory so that
+    each `esm` command does not rebuild them (0.3 s). The cache is a pickle, and loading a pickle
+    runs whatever code it names, so it is read only when the directory and the file are owned by
+    this user and writable by no one else (`read_private`); otherwise the tables are rebuilt."""
+    import io
+    import pickle
+
+    from lark.lark import _LOAD_ALLOWED_OPTIONS
+
+    from ..base.files import read_private, user_cache_dir, write_private
+
     grammar = (Path(__file__).with_name("grammar.lark")).read_text(encoding="utf-8")
-    return Lark(grammar, parser="lalr", lexer="contextual", postlex=_ActionLines(),
-                propagate_positions=True, maybe_placeholders=False, cache=_cache_file(grammar))
+    name, directory = _cache_name(grammar), user_cache_dir()
+    cached = read_private(directory, name) if directory is not None else None
+    if cached is not None:
+        try:
+            saved = pickle.loads(cached)
+            return Lark._load_from_dict(saved["data"], saved["memo"], postlex=_ActionLines(),
+                                        propagate_positions=True)
+        except Exception:  # a damaged or outdated cache is rebuilt and replaced
+            pass
+    parser = Lark(grammar, postlex=_ActionLines(), propagate_positions=True, **_LALR_OPTIONS)
+    if directory is not None:
+        buffer = io.BytesIO()
+        parser.save(buffer, _LOAD_ALLOWED_OPTIONS)
+        write_private(directory, name, buffer.getvalue())
+    return parser
 
 
 def _pos(meta_or_tok) -> Pos:
