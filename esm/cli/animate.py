@@ -65,7 +65,7 @@ def _size(text: str) -> tuple[int, int]:
 
 def run(args: argparse.Namespace) -> int:
     from ..api import load
-    from ..base.files import atomic_output
+    from ..base.files import atomic_output, check_outputs
     from ..base.progress import Progress
     from ..check.trace import load_trace
     from ..drawing.render import (
@@ -78,6 +78,8 @@ def run(args: argparse.Namespace) -> int:
     from ..motion.walk import plan_walk
 
     kind = output_kind(args.output)
+    check_outputs([("-o", args.output), ("--trace-out", args.trace_out), ("--footfall", args.footfall)],
+                  [("the spec", args.spec), ("--gait", args.gait), ("--trace", args.trace)])
     width, height = args.size
     if kind == "mp4" and (width % 2 or height % 2):
         raise InputError(f"--size {width}x{height}: MP4 (yuv420p) needs an even width and height; "

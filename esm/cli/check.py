@@ -45,9 +45,11 @@ def _positive(text: str) -> int:
 
 def run(args: argparse.Namespace) -> int:
     from ..api import load
+    from ..base.files import atomic_output, check_outputs
     from ..base.progress import Progress
     from ..check.report import format_json, format_text
 
+    check_outputs([("--trace-out", args.trace_out)], [("the spec", args.file)])
     spec = load(args.file)
     if not args.quiet:
         for w in spec.warnings:

@@ -40,12 +40,16 @@ def _names(text: str) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     from ..api import load
+    from ..base.files import check_outputs
     from ..check.trace import load_trace
     from ..drawing.diagram import machines_graph, output_format, product_graph, render
 
     product = args.product or args.group is not None
     output = args.output or f"{Path(args.file).stem}-{'product' if product else 'machines'}.svg"
-    output_format(output)  # a bad suffix is refused before any work
+    # A bad suffix, or an output that cannot be written, is refused before any work.
+    source = None if output_format(output) == "dot" else Path(output).with_suffix(".dot")
+    check_outputs([("-o", output), ("the .dot source (written beside -o)", source)],
+                  [("the spec", args.file), ("--trace", args.trace)])
     spec = load(args.file)
     if not args.quiet:
         for w in spec.warnings:
