@@ -388,6 +388,8 @@ def choose_engine(system: System) -> str:
     from .reference import explore
 
     probe = explore(system, max_states=PROBE_STATES, deadlock=False, properties=[], stop_early=False)
+    if probe.interrupted:  # Ctrl-C during the probe stops the command, not just the probe
+        raise KeyboardInterrupt
     if probe.complete:
         return "reference"
     return "numpy" if probe.states / (probe.depth + 1) >= WIDE else "reference"

@@ -68,13 +68,16 @@ def run(args: argparse.Namespace) -> int:
                         on_progress=on_progress)
     progress.done()
     if args.trace_out and result.violations:
-        from ..base.files import atomic_output
-
         with atomic_output(args.trace_out) as out:
             out.write(result.violations[0].trace.to_json() + "\n")
     elif args.trace_out and not args.quiet:
         print(f"esm: no counterexample, so {args.trace_out} was not written", file=sys.stderr)
-    print(format_json(result, args.file) if args.json else format_text(result, sys.stdout))
+    try:
+        print(format_json(result, args.file) if args.json else format_text(result, sys.stdout))
+    except BrokenPipeError:  # `esm check … | head`: the verdict still decides the exit code
+        from .main import flush_stdout
+
+        flush_stdout()
     return exit_code(result)
 
 

@@ -5,15 +5,17 @@ Exit codes (documented in README.md):
   1  a property is violated, a deadlock or a run-time error was found
   2  input error: unreadable file, a spec/gait/trace with errors, bad options
   3  a limit was reached (--max-states) before anything was violated
-  130 interrupted (Ctrl-C); the statistics so far are printed first
+  130 interrupted (Ctrl-C, SIGTERM or SIGHUP); the statistics so far are printed first
   70  internal error (a bug in esm): one line on stderr; ESM_DEBUG=1 shows the traceback
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
+import signal
 import sys
-from typing import Callable, Sequence
+from typing import Callable, Iterator, Sequence
 
 from ..base.errors import EsmError, SpecError
 from .exits import EXIT_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK
@@ -55,7 +57,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_INPUT
     try:
-        return func(args)
+        with _signals_interrupt():
+            code = func(args)
+        flush_stdout()
+        return code
+    except BrokenPipeError:  # `esm … | head`: the reader is gone, so there is no one to tell
+        _silence(sys.stdout, sys.stderr)
+        return EXIT_OK
     except SpecError as exc:
         print(exc.render(), file=sys.stderr)
         return exc.exit_code
@@ -72,8 +80,51 @@ def main(argv: Sequence[str] | None = None) -> int:
               "    this is a bug in esm, not in your input; run again with ESM_DEBUG=1 for the "
               "traceback and report it", file=sys.stderr)
         return EXIT_INTERNAL
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised where the program is so that it stops as on Ctrl-C: partial
+    outputs removed, statistics so far printed, exit 130."""
+
+
+def _raise_terminated(signum: int, frame) -> None:
+    raise Terminated(signal.Signals(signum).name)
+
+
+@contextlib.contextmanager
+def _signals_interrupt() -> Iterator[None]:
+    """Handle SIGTERM and SIGHUP like SIGINT while a command runs (only the main thread can)."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    wanted = [getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name)]
+    previous = {s: signal.signal(s, _raise_terminated) for s in wanted}
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def flush_stdout() -> None:
+    """Flush stdout now; if its reader has gone (`esm check … | head`), drop the rest quietly
+    and keep the exit code (a verdict must not turn into 0 or 120 because the output was cut)."""
+    try:
+        sys.stdout.flush()
     except BrokenPipeError:
-        return EXIT_OK
+        _silence(sys.stdout)
+
+
+def _silence(*streams) -> None:
+    """Point the streams' descriptors at /dev/null, so that Python's final flush of what is still
+    buffered does not fail again and print "Exception ignored … BrokenPipeError"."""
+    for stream in streams:
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, stream.fileno())
+            os.close(devnull)
 
 
 def console() -> None:
