@@ -9,6 +9,7 @@ frame restores it and draws only the moving artists over it (blitting).
 from __future__ import annotations
 
 import math
+import struct
 import os
 from pathlib import Path
 from typing import Callable, Sequence
@@ -298,7 +299,7 @@ class _writer:
         self.path, self.kind, self.fps = path, kind, fps
         self._gen = None
         self._error: BaseException | None = None
-        self._gif_frames: list = []
+        self._gif: _GifStream | None = None
 
     def __enter__(self) -> Callable[[np.ndarray], None]:
         return self._append_mp4 if self.kind == "mp4" else self._append_gif
@@ -361,19 +362,72 @@ class _writer:
                              f"{message or self._error}")
 
     def _append_gif(self, rgba: np.ndarray) -> None:
-        self._gif_frames.append(_palette_image(rgba))
+        if self._gif is None:
+            self._gif = _GifStream(self.path, round(1000.0 / self.fps))
+        self._gif.append(_palette_indices(rgba))
 
     def __exit__(self, exc_type, *rest) -> None:
         if self.kind == "mp4":
             if self._gen is not None:
                 self._finish_mp4(exc_type is not None)
+        elif self._gif is not None:
+            self._gif.close(complete=exc_type is None)
+
+
+class _GifStream:
+    """A looping GIF written frame by frame, so that memory stays one frame whatever the length
+    (Pillow's and imageio's GIF writers keep every frame until the end: 3,000 frames took
+    1.9 GB). Every frame is in the one fixed palette (the global colour table), so Pillow's
+    encoder only compresses; like Pillow's own writer, a frame stores only the rectangle that
+    changed, and a frame equal to the one before lengthens that one instead."""
+
+    def __init__(self, path: Path, duration_ms: int):
+        self.file = open(path, "wb")
+        self.duration_ms = duration_ms
+        self.previous: np.ndarray | None = None  # the picture as shown after the last frame
+        self.pending: tuple[np.ndarray, tuple[int, int], int] | None = None  # (pixels, offset, ms)
+
+    def append(self, indices: np.ndarray) -> None:
+        """Add one frame, given as palette indices (height × width, uint8)."""
+        if self.previous is None:
+            self._header(indices.shape[1], indices.shape[0])
+            self.pending = (indices, (0, 0), self.duration_ms)
+        else:
+            rows, cols = np.nonzero(indices != self.previous)
+            if not len(rows):
+                pixels, offset, ms = self.pending
+                self.pending = (pixels, offset, ms + self.duration_ms)
+                return
+            top, bottom, left, right = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
+            self._write_pending()
+            self.pending = (indices[top:bottom, left:right], (int(left), int(top)), self.duration_ms)
+        self.previous = indices
+
+    def close(self, complete: bool) -> None:
+        """Write the last frame and the trailer (when `complete`), and close the file."""
+        try:
+            if complete:
+                self._write_pending()
+                self.file.write(b";")
+        finally:
+            self.file.close()
+
+    def _header(self, width: int, height: int) -> None:
+        palette, _ = _gif_palette()
+        self.file.write(b"GIF89a" + struct.pack("<HHBBB", width, height, 0xF7, 0, 0)  # 256 colours
+                        + palette.tobytes()
+                        + b"!\xff\x0bNETSCAPE2.0\x03\x01" + struct.pack("<H", 0) + b"\x00")  # loop
+
+    def _write_pending(self) -> None:
+        if self.pending is None:
             return
-        if exc_type is None and self._gif_frames:
-            first, *others = self._gif_frames
-            # Every frame already has the one fixed palette, so Pillow (imageio's GIF backend)
-            # only compresses; handing it RGB frames would re-quantize each one, ten times slower.
-            first.save(self.path, format="GIF", save_all=True, append_images=others,
-                       duration=round(1000.0 / self.fps), loop=0, optimize=False)
+        from PIL import Image, GifImagePlugin
+
+        pixels, offset, ms = self.pending
+        image = Image.fromarray(np.ascontiguousarray(pixels), mode="P")
+        for chunk in GifImagePlugin.getdata(image, offset, duration=ms):
+            self.file.write(chunk)
+        self.pending = None
 
 
 _PALETTE: tuple[np.ndarray, np.ndarray] | None = None
@@ -403,13 +457,9 @@ def _gif_palette() -> tuple[np.ndarray, np.ndarray]:
     return _PALETTE
 
 
-def _palette_image(rgba: np.ndarray):
-    """The frame as a Pillow palette image in the fixed GIF palette."""
-    from PIL import Image
-
-    palette, lut = _gif_palette()
+def _palette_indices(rgba: np.ndarray) -> np.ndarray:
+    """The frame's pixels as indices into the fixed GIF palette."""
+    _, lut = _gif_palette()
     rgb = rgba[..., :3] >> 3
     index = (rgb[..., 0].astype(np.uint16) << 10) | (rgb[..., 1].astype(np.uint16) << 5) | rgb[..., 2]
-    image = Image.fromarray(lut[index], mode="P")
-    image.putpalette(palette.tobytes())
-    return image
+    return lut[index]
