@@ -1,0 +1,108 @@
+"""Stopping `esm` from outside, with real processes: SIGTERM and SIGHUP stop a command as Ctrl-C
+does (exit 130, statistics printed, no partial file left), Ctrl-C during the `auto` engine's probe
+stops the command, and a reader that goes away (`esm … | head`) ends it quietly."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from frontend_helpers import COUNTER
+
+from esm.cli import main
+from esm.cli.exits import EXIT_INTERRUPTED, EXIT_OK, EXIT_VIOLATION
+
+ROOT = Path(__file__).resolve().parent.parent
+ESM = [sys.executable, "-m", "esm"]
+pytestmark = pytest.mark.skipif(not hasattr(signal, "SIGHUP"), reason="POSIX signals")
+
+
+def start(*argv: str, cwd: Path) -> subprocess.Popen:
+    return subprocess.Popen([*ESM, *argv], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+
+def signal_when(process: subprocess.Popen, marker: str, signum: int) -> tuple[str, str]:
+    """Wait until the command's progress line contains `marker` (so the work has started), send
+    `signum`, and return the rest of its stdout and all of its stderr."""
+    seen = []
+    for line in process.stderr:
+        seen.append(line)
+        if marker in line:
+            break
+    process.send_signal(signum)
+    out, err = process.communicate(timeout=60)
+    return out, "".join(seen) + err
+
+
+def test_sigterm_during_check_prints_statistics_and_exits_130(tmp_path):
+    spec = tmp_path / "counter.esm"
+    spec.write_text(COUNTER.replace("1000000", "100000000"))
+    process = start("check", str(spec), "--engine", "reference", "--max-states", "1000000000",
+                    cwd=tmp_path)
+    out, err = signal_when(process, "states/s", signal.SIGTERM)
+    assert process.returncode == EXIT_INTERRUPTED, err
+    assert "interrupted" in out and "states" in out  # the report of the partial search
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP])
+def test_signal_during_animate_leaves_no_temporary_file(tmp_path, signum):
+    process = start("animate", str(ROOT / "specs/biped.esm"), "--gait", str(ROOT / "gaits/biped.toml"),
+                    "-o", "walk.gif", "--duration", "30", cwd=tmp_path)
+    _, err = signal_when(process, "animate [", signum)
+    assert process.returncode == EXIT_INTERRUPTED, err
+    assert "walk.gif was not written" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_ctrl_c_during_the_auto_probe_stops_the_command(tmp_path, capsys, monkeypatch):
+    """The probe is a short reference search that catches KeyboardInterrupt itself; the command
+    must stop instead of starting the full search."""
+    import esm.check.reference as reference
+
+    explore = reference.explore
+
+    def interrupt(_):
+        raise KeyboardInterrupt
+
+    def probe_interrupted(system, **options):
+        return explore(system, on_progress=interrupt, **options)
+
+    monkeypatch.setattr(reference, "explore", probe_interrupted)
+    spec = tmp_path / "counter.esm"
+    spec.write_text(COUNTER)
+    assert main(["check", str(spec), "--engine", "auto"]) == EXIT_INTERRUPTED
+    out, err = capsys.readouterr()
+    assert out == "" and "interrupted" in err
+
+
+def run_into_closed_pipe(*argv: str, cwd: Path) -> subprocess.CompletedProcess:
+    """Run esm with stdout a pipe whose reader has already gone: every write fails (EPIPE)."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        return subprocess.run([*ESM, *argv], cwd=cwd, stdout=write_end, stderr=subprocess.PIPE,
+                              text=True, timeout=120)
+    finally:
+        os.close(write_end)
+
+
+@pytest.mark.parametrize("extra", [[], ["--json"]])
+def test_check_into_a_closed_pipe_is_quiet_and_keeps_the_verdict(tmp_path, extra):
+    done = run_into_closed_pipe("check", str(ROOT / "specs/philosophers.esm"), *extra, cwd=tmp_path)
+    assert (done.returncode, done.stderr) == (EXIT_VIOLATION, "")
+
+
+def test_diagram_into_a_closed_pipe_is_quiet(tmp_path):
+    done = run_into_closed_pipe("diagram", str(ROOT / "specs/biped.esm"), "-o", "b.dot", cwd=tmp_path)
+    assert (done.returncode, done.stderr) == (EXIT_OK, "")
+
+
+def test_check_into_head_is_quiet(tmp_path):
+    """Through a shell pipeline, as a user writes it."""
+    done = subprocess.run(f"{sys.executable} -m esm check {ROOT / 'specs/philosophers.esm'} | head -c1",
+                          shell=True, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert done.stderr == "" and len(done.stdout) == 1
