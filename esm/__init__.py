@@ -12,8 +12,11 @@ The pipeline, one subpackage a stage, each importing only the stages before it:
 """
 from .api import Spec, load, loads, register_notebook_display
 from .base.errors import Diagnostic, EsmError, InputError, SpecError
+from .check.report import format_json, format_text
+from .check.verdicts import CheckResult
 
-__all__ = ["Spec", "load", "loads", "Diagnostic", "EsmError", "InputError", "SpecError"]
+__all__ = ["Spec", "load", "loads", "CheckResult", "format_text", "format_json", "Diagnostic",
+           "EsmError", "InputError", "SpecError"]
 __version__ = "0.1.0"
 
 register_notebook_display()

@@ -28,6 +28,9 @@ class Spec:
     systems: dict[str, System]
     warnings: list[Diagnostic] = field(default_factory=list)
 
+    def __repr__(self) -> str:
+        return f"<Spec {self.filename}: systems {', '.join(self.systems) or '(none)'}>"
+
     def system(self, name: str | None = None) -> System:
         """The system called `name`; without a name, the file's only (or last declared) system."""
         if name is None:

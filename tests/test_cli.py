@@ -67,13 +67,13 @@ def test_deadlock_exit_1(capsys, write):
     code, out, _ = run(capsys, write(DEADLOCK))
     assert code == EXIT_VIOLATION
     assert any(l.split() == ["deadlock", "FOUND"] for l in out.splitlines())
-    assert "deadlock: no step is possible — shortest trace, 1 steps" in out
+    assert "deadlock: no step is possible — shortest trace, 1 step:" in out
 
 
 def test_no_deadlock_option(capsys, write):
     code, out, _ = run(capsys, write(DEADLOCK), "--no-deadlock")
     assert code == EXIT_OK
-    assert "deadlock" not in out
+    assert "deadlock           not checked (--no-deadlock)" in out and "FOUND" not in out
     code, data = run_json(capsys, write(DEADLOCK), "--no-deadlock")
     assert data["deadlock"] is None and data["deadlock_checked"] is False and data["states"] == 2
 

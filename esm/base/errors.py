@@ -79,7 +79,17 @@ class SpecError(EsmError):
         super().__init__(first.message if first else "invalid input")
 
     def render(self) -> str:
+        """Every diagnostic with its position, the line and a caret, and its hint."""
         return "\n".join(d.render(self.source) for d in self.diagnostics)
+
+    def __str__(self) -> str:
+        """Every diagnostic as `file:line:col: severity: message` (with its hint), not just the first."""
+        return "\n".join(d.render(None) for d in self.diagnostics) or "invalid input"
+
+    def __repr__(self) -> str:
+        errors = sum(d.severity == "error" for d in self.diagnostics)
+        first = self.args[0] if self.args else ""
+        return f"<SpecError: {errors} error{'' if errors == 1 else 's'}; first: {first}>"
 
 
 class InputError(EsmError):

@@ -26,6 +26,9 @@ class Violation:
     message: str
     trace: Trace
 
+    def __repr__(self) -> str:
+        return f"<Violation {self.name}: {self.message}; a trace of {len(self.trace)} steps>"
+
 
 @dataclass
 class Exploration:
@@ -48,6 +51,10 @@ class Exploration:
     @property
     def states_per_second(self) -> float:
         return self.states / self.seconds if self.seconds > 0 else float(self.states)
+
+    def __repr__(self) -> str:
+        return (f"<Exploration {self.system.name}: {self.states} states, {self.transitions} transitions, "
+                f"depth {self.depth}, {'complete' if self.complete else 'incomplete'}>")
 
 
 @dataclass

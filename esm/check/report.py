@@ -8,6 +8,7 @@ import os
 import sys
 from typing import Any, TextIO
 
+from ..base.text import count
 from .reference import Violation
 from .trace import Trace, step_label
 from .verdicts import CheckResult
@@ -49,11 +50,12 @@ def _verdict_word(holds: bool | None, style: _Style) -> str:
 
 
 def format_text(result: CheckResult, stream: TextIO | None = None) -> str:
-    """The human report: one line per property, the deadlock verdict, statistics, failing traces."""
-    style = _Style(_use_colour(stream or sys.stdout))
+    """The human report that `esm check` prints: one line per property, the deadlock verdict,
+    statistics, failing traces. Coloured only when `stream` is a terminal (and NO_COLOR unset)."""
+    style = _Style(stream is not None and _use_colour(stream))
     ex = result.exploration
-    lines = [f"system {result.system.name}: {len(result.system.machines)} machines, "
-             f"{len(result.system.variables)} variables"]
+    lines = [f"system {result.system.name}: {count(len(result.system.machines), 'machine')}, "
+             f"{count(len(result.system.variables), 'variable')}"]
     width = max([len(p.name) for p in result.properties] + [8])
     for p in result.properties:
         lines.append(f"  property {p.name:<{width}}  {_verdict_word(p.holds, style)}   {style.dim(p.text)}")
@@ -62,17 +64,22 @@ def format_text(result: CheckResult, stream: TextIO | None = None) -> str:
         word = (style.good("none") if free else style.bad("FOUND") if free is False
                 else "unknown (search incomplete)")
         lines.append(f"  {'deadlock':<{width + 9}}  {word}")
+    else:
+        lines.append(f"  {'deadlock':<{width + 9}}  not checked (--no-deadlock)")
     if ex.runtime_error is not None:
         lines.append(f"  {'run-time error':<{width + 9}}  {style.bad('FOUND')}: {ex.runtime_error.message}")
     rate = f"{ex.states_per_second:,.0f}"
-    lines.append(f"  {ex.states} states, {ex.transitions} transitions, depth {ex.depth}, "
+    stopped_early = not ex.complete and not ex.limit_reached and not ex.interrupted
+    states = count(ex.states, "state") + (" explored" if stopped_early else "")
+    lines.append(f"  {states}, {count(ex.transitions, 'transition')}, depth {ex.depth}, "
                  f"{ex.seconds:.2f} s, {rate} states/s ({ex.engine} engine)")
     if ex.limit_reached:
         lines.append(style.bad(f"  limit reached: stopped after {ex.states} states (raise --max-states)"))
     if ex.interrupted:
         lines.append(style.bad(f"  interrupted: explored {ex.states} states to depth {ex.depth}"))
-    if not ex.complete and not ex.limit_reached and not ex.interrupted:
-        lines.append("  search stopped once every check had failed")
+    if stopped_early:
+        lines.append("  a partial count, not the whole product: the search stopped once every check "
+                     "had failed")
     if any(p.kind == "ltl" for p in result.system.properties
            if p.name in {v.name for v in result.properties}):
         lines.append(f"  liveness checked under {_fairness_text(result.fairness)}")
@@ -84,7 +91,7 @@ def format_text(result: CheckResult, stream: TextIO | None = None) -> str:
                          + ("then the deadlocked state forever (stuttering):" if cycle == 0
                             else f"then a cycle of {_steps(cycle)}, repeated forever:"))
         else:
-            lines.append(style.bad(f"{v.message}") + f" — shortest trace, {len(v.trace)} steps:")
+            lines.append(style.bad(f"{v.message}") + f" — shortest trace, {_steps(len(v.trace))}:")
         lines.append(format_trace(v.trace))
     return "\n".join(lines)
 
@@ -136,7 +143,7 @@ def _moves(step, system) -> str:
 
 
 def _steps(n: int) -> str:
-    return f"{n} step" + ("" if n == 1 else "s")
+    return count(n, "step")
 
 
 def _fairness_text(fairness: dict[str, str]) -> str:
@@ -178,8 +185,8 @@ def to_json_dict(result: CheckResult, spec_file: str | None = None) -> dict[str,
         "states": ex.states,
         "transitions": ex.transitions,
         "depth": ex.depth,
-        "seconds": round(ex.seconds, 6),
-        "states_per_second": round(ex.states_per_second, 1),
+        "seconds": round(ex.seconds, 3),
+        "states_per_second": round(ex.states_per_second),
         "engine": ex.engine,
         "complete": ex.complete,
         "limit_reached": ex.limit_reached,
@@ -206,4 +213,5 @@ def _property_json(p, result: CheckResult) -> dict[str, Any]:
 
 
 def format_json(result: CheckResult, spec_file: str | None = None) -> str:
+    """The `--json` report as text: one JSON object, indented (schema: docs/json.md)."""
     return json.dumps(to_json_dict(result, spec_file), indent=2)

@@ -47,6 +47,10 @@ class Trace:
     def __len__(self) -> int:
         return len(self.steps)
 
+    def __repr__(self) -> str:
+        loop = f", cycle back to step {self.loop_start}" if self.loop_start is not None else ""
+        return f"<Trace {self.system.name}: {len(self.steps)} steps{loop}>"
+
     # -- JSON
 
     def to_dict(self) -> dict[str, Any]:
@@ -70,7 +74,7 @@ class Trace:
                 "state": sys_.decode(state),
             }
             if self.times is not None:
-                entry["time"] = self.times[i]
+                entry["time"] = round(self.times[i], 6)  # microseconds: no float noise
             out_steps.append(entry)
             previous = state
         return {

@@ -17,6 +17,10 @@ class PropertyVerdict:
     holds: bool | None
     violation: Violation | None = None
 
+    def __repr__(self) -> str:
+        word = {True: "holds", False: "fails", None: "unknown"}[self.holds]
+        return f"<PropertyVerdict {self.name}: {word}>"
+
 
 @dataclass
 class CheckResult:
@@ -68,6 +72,42 @@ class CheckResult:
 
     def verdict(self, name: str) -> PropertyVerdict:
         return next(p for p in self.properties if p.name == name)
+
+    def report(self, format: str = "text") -> str:
+        """The report `esm check` prints: "text" (as on a terminal, without colour) or "json"."""
+        from .report import format_json, format_text
+
+        if format not in ("text", "json"):
+            raise ValueError(f"unknown report format {format!r} (choose \"text\" or \"json\")")
+        return format_json(self) if format == "json" else format_text(self)
+
+    def __repr__(self) -> str:
+        """One line: `<CheckResult Biped: 14 states, 1 property holds, no deadlock>`."""
+        return f"<CheckResult {self.system.name}: {summary(self)}>"
+
+
+def summary(result: CheckResult) -> str:
+    """The verdicts in a few words: states, properties by verdict, deadlock, run-time error."""
+    from ..base.text import count
+
+    parts = [count(result.states, "state") + ("" if result.exploration.complete else " (search incomplete)")]
+    tally = [(n, word) for n, word in ((sum(p.holds is v for p in result.properties), w)
+                                       for v, w in ((True, "hold"), (False, "fail"), (None, "unknown")))
+             if n]
+    if not tally:
+        parts.append("no properties")
+    elif len(tally) == 1:
+        n, word = tally[0]
+        parts.append(f"{count(n, 'property')} {word}{'s' if n == 1 and word != 'unknown' else ''}")
+    else:
+        parts.append(f"{count(len(result.properties), 'property')}: "
+                     + ", ".join(f"{n} {word}{'s' if n == 1 and word != 'unknown' else ''}" for n, word in tally))
+    free = result.deadlock_free
+    parts.append("deadlock not checked" if not result.deadlock_checked else
+                 "no deadlock" if free else "deadlock found" if free is False else "deadlock unknown")
+    if result.exploration.runtime_error is not None:
+        parts.append("a run-time error")
+    return ", ".join(parts)
 
 
 def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: bool = True,

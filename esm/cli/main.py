@@ -31,6 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="esm",
         description="Extended State Machines: check the synchronous product, animate gaits, draw diagrams.",
     )
+    parser.add_argument("--version", action="version", version=f"esm {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module_name in SUBCOMMANDS:
         try:
@@ -41,6 +42,18 @@ def build_parser() -> argparse.ArgumentParser:
             continue
         module.register(sub)
     return parser
+
+
+def _version() -> str:
+    """The installed distribution's version, or the package's own when run from a source tree."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("esm")
+    except PackageNotFoundError:
+        from .. import __version__
+
+        return __version__
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from typing import Union
 
 from ..base.errors import NOWHERE, Pos
+from ..base.text import count
 
 # ---------------------------------------------------------------- types
 
@@ -153,6 +154,9 @@ class Variable:
     def qualname(self) -> str:
         return f"{self.machine}.{self.name}"
 
+    def __repr__(self) -> str:
+        return f"<Variable {self.qualname} : {self.type}>"
+
     def show(self, code: int) -> str:
         """The value `code` as the user writes it."""
         value = self.type.decode(code)
@@ -188,6 +192,9 @@ class Action:
     op_text: str = ""  # the operation as written ("" when none)
     pos: Pos = NOWHERE
 
+    def __repr__(self) -> str:
+        return f"<Action {self.machine}: {self.text}>"
+
 
 def action_unit(action: Action) -> str:
     """The name of an action as a unit of fairness (`fair weak actions`): machine and text."""
@@ -215,6 +222,10 @@ class Machine:
     @property
     def activities(self) -> tuple[str, ...]:
         return tuple(str(v) for v in self.activity.type.values)  # type: ignore[union-attr]
+
+    def __repr__(self) -> str:
+        return (f"<Machine {self.name}: {count(len(self.activities), 'activity')}, "
+                f"{len(self.data)} data, {count(len(self.actions), 'action')}>")
 
 
 @dataclass
@@ -259,6 +270,9 @@ class Property:
     pos: Pos = NOWHERE
     ltl: LtlFormula | None = None
 
+    def __repr__(self) -> str:
+        return f"<Property {self.name}: {self.text}>"
+
 
 @dataclass
 class System:
@@ -275,6 +289,10 @@ class System:
     @property
     def variables(self) -> list[Variable]:
         return [v for m in self.machines for v in m.variables]
+
+    def __repr__(self) -> str:
+        return (f"<System {self.name}: {count(len(self.machines), 'machine')}, "
+                f"{count(len(self.variables), 'variable')}, {count(len(self.properties), 'property')}>")
 
     def machine(self, name: str) -> Machine:
         for m in self.machines:

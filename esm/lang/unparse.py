@@ -4,7 +4,12 @@ Used for the labels of actions in traces, reports and diagrams, so that each mem
 shows its own channels and events."""
 from __future__ import annotations
 
+import re
+
 from . import syntax as S
+from ..base.errors import Pos
+
+_IDENT = re.compile(r"[^\W\d]\w*")
 
 _PREC = {"implies": 1, "or": 2, "and": 3, "not": 4, "=": 5, "!=": 5, "<": 5, "<=": 5, ">": 5,
          ">=": 5, "+": 6, "-": 6, "*": 7, "/": 7, "%": 7, "neg": 8}
@@ -14,6 +19,24 @@ _WORD = {"implies": "->"}
 def unparse(node, env: dict[str, int] | None = None) -> str:
     """The text of an expression or operation, indexes evaluated where `env` binds them."""
     return _show(node, env or {}, 0)
+
+
+def as_written(node, env: dict[str, int], lines: list[str], bound: set[str]) -> str:
+    """The text of `node` as the user wrote it (their spelling of `true`, their parentheses),
+    taken from the source `lines` (split at newlines, as the parser counts them). A node that
+    mentions a name in `bound` (a family index, a loop variable), or spans lines, is re-spelt
+    by `unparse` with those names substituted, so that each member shows its own `c[3]`."""
+    text = _source_slice(node.pos, lines)
+    if text is None or any(m.group() in bound for m in _IDENT.finditer(text)):
+        return unparse(node, env)
+    return text
+
+
+def _source_slice(pos: Pos, lines: list[str]) -> str | None:
+    if not pos or pos.end_line != pos.line or not 0 < pos.line <= len(lines):
+        return None
+    text = lines[pos.line - 1][pos.column - 1:pos.end_column - 1].strip()
+    return text or None
 
 
 def _index(node, env: dict[str, int]) -> str:
@@ -53,7 +76,7 @@ def _show(node, env: dict[str, int], outer: int) -> str:
     if isinstance(node, S.IntLit):
         return str(node.value)
     if isinstance(node, S.BoolLit):
-        return "TRUE" if node.value else "FALSE"
+        return "true" if node.value else "false"
     if isinstance(node, S.Qualified):
         if node.machine is None and not node.name.indexes and node.name.ident in env:
             return str(env[node.name.ident])
@@ -98,5 +121,8 @@ def _operation(op: S.Operation, env: dict[str, int]) -> str:
         parts = ", ".join(f"{_name(t, env)} : {_show(e, env, 0)}" for t, e, _ in op.assignments)
         return f"{_name(op.label, env)}[{parts}]"  # type: ignore[arg-type]
     if op.kind == "send":
-        return f"{_name(op.channel, env)}!{_show(op.message, env, 0)}"  # type: ignore[arg-type]
+        message = _show(op.message, env, 0)
+        if isinstance(op.message, (S.UnaryOp, S.BinaryOp, S.Quantifier)):
+            message = f"({message})"  # `k!(2 * n + b)`: the message reads as one value
+        return f"{_name(op.channel, env)}!{message}"  # type: ignore[arg-type]
     return f"{_name(op.channel, env)}?{_name(op.target, env)}"  # type: ignore[arg-type]

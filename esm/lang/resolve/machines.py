@@ -7,7 +7,7 @@ from ...base.errors import Pos, did_you_mean
 from .. import model as M
 from .. import syntax as S
 from ..evaluate import EvalError, compile_expr
-from ..unparse import unparse
+from ..unparse import as_written
 from .common import MAX_ACTIONS, _Bail, _Instance, _negative_index_hint, _Scope
 from .expressions import _slots_in
 
@@ -215,13 +215,20 @@ class Machines:
         action = M.Action(inst.name, index, source, dest, guard, pos=a.pos)
         if op is not None:
             self._operation(inst, op, env, scope, action)
-        action.guard_text = unparse(guard_node, env) if guard_node is not None else ""
-        action.op_text = unparse(op, env) if op is not None else ""
+        action.guard_text = self._as_written(guard_node, env) if guard_node is not None else ""
+        action.op_text = self._as_written(op, env) if op is not None else ""
         activity = inst.variables[inst.decl.activities[0].name]  # type: ignore[index]
         guard_part = f"[{action.guard_text}] " if action.guard_text else ""
         tail = f"{guard_part}{action.op_text}".strip()
         action.text = (f"{activity.show(source)} -> {activity.show(dest)}" + (f" : {tail}" if tail else ""))
         return action
+
+    def _as_written(self, node, env: dict[str, int]) -> str:
+        """A guard or operation for reports and diagrams, as written (see `unparse.as_written`)."""
+        lines = getattr(self, "_source_lines", None)
+        if lines is None:
+            lines = self._source_lines = self.spec.source.split("\n")
+        return as_written(node, env, lines, {k for k in env if k not in self.consts})
 
     def _quad_slots(self, inst: _Instance, a: S.ActionDecl, env: dict[str, int]):
         """In the paper's form an event label or a receive in the guard slot is the operation."""
