@@ -143,7 +143,7 @@ def test_machines_view_labels_actions_with_guard_and_operation(biped):
 def test_each_channel_is_drawn_once_from_sender_to_receiver(biped):
     g = read_dot(machines_graph(biped).source)
     clusters = g.graph["clusters"]
-    channels = sorted((d["label"], clusters[d["ltail"]], clusters[d["lhead"]])
+    channels = sorted((d["xlabel"], clusters[d["ltail"]], clusters[d["lhead"]])
                       for _, _, d in edges_of(g, "channel"))
     assert channels == [("c_D", "CONTROLADOR", "P_D"), ("c_E", "CONTROLADOR", "P_E"),
                         ("m_D", "P_D", "CONTROLADOR"), ("m_E", "P_E", "CONTROLADOR")]
@@ -153,7 +153,7 @@ def test_each_channel_is_drawn_once_from_sender_to_receiver(biped):
 
 def test_a_channel_without_a_receiver_is_not_drawn(broken):
     g = read_dot(machines_graph(broken).source)
-    assert sorted(d["label"] for _, _, d in edges_of(g, "channel")) == ["c_D", "c_E", "m_E"]
+    assert sorted(d["xlabel"] for _, _, d in edges_of(g, "channel")) == ["c_D", "c_E", "m_E"]
 
 
 def test_action_labels_of_every_operation_kind():

@@ -56,6 +56,6 @@ def run(args: argparse.Namespace) -> int:
         graph = product_graph(system, trace, max_nodes=args.max_nodes, group=args.group)
     else:
         graph = machines_graph(system, trace)
-    for path in render(graph, output):
+    for path in render(graph, output, report=None if args.quiet else sys.stderr):
         print(f"wrote {path}")
     return EXIT_OK

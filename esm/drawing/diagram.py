@@ -13,16 +13,18 @@ from the spec, so that names such as `Leg[0]` cannot collide with the DOT syntax
 from __future__ import annotations
 
 import os
+import subprocess
 from collections import defaultdict
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Hashable, Sequence
+from typing import Any, Callable, Hashable, Sequence, TextIO
 
 import graphviz
 
 from ..base.errors import EsmError, InputError, did_you_mean
 from ..base.files import atomic_output
+from ..base.progress import Progress
 from ..check.product import State, Step
 from ..check.reference import DEFAULT_MAX_STATES, StateGraph, explore
 from ..check.trace import Trace, step_label
@@ -104,16 +106,19 @@ def machines_graph(system: System, trace: Trace | None = None) -> graphviz.Digra
     With `trace`, the actions the trace used are drawn bold in blue, labelled with the numbers of
     the steps that used them."""
     g = graphviz.Digraph(name=_dot_name(system.name), comment=f"machines of system {system.name}")
-    g.attr(compound="true", rankdir="TB", fontname="Helvetica", newrank="true",
+    g.attr(compound="true", rankdir="TB", fontname="Helvetica", newrank="true", forcelabels="true",
            label=_lines(f"system {system.name}: {_plural(len(system.machines), 'machine')}"), labelloc="t")
     g.attr("node", shape="ellipse", fontname="Helvetica", fontsize="12")
     g.attr("edge", fontname="Helvetica", fontsize="10")
     used = _actions_used(trace)
     for i, machine in enumerate(system.machines):
         _machine_cluster(g, i, machine, used)
+    _in_system_order(g, len(system.machines))
     for channel, (si, send), (ri, receive) in _channels(system):
         g.edge(_activity_id(si, send.source), _activity_id(ri, receive.source),
-               label=_lines(channel), ltail=f"cluster_m{si}", lhead=f"cluster_m{ri}",
+               # an xlabel is placed beside the clipped edge; a label would float where the
+               # unclipped edge would have run, far from the line
+               xlabel=_lines(channel), ltail=f"cluster_m{si}", lhead=f"cluster_m{ri}",
                style="dashed", color=CHANNEL_COLOR, fontcolor=CHANNEL_COLOR, penwidth="1.5",
                arrowhead="vee", constraint="false", **{"class": "channel"})
     return g
@@ -130,12 +135,55 @@ def _machine_cluster(g: graphviz.Digraph, i: int, machine: Machine,
             c.node(_activity_id(i, code), label=_lines(activity), penwidth="2" if initial else "1",
                    **{"class": "activity initial" if initial else "activity"})
         c.edge(f"m{i}_init", _activity_id(i, machine.activity.init), **{"class": "entry"})
-        for action in machine.actions:
-            steps = used.get(_action_key(action), [])
-            style = {"color": TRACE_COLOR, "fontcolor": TRACE_COLOR, "penwidth": "2.5",
-                     "class": "action trace"} if steps else {"class": "action"}
+        for group in _merge_self_loops(machine.actions, lambda a: (a.source, a.dest)):
+            action = group[0]
+            numbered = [(a, used.get(_action_key(a), [])) for a in group]
             c.edge(_activity_id(i, action.source), _activity_id(i, action.dest),
-                   label=_lines(_numbered(action_label(action), steps)), **style)
+                   label=_loop_label([_numbered(action_label(a), s) for a, s in numbered]),
+                   **_edge_style("action", any(s for _, s in numbered), len(group) > 1))
+
+
+def _in_system_order(g: graphviz.Digraph, machines: int) -> None:
+    """Clusters left to right in the order of the `system` declaration. Left alone, dot places
+    them wherever its crossing count prefers; an invisible node above them, whose out-edges to
+    the entry points must keep their order (`ordering=out`), fixes it."""
+    if machines < 2:
+        return
+    g.node("machine_order", shape="point", style="invis", width="0", height="0", ordering="out")
+    for i in range(machines):
+        g.edge("machine_order", f"m{i}_init", style="invis", **{"class": "order"})
+
+
+def _merge_self_loops(items: list, ends: Callable[[Any], tuple[Hashable, Hashable]]) -> list[list]:
+    """The edges to draw, in order: each edge alone, except that the self-loops of one node are
+    one group, drawn as one loop with a label line each (dot would nest the loops and run
+    their labels together)."""
+    groups: list[list] = []
+    loops: dict[Hashable, list] = {}
+    for item in items:
+        source, dest = ends(item)
+        if source != dest:
+            groups.append([item])
+        elif source in loops:
+            loops[source].append(item)
+        else:
+            loops[source] = [item]
+            groups.append(loops[source])
+    return groups
+
+
+def _edge_style(kind: str, on_trace: bool, merged: bool) -> dict[str, str]:
+    """An action or step edge: bold blue on the trace; classes say what it is (for SVG styling)."""
+    cls = f"{kind} trace" if on_trace else kind
+    style = {"color": TRACE_COLOR, "fontcolor": TRACE_COLOR, "penwidth": "2.5"} if on_trace else {}
+    return {**style, "class": cls + (" merged" if merged else "")}
+
+
+def _loop_label(lines: list[str]) -> str:
+    """A label of one line per action, left-aligned when there are several (`\\l` ends a line)."""
+    if len(lines) == 1:
+        return _lines(lines[0])
+    return "".join(graphviz.escape(line) + "\\l" for line in lines)
 
 
 def _activity_id(machine_index: int, code: int) -> str:
@@ -338,12 +386,12 @@ def _draw_product(system: System, graph: StateGraph, machines: list[str] | None,
                tooltip=_tooltip(node), **_node_style(node))
         if node.initial:
             g.edge("init", ids[key], **{"class": "entry"})
-    for edge in edges.values():
-        label = edge.label if edge.count == 1 or machines is None else f"{edge.label} ×{edge.count}"
-        style = {"color": TRACE_COLOR, "fontcolor": TRACE_COLOR, "penwidth": "2.5",
-                 "class": "step trace"} if edge.trace_steps else {"class": "step"}
-        g.edge(ids[edge.source], ids[edge.dest], label=_lines(_numbered(label, edge.trace_steps)),
-               **style)
+    for group in _merge_self_loops(list(edges.values()), lambda e: (e.source, e.dest)):
+        edge = group[0]
+        labels = [_numbered(e.label if e.count == 1 or machines is None else f"{e.label} ×{e.count}",
+                            e.trace_steps) for e in group]
+        g.edge(ids[edge.source], ids[edge.dest], label=_loop_label(labels),
+               **_edge_style("step", any(e.trace_steps for e in group), len(group) > 1))
     return g
 
 
@@ -461,11 +509,13 @@ def output_format(path: str | os.PathLike) -> str:
     return suffix
 
 
-def render(graph: graphviz.Digraph, path: str | os.PathLike) -> list[Path]:
+def render(graph: graphviz.Digraph, path: str | os.PathLike, report: TextIO | None = None) -> list[Path]:
     """Write `graph` to `path` (.svg, .png, .pdf or .dot) and return the files written.
 
     The DOT source is always written, beside `path` with the suffix `.dot`, before Graphviz runs;
-    without Graphviz's `dot` program the result is GraphvizMissing, and the `.dot` file stays."""
+    without Graphviz's `dot` program the result is GraphvizMissing, and the `.dot` file stays.
+    With `report` (stderr, say), a graph that `dot` may take minutes on is announced first, and
+    a progress line shows while `dot` runs longer than a second."""
     target = Path(path)
     fmt = output_format(target)
     source = target.with_suffix(".dot")
@@ -473,21 +523,66 @@ def render(graph: graphviz.Digraph, path: str | os.PathLike) -> list[Path]:
         out.write(graph.source)
     if fmt == "dot":
         return [source]
-    data = _run_dot(graph, fmt, source, target)
+    nodes, edges = layout_size(graph)
+    if report is not None and nodes > SLOW_LAYOUT_NODES:
+        print(f"esm: warning: {nodes} nodes and {edges} edges: Graphviz's `dot` may take minutes "
+              f"to lay this out; draw the quotient by some machines (--group M1,M2), or stop "
+              f"at the source ({source} is written) with -o {source}", file=report)
+    progress = Progress(lambda: f"dot: laying out {nodes} nodes and {edges} edges, "
+                                f"{progress.elapsed:.0f} s…", stream=report, enabled=report is not None)
+    try:
+        data = _run_dot(graph, fmt, source, target, progress.tick)
+    finally:
+        progress.done()
     with atomic_output(target, "wb") as out:
         out.write(data)
     return [source, target]
 
 
-def _run_dot(graph: graphviz.Digraph, fmt: str, source: Path, target: Path) -> bytes:
+SLOW_LAYOUT_NODES = 150  # dot took 6 minutes on 474 states; at 150 it takes seconds
+
+
+def layout_size(graph: graphviz.Digraph) -> tuple[int, int]:
+    """The nodes and edges that `dot` will lay out, counted from the statements we generated
+    (node ids are ours, never the spec's names, so a `->` is always an edge)."""
+    nodes = edges = 0
+    for line in graph.body:
+        statement = line.strip()
+        if " -> " in statement:
+            edges += 1
+        elif statement and not statement.startswith(("subgraph", "}", "graph", "node", "edge", "//")) \
+                and "=" not in statement.split("[", 1)[0]:
+            nodes += 1
+    return nodes, edges
+
+
+def _run_dot(graph: graphviz.Digraph, fmt: str, source: Path, target: Path,
+             waiting: Callable[[], None]) -> bytes:
+    """`dot -T<fmt>` on the graph's source; `waiting()` is called about twice a second while it
+    runs, and Ctrl-C stops it (rather than leaving it running after esm has exited)."""
     try:
-        return graph.pipe(format=fmt, quiet=True)
-    except graphviz.ExecutableNotFound:
+        proc = subprocess.Popen(["dot", f"-T{fmt}"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE)
+    except FileNotFoundError:
         raise GraphvizMissing(
             f"Graphviz's `dot` program was not found on PATH, so {target} was not made; the diagram's "
             f"source was written to {source}. Install Graphviz (Debian/Ubuntu: "
             f"`sudo apt-get install graphviz`; macOS: `brew install graphviz`) and run "
             f"`dot -T{fmt} {source} -o {target}`, or ask for `-o {source}` only.") from None
-    except graphviz.CalledProcessError as exc:
-        detail = (exc.stderr or b"").decode("utf-8", "replace").strip()
-        raise EsmError(f"Graphviz's `dot` failed on {source}: {detail or exc}") from None
+    text: bytes | None = graph.source.encode("utf-8")
+    try:
+        while True:
+            try:
+                data, errors = proc.communicate(text, timeout=0.5)
+                break
+            except subprocess.TimeoutExpired:
+                text = None  # sent already: a retry only waits
+                waiting()
+    except BaseException:
+        proc.kill()
+        proc.wait()
+        raise
+    if proc.returncode != 0:
+        detail = errors.decode("utf-8", "replace").strip()
+        raise EsmError(f"Graphviz's `dot` failed on {source}: {detail or f'exit status {proc.returncode}'}")
+    return data
