@@ -228,6 +228,8 @@ def test_a_usage_line_lists_every_option_with_its_choices(where, usage):
         if action.choices:
             assert shown[named[0]].split("|") == list(action.choices), \
                 f"{where}: {named[0]} takes {'|'.join(action.choices)}"
+        elif action.metavar:
+            assert shown[named[0]] == action.metavar, f"{where}: {named[0]} {action.metavar}, as in --help"
     known = {o for a in parser._actions for o in a.option_strings}
     assert set(shown) <= known, f"{where}: options the parser does not have: {set(shown) - known}"
 

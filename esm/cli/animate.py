@@ -21,11 +21,11 @@ def register(sub) -> None:
                                    "equations), move each leg by inverse kinematics and render a "
                                    "side view as a GIF or MP4. Every frame is checked against the "
                                    "spec's state properties.")
-    p.add_argument("spec", help="the .esm spec")
+    p.add_argument("spec", metavar="SPEC", help="the .esm spec")
     p.add_argument("--gait", required=True, metavar="GAIT", help="the gait file (TOML), e.g. gaits/biped.toml")
     p.add_argument("-o", "--output", required=True, metavar="OUT",
                    help="the animation to write: a .gif or .mp4 file")
-    p.add_argument("--system", help="the system to run (default: the file's last system)")
+    p.add_argument("--system", metavar="NAME", help="the system to run (default: the file's last system)")
     p.add_argument("--duration", type=_positive_float, metavar="S",
                    help="seconds to animate (default: 3 periods; with --trace, one period past its last step)")
     p.add_argument("--fps", type=_positive_float, default=DEFAULT_FPS, metavar="N",

@@ -12,13 +12,14 @@ def register(sub) -> None:
     p = sub.add_parser("check", help="check a spec's properties and deadlock freedom",
                        description="Explore the synchronous product of a system breadth-first; report "
                                    "each property, deadlocks and run-time errors with shortest traces.")
-    p.add_argument("file", help="the .esm spec")
-    p.add_argument("--system", help="the system to check (default: the file's last system)")
+    p.add_argument("file", metavar="FILE", help="the .esm spec")
+    p.add_argument("--system", metavar="NAME", help="the system to check (default: the file's last system)")
     p.add_argument("--property", action="append", dest="properties", metavar="NAME",
                    help="check only this property (repeatable)")
     p.add_argument("--max-states", type=_positive, default=DEFAULT_MAX_STATES, metavar="N",
                    help=f"stop after N states (default {DEFAULT_MAX_STATES:,})")
-    p.add_argument("--no-deadlock", action="store_true", help="do not report deadlocks")
+    p.add_argument("--no-deadlock", action="store_true",
+                   help="do not check for deadlocks (the report says `not checked`)")
     p.add_argument("--engine", choices=("auto", "reference", "numpy"), default="auto",
                    help="exploration engine: the plain-Python reference, numpy (whole BFS levels at "
                         "once; same results), or auto (numpy for wide state spaces; the default)")

@@ -15,11 +15,11 @@ def register(sub) -> None:
                        description="Draw every machine of a system (activities, actions, channels) or, "
                                    "with --product, its reachable product. The .dot source is always "
                                    "written; SVG, PNG and PDF come from Graphviz's `dot`.")
-    p.add_argument("file", help="the .esm spec")
+    p.add_argument("file", metavar="SPEC", help="the .esm spec")
     p.add_argument("-o", "--output", metavar="OUT",
                    help=f"output file, format from its suffix ({', '.join('.' + f for f in FORMATS)}); "
                         "default: SPEC-machines.svg or SPEC-product.svg in the current directory")
-    p.add_argument("--system", help="the system to draw (default: the file's last system)")
+    p.add_argument("--system", metavar="NAME", help="the system to draw (default: the file's last system)")
     p.add_argument("--product", action="store_true", help="draw the reachable product, not the machines")
     p.add_argument("--trace", metavar="TRACE.json",
                    help="highlight a trace (as written by `esm check --trace-out`)")

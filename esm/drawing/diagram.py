@@ -25,6 +25,7 @@ import graphviz
 from ..base.errors import EsmError, InputError, did_you_mean
 from ..base.files import atomic_output
 from ..base.progress import Progress
+from ..base.text import count
 from ..check.product import State, Step
 from ..check.reference import DEFAULT_MAX_STATES, StateGraph, explore
 from ..check.trace import Trace, step_label
@@ -107,7 +108,7 @@ def machines_graph(system: System, trace: Trace | None = None) -> graphviz.Digra
     the steps that used them."""
     g = graphviz.Digraph(name=_dot_name(system.name), comment=f"machines of system {system.name}")
     g.attr(compound="true", rankdir="TB", fontname="Helvetica", newrank="true", forcelabels="true",
-           label=_lines(f"system {system.name}: {_plural(len(system.machines), 'machine')}"), labelloc="t")
+           label=_lines(f"system {system.name}: {count(len(system.machines), 'machine')}"), labelloc="t")
     g.attr("node", shape="ellipse", fontname="Helvetica", fontsize="12")
     g.attr("edge", fontname="Helvetica", fontsize="10")
     used = _actions_used(trace)
@@ -397,11 +398,11 @@ def _draw_product(system: System, graph: StateGraph, machines: list[str] | None,
 
 def _product_title(system: System, graph: StateGraph, machines: list[str] | None,
                    nodes: dict, edges: dict) -> str:
-    counts = f"{len(graph.states)} states, {len(graph.edges)} transitions"
+    counts = f"{count(len(graph.states), 'state')}, {count(len(graph.edges), 'transition')}"
     if machines is None:
         return f"system {system.name}: reachable product, {counts}"
     return (f"system {system.name}: reachable product ({counts}) grouped by the activities of "
-            f"{', '.join(machines)}: {len(nodes)} groups, {len(edges)} edges")
+            f"{', '.join(machines)}: {count(len(nodes), 'group')}, {count(len(edges), 'edge')}")
 
 
 def _state_lines(system: System, graph: StateGraph, key: Hashable, node: _Node,
@@ -412,19 +413,15 @@ def _state_lines(system: System, graph: StateGraph, key: Hashable, node: _Node,
         lines = [" ".join(system.activity_of(state, m.name) for m in system.machines),
                  _data_line(system, state)]
     else:
-        lines = [" ".join(key), _plural(len(node.states), "state")]  # type: ignore[arg-type]
+        lines = [" ".join(key), count(len(node.states), "state")]  # type: ignore[arg-type]
     # In a quotient, a mark says how many of the group's states it concerns.
-    def among(count: int) -> str:
-        return "" if machines is None else f" ({count} of {len(node.states)})"
+    def among(how_many: int) -> str:
+        return "" if machines is None else f" ({how_many} of {len(node.states)})"
 
     if node.deadlocks:
         lines.append("deadlock" + among(node.deadlocks))
     lines.extend(f"✗ {p}{among(n)}" for p, n in node.violates.items())
     return lines
-
-
-def _plural(count: int, noun: str) -> str:
-    return f"{count} {noun}{'' if count == 1 else 's'}"
 
 
 def _data_line(system: System, state: State) -> str:
