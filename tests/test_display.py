@@ -175,7 +175,10 @@ def test_one_machine_and_one_variable_are_singular(tmp_path):
 def test_a_search_stopped_early_says_its_count_is_partial():
     text = esm.load(ROOT / "specs/philosophers.esm").check().report()
     assert "  19 states explored, 28 transitions" in text
-    assert "a partial count, not the whole product: the search stopped once every check had failed" in text
+    assert ("a partial count, not the whole product: the search stopped once every check had failed; "
+            "--no-deadlock explores it all") in text
+    whole = esm.load(ROOT / "specs/philosophers.esm").check(deadlock=False)
+    assert whole.states == 26 and whole.exploration.complete
     full = esm.load(ROOT / "specs/biped.esm").check().report()
     assert "explored" not in full and "partial" not in full
 

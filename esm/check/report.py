@@ -78,8 +78,9 @@ def format_text(result: CheckResult, stream: TextIO | None = None) -> str:
     if ex.interrupted:
         lines.append(style.bad(f"  interrupted: explored {ex.states} states to depth {ex.depth}"))
     if stopped_early:
+        whole = "; --no-deadlock explores it all" if result.deadlock_checked and not result.properties else ""
         lines.append("  a partial count, not the whole product: the search stopped once every check "
-                     "had failed")
+                     f"had failed{whole}")
     if any(p.kind == "ltl" for p in result.system.properties
            if p.name in {v.name for v in result.properties}):
         lines.append(f"  liveness checked under {_fairness_text(result.fairness)}")
