@@ -4,6 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable
 
+from ..base.text import count
 from ..lang.model import System
 from .reference import DEFAULT_MAX_STATES, Exploration, Violation, explore
 
@@ -88,26 +89,28 @@ class CheckResult:
 
 def summary(result: CheckResult) -> str:
     """The verdicts in a few words: states, properties by verdict, deadlock, run-time error."""
-    from ..base.text import count
-
     parts = [count(result.states, "state") + ("" if result.exploration.complete else " (search incomplete)")]
-    tally = [(n, word) for n, word in ((sum(p.holds is v for p in result.properties), w)
-                                       for v, w in ((True, "hold"), (False, "fail"), (None, "unknown")))
-             if n]
+    tally = [(n, verb) for value, verb in ((True, "hold"), (False, "fail"), (None, "unknown"))
+             if (n := sum(p.holds is value for p in result.properties))]
     if not tally:
         parts.append("no properties")
     elif len(tally) == 1:
-        n, word = tally[0]
-        parts.append(f"{count(n, 'property')} {word}{'s' if n == 1 and word != 'unknown' else ''}")
+        n, verb = tally[0]
+        parts.append(f"{count(n, 'property')} {_agreeing(n, verb)}")
     else:
         parts.append(f"{count(len(result.properties), 'property')}: "
-                     + ", ".join(f"{n} {word}{'s' if n == 1 and word != 'unknown' else ''}" for n, word in tally))
+                     + ", ".join(f"{n} {_agreeing(n, verb)}" for n, verb in tally))
     free = result.deadlock_free
     parts.append("deadlock not checked" if not result.deadlock_checked else
                  "no deadlock" if free else "deadlock found" if free is False else "deadlock unknown")
     if result.exploration.runtime_error is not None:
         parts.append("a run-time error")
     return ", ".join(parts)
+
+
+def _agreeing(n: int, verb: str) -> str:
+    """`1 holds`, `2 hold`; `unknown` either way."""
+    return verb + "s" if n == 1 and verb != "unknown" else verb
 
 
 def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: bool = True,

@@ -523,8 +523,8 @@ def render(graph: graphviz.Digraph, path: str | os.PathLike, report: TextIO | No
     nodes, edges = layout_size(graph)
     if report is not None and nodes > SLOW_LAYOUT_NODES:
         print(f"esm: warning: {nodes} nodes and {edges} edges: Graphviz's `dot` may take minutes "
-              f"to lay this out; draw the quotient by some machines (--group M1,M2), or stop "
-              f"at the source ({source} is written) with -o {source}", file=report)
+              f"to lay this out; draw the quotient by some machines (--group M1,M2), or write "
+              f"only the source with -o {source}", file=report)
     progress = Progress(lambda: f"dot: laying out {nodes} nodes and {edges} edges, "
                                 f"{progress.elapsed:.0f} s…", stream=report, enabled=report is not None)
     try:
