@@ -140,8 +140,14 @@ def test_a_large_graph_is_announced_before_dot_runs(tmp_path, capsys, fake_dot):
     assert "warning" not in capsys.readouterr().err
 
 
-def test_a_slow_dot_shows_a_progress_line(tmp_path, capsys, fake_dot):
-    fake_dot(1.6)
+def test_a_slow_dot_shows_a_progress_line(tmp_path, capsys, fake_dot, monkeypatch):
+    import functools
+
+    import esm.drawing.diagram as diagram
+
+    # progress from the first wait on (not after a second), so that a short sleep shows it
+    monkeypatch.setattr(diagram, "Progress", functools.partial(diagram.Progress, delay=0.0))
+    fake_dot(0.8)
     out = tmp_path / "biped.svg"
     assert main(["diagram", str(ROOT / "specs/biped.esm"), "-o", str(out)]) == 0
     err = capsys.readouterr().err
