@@ -157,12 +157,14 @@ def test_an_error_example_fails_with_the_message_shown(block):
 
 
 @pytest.mark.parametrize("block", _of("excerpt"), ids=_ids(_of("excerpt")))
-def test_an_excerpt_is_taken_from_its_file(block):
+def test_an_excerpt_is_taken_from_its_file(block, tmp_path):
     source = ROOT / block.marker.split(":", 1)[1].strip()
     lines = {_code(line) for line in source.read_text(encoding="utf-8").splitlines()}
     for line in block.text.splitlines():
         if _code(line) and _code(line) != "…":
             assert _code(line) in lines, f"{block.where}: `{line.strip()}` is not in {source.name}"
+    if block.lang == "toml":
+        test_a_toml_block_is_a_valid_gait(block, tmp_path)
 
 
 def _code(line: str) -> str:
@@ -288,6 +290,6 @@ def test_a_step_shown_is_a_step_of_the_counterexample(block):
 def test_the_docs_examples_say_what_the_tool_does():
     """The conventions above are in force: at least one block of each kind is checked."""
     kinds = {_kind(b) for b in BLOCKS}
-    assert {"session", "spec", "excerpt", "fragment", "commands", "usage", "python", "toml",
-            "json", "step"} <= kinds
+    assert {"session", "spec", "excerpt", "fragment", "commands", "usage", "python", "json",
+            "step"} <= kinds
     assert os.path.exists(ROOT / "docs/typo.esm")
