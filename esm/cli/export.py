@@ -1,0 +1,43 @@
+"""`esm export FILE --promela -o OUT.pml`: the system as a model for another tool (SPIN)."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .exits import EXIT_OK
+
+
+def register(sub) -> None:
+    p = sub.add_parser("export", help="write a system as a Promela model for SPIN",
+                       description="Write a system as a Promela model with the same product: SPIN "
+                                   "(run as the file's header says) stores the same states, finds the "
+                                   "same deadlocks and checks every property as an `ltl` claim.")
+    p.add_argument("file", help="the .esm spec")
+    p.add_argument("--promela", action="store_true", required=True,
+                   help="write Promela (the only export so far; required, so that more can follow)")
+    p.add_argument("-o", "--output", metavar="OUT.pml",
+                   help="output file (default: SPEC.pml in the current directory; `-` for stdout)")
+    p.add_argument("--system", help="the system to export (default: the file's last system)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no warnings on stderr")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..api import load
+    from ..base.files import atomic_output
+    from ..export.promela import to_promela
+
+    output = args.output or f"{Path(args.file).stem}.pml"
+    spec = load(args.file)
+    if not args.quiet:
+        for w in spec.warnings:
+            print(w.render(spec.source), file=sys.stderr)
+    text = to_promela(spec.system(args.system), source=Path(args.file).name)
+    if output == "-":
+        sys.stdout.write(text)
+        return EXIT_OK
+    with atomic_output(output) as handle:
+        handle.write(text)
+    print(f"wrote {output}")
+    return EXIT_OK

@@ -1,0 +1,475 @@
+"""A checked system → a Promela model with the same product, for SPIN (section 15).
+
+The translation keeps SPIN's state vector in one-to-one correspondence with the ESM product
+state, so that SPIN's "states, stored" equals esm's reachable states:
+
+- one `active proctype` per machine; its activity is the control location (a label `in_A`),
+  its data variables are the process's locals;
+- each basic action is one option of the `if` at its source label, whose first statement is
+  the whole action (one SPIN transition), followed by a jump to the destination label;
+- handshakes are rendezvous (`[0]`) channels carrying (tag, value). A send's guard is folded
+  into the message (`c!((g) -> TAG : NO_SEND), v`) and a receive's into what it accepts
+  (`c?eval((g) -> TAG : NO_RECEIVE), y`), so neither guard is a transition of its own;
+- a local action with updates is one `d_step` (updates evaluated in the state before the step,
+  through hidden temporaries where one reads another's target);
+- properties become `ltl` claims over remote references (`P@in_A`, `P:y`).
+
+SPIN must be run without the optimisations that could merge states esm keeps apart:
+`spin -o1 -o2 -o3 -a FILE.pml; gcc -DNOREDUCE -o pan pan.c; ./pan -E` (add `-DNOCLAIM` to count
+states without the claims, `-a -N NAME` to check one claim, `-f` for weak fairness).
+"""
+from __future__ import annotations
+
+import keyword
+import re
+from dataclasses import dataclass, field
+
+from ..lang.model import (
+    Action,
+    Atom,
+    Binary,
+    BoolType,
+    Const,
+    Count,
+    EnumType,
+    Expr,
+    Handshake,
+    LtlFormula,
+    Machine,
+    Slot,
+    System,
+    Type,
+    Unary,
+    Variable,
+)
+
+__all__ = ["PROMELA_KEYWORDS", "to_promela"]
+
+PROMELA_KEYWORDS = frozenset(["active", "assert", "atomic", "bit", "bool", "break", "byte", "chan", "d_step", "D_proctype", "do", "else", "empty", "enabled", "eval", "false", "fi", "full", "goto", "hidden", "if", "init", "int", "len", "local", "mtype", "nempty", "never", "nfull", "od", "of", "pc_value", "printf", "printm", "priority", "proctype", "provided", "run", "short", "skip", "timeout", "true", "typedef", "unless", "unsigned", "xr", "xs", "ltl", "always", "eventually", "until", "weakuntil", "stronguntil", "implies", "equivalent", "release", "select", "return", "inline", "c_code", "c_decl", "c_expr", "c_state", "c_track", "np_", "accept", "progress", "end", "np", "_", "_pid", "_nr_pr", "_last", "STDIN", "pid"])
+
+NO_SEND, NO_RECEIVE = 0, 1  # tags that no receive accepts / no send carries
+
+
+@dataclass
+class _Names:
+    """Promela identifiers for esm names: ASCII, no keyword, no two esm names on one identifier."""
+
+    taken: set[str] = field(default_factory=set)
+    given: dict[tuple[str, str], str] = field(default_factory=dict)
+
+    def get(self, kind: str, name: str) -> str:
+        key = (kind, name)
+        if key not in self.given:
+            base = re.sub(r"[^A-Za-z0-9_]", "_", name.replace("[", "_").replace("]", "")
+                          .replace(",", "_").replace(" ", ""))
+            base = "".join(c if c.isascii() else f"u{ord(c):x}" for c in base) or "x"
+            if base[0].isdigit() or base in PROMELA_KEYWORDS or keyword.iskeyword(base):
+                base = "e_" + base
+            candidate, n = base, 1
+            while candidate in self.taken:
+                n += 1
+                candidate = f"{base}_{n}"
+            self.taken.add(candidate)
+            self.given[key] = candidate
+        return self.given[key]
+
+
+def _c_type(t: Type) -> str:
+    if isinstance(t, BoolType):
+        return "bit"
+    lo, hi = t.lo, t.hi
+    if 0 <= lo and hi <= 255:
+        return "byte"
+    if -32768 <= lo and hi <= 32767:
+        return "short"
+    return "int"
+
+
+def _message_kind(t: Type | None) -> tuple:
+    """Values of types that esm lets meet in a handshake share a tag (see `Type.same_as`)."""
+    if isinstance(t, EnumType):
+        return ("enum", tuple(sorted(t.values)))
+    if isinstance(t, BoolType):
+        return ("bool",)
+    return ("int",)
+
+
+class _Translator:
+    def __init__(self, system: System):
+        self.system = system
+        self.names = _Names()
+        self.variables = system.variables
+        self.owner: dict[int, Machine] = {v.slot: m for m in system.machines for v in m.variables}
+        self.proc = {m.name: self.names.get("machine", m.name) for m in system.machines}
+        self.tags: dict[int, tuple[int, Action]] = {}
+        self.by_send: dict[int, list[Handshake]] = {}
+        self.by_receive: dict[int, list[Handshake]] = {}
+        for h in system.handshakes:
+            self.by_send.setdefault(id(h.send), []).append(h)
+            self.by_receive.setdefault(id(h.receive), []).append(h)
+        self.temps: list[tuple[str, str]] = []  # hidden temporaries (name, type)
+        self.scopes: dict[str, _Names] = {}
+
+    # -- names
+
+    def _scope(self, machine: str) -> _Names:
+        """Locals and labels are named within their proctype, so they keep the names in the spec."""
+        if machine not in self.scopes:
+            self.scopes[machine] = _Names(taken={"_"})
+        return self.scopes[machine]
+
+    def var(self, v: Variable, remote: bool) -> str:
+        local = self._scope(v.machine).get("local", v.name)
+        return f"{self.proc[v.machine]}:{local}" if remote else local
+
+    def label(self, m: Machine, code: int) -> str:
+        return self._scope(m.name).get("label", "in_" + m.activities[code])
+
+    def tag(self, receive: Action) -> int:
+        """The message tag of a receive action: what a send must carry to meet it."""
+        return self.tags.setdefault(id(receive), (4 * len(self.tags) + 2, receive))[0]
+
+    # -- expressions
+
+    def expr(self, e: Expr, here: Machine | None, at: int | None) -> str:
+        """`e` in Promela; `here`/`at`: the machine and activity the expression is evaluated in
+        (its own activity is then a constant); None for properties (remote references)."""
+        if isinstance(e, Const):
+            return str(e.value)
+        if isinstance(e, Slot):
+            v = self.variables[e.index]
+            m = self.owner[e.index]
+            if v.kind == "activity":
+                if here is not None and m.name == here.name and at is not None:
+                    return str(at)
+                return self._activity_value(m)
+            return self.var(v, remote=here is None or m.name != here.name)
+        if isinstance(e, Unary):
+            inner = self.expr(e.arg, here, at)
+            return f"(!{inner})" if e.op == "not" else f"(-{inner})"
+        if isinstance(e, Count):
+            if not e.args:
+                return "0"
+            # C's comparisons give 0 or 1; no conditional expression, which `ltl` cannot parse.
+            return "(" + " + ".join(self._truth(a, here, at) for a in e.args) + ")"
+        if isinstance(e, Binary):
+            activity = self._activity_test(e, here)
+            if activity is not None:
+                return activity
+            left, right = self.expr(e.left, here, at), self.expr(e.right, here, at)
+            op = {"and": "&&", "or": "||", "=": "==", "implies": None}.get(e.op, e.op)
+            if op is None:
+                return f"(!{left} || {right})"
+            return f"({left} {op} {right})"
+        raise TypeError(f"not an expression: {e!r}")
+
+    def _activity_test(self, e: Binary, here: Machine | None) -> str | None:
+        """`M@A` (an activity slot compared with a constant) as a remote label reference."""
+        if e.op not in ("=", "!=") or not isinstance(e.left, Slot) or not isinstance(e.right, Const):
+            return None
+        v, m = self.variables[e.left.index], self.owner[e.left.index]
+        if v.kind != "activity" or (here is not None and m.name == here.name):
+            return None
+        if not 0 <= e.right.value < v.type.size:
+            return "false" if e.op == "=" else "true"
+        test = f"{self.proc[m.name]}@{self.label(m, e.right.value)}"
+        return test if e.op == "=" else f"(!{test})"
+
+    def _truth(self, e: Expr, here: Machine | None, at: int | None) -> str:
+        """`e` as 0 or 1."""
+        if isinstance(e, Const):
+            return "1" if e.value else "0"
+        return f"({self.expr(e, here, at)} != 0)"
+
+    def _activity_value(self, m: Machine) -> str:
+        """Another machine's activity as a number: the sum of code × (at that label)."""
+        terms = [f"{code} * {self.proc[m.name]}@{self.label(m, code)}"
+                 for code in range(1, m.activity.type.size)]
+        return "(" + " + ".join(terms) + ")" if terms else "0"
+
+    # -- run-time errors: a step whose guard, value or update cannot be computed, or whose value
+    #    leaves its type, is not taken (as in esm's product) but fails an assertion instead
+
+    def safe(self, e: Expr, here: Machine | None, at: int | None) -> str | None:
+        """A condition under which evaluating `e` raises no division by zero (None: never
+        raises), with the short-circuit of `and`, `or` and `implies` as esm evaluates them."""
+        if isinstance(e, (Const, Slot)):
+            return None
+        if isinstance(e, Unary):
+            return self.safe(e.arg, here, at)
+        if isinstance(e, Count):
+            return _all([self.safe(a, here, at) for a in e.args])
+        left, right = self.safe(e.left, here, at), self.safe(e.right, here, at)
+        if e.op in ("and", "implies", "or") and right is not None:
+            shown = self.expr(e.left, here, at)
+            when = f"(!{shown})" if e.op == "or" else shown
+            right = f"(!{when} || {right})"
+        if e.op in ("/", "%"):
+            right = _all([right, f"({self.expr(e.right, here, at)} != 0)"])
+        return _all([left, right])
+
+    def in_type(self, e: Expr, t: Type, here: Machine, at: int) -> str | None:
+        """A condition that the value of `e` lies in `t` (None when its bounds say it always does)."""
+        lo, hi = _bounds(e, self.variables)
+        if t.lo <= lo and hi <= t.hi:
+            return None
+        shown = self.expr(e, here, at)
+        return f"({t.lo} <= {shown} && {shown} <= {t.hi})"
+
+    def value_ok(self, e: Expr, t: Type, here: Machine, at: int) -> str | None:
+        """A condition that `e` can be computed and lies in `t` (None: always)."""
+        return _all([self.safe(e, here, at), self.in_type(e, t, here, at)])
+
+    # -- actions
+
+    def local_action(self, m: Machine, a: Action) -> list[str]:
+        guard, safe = self.expr(a.guard, m, a.source), self.safe(a.guard, m, a.source)
+        updates_ok = _all([self.value_ok(e, self.variables[s].type, m, a.source) for s, e in a.assignments])
+        go = f"goto {self.label(m, a.dest)}"
+        ok = _all([safe, guard, updates_ok])
+        # pan refuses an unconditional self-loop; `_nr_pr > 0` is true but not constant.
+        ok = ok or ("(_nr_pr > 0)" if a.dest == a.source and not a.assignments else "true")
+        options = [f"{ok} -> {go}" if not a.assignments
+                   else f"d_step {{ {ok}; {self.updates(m, a)} }}; {go}"]
+        fault = _any([_not(safe), _all([guard, _not(updates_ok)]) if updates_ok else None])
+        if fault is not None:
+            options.append(f"{fault} -> assert(false)  /* a run-time error */")
+        return options
+
+    def updates(self, m: Machine, a: Action) -> str:
+        """Simultaneous assignments: each right side read in the state before the step."""
+        targets = {slot for slot, _ in a.assignments}
+        reads_a_target = any(_reads(e, targets) for _, e in a.assignments) and len(a.assignments) > 1
+        if not reads_a_target:
+            return "; ".join(f"{self.var(self.variables[s], False)} = {self.expr(e, m, a.source)}"
+                             for s, e in a.assignments)
+        temps = [self._temp(i) for i in range(len(a.assignments))]
+        first = [f"{t} = {self.expr(e, m, a.source)}" for t, (_, e) in zip(temps, a.assignments)]
+        then = [f"{self.var(self.variables[s], False)} = {t}" for t, (s, _) in zip(temps, a.assignments)]
+        return "; ".join(first + then)
+
+    def _temp(self, i: int) -> str:
+        name = f"tmp_{i}"
+        if name not in {n for n, _ in self.temps}:
+            self.temps.append((name, "int"))
+        return name
+
+    # A handshake is a rendezvous on (tag, value). Each receive has four tags: STEP, the step
+    # itself, and three that lead both sides to a failed assertion, for the run-time errors of
+    # esm's product (which tests them in this order, with the receiver at its source):
+    # SENDER_GUARD, the sender's guard cannot be computed; VALUE, both guards hold but the value
+    # cannot be computed or leaves the receiver's type; RECEIVER_GUARD, the sender's guard holds
+    # and the receiver's cannot be computed. A process never reads another's state.
+    STEP, SENDER_GUARD, VALUE, RECEIVER_GUARD = range(4)
+
+    def send(self, m: Machine, a: Action) -> list[str]:
+        """One option per receive the send can meet (the tag names that receive), and one per
+        run-time error that the meeting can raise."""
+        options = []
+        go, fail = f"goto {self.label(m, a.dest)}", "assert(false)  /* a run-time error */"
+        g_s, safe_s = self.expr(a.guard, m, a.source), self.safe(a.guard, m, a.source)
+        for h in self.by_send.get(id(a), []):
+            r = h.receive
+            value, value_ok = self._value(a, r, m)
+            tag = self.tag(r)
+            ready = _all([safe_s, g_s])
+            sends = [(_all([ready, value_ok]), tag + self.STEP, value, go),
+                     (_not(safe_s), tag + self.SENDER_GUARD, "0", fail),
+                     (_all([ready, _not(value_ok)]) if value_ok else None, tag + self.VALUE, "0", fail),
+                     (ready if self.safe(r.guard, self._machine(r), r.source) else None,
+                      tag + self.RECEIVER_GUARD, "0", fail)]
+            for k, (when, code, field, then) in enumerate(sends):
+                if k == 0 or when is not None:
+                    message = str(code) if when is None else f"({when} -> {code} : {NO_SEND})"
+                    options.append(f"{self.chan(a)}!{message},{field} -> {then}")
+        return options or [f"false -> {go}  /* no receive matches it */"]
+
+    def _value(self, s: Action, r: Action, m: Machine) -> tuple[str, str | None]:
+        """The value a send passes to a receive (0 for a command), and when it is valid."""
+        if s.term is None or r.target is None:
+            return "0", None
+        value = self.expr(s.term, m, s.source)
+        safe = self.safe(s.term, m, s.source)
+        ok = self.value_ok(s.term, self.variables[r.target].type, m, s.source)
+        return (value if safe is None else f"({safe} -> {value} : 0)"), ok
+
+    def _machine(self, a: Action) -> Machine:
+        return self.system.machine(a.machine)
+
+    def receive(self, m: Machine, a: Action) -> list[str]:
+        into = "_" if a.target is None else self.var(self.variables[a.target], False)
+        guard, safe = self.expr(a.guard, m, a.source), self.safe(a.guard, m, a.source)
+        ready = _all([safe, guard])
+        tag = self.tag(a)
+        peers = [h.send for h in self.by_receive.get(id(a), [])]
+        fail = "assert(false)  /* a run-time error */"
+        accepts = [(ready, tag + self.STEP, into, f"goto {self.label(m, a.dest)}")]
+        if any(self.safe(s.guard, self._machine(s), s.source) for s in peers):
+            accepts.append((None, tag + self.SENDER_GUARD, "_", fail))
+        if any(self._value(s, a, self._machine(s))[1] for s in peers):
+            accepts.append((ready or "true", tag + self.VALUE, "_", fail))
+        if safe is not None and peers:
+            accepts.append((_not(safe), tag + self.RECEIVER_GUARD, "_", fail))
+        options = []
+        for when, code, field, then in accepts:
+            accepted = str(code) if when is None else f"({when} -> {code} : {NO_RECEIVE})"
+            options.append(f"{self.chan(a)}?eval({accepted}),{field} -> {then}")
+        return options
+
+    def chan(self, a: Action) -> str:
+        return self.names.get("chan", a.channel)
+
+    def action(self, m: Machine, a: Action) -> list[str]:
+        if a.op == "send":
+            return self.send(m, a)
+        if a.op == "receive":
+            return self.receive(m, a)
+        return self.local_action(m, a)
+
+    # -- machines
+
+    def proctype(self, m: Machine) -> list[str]:
+        lines = [f"active proctype {self.proc[m.name]}() {{"]
+        for v in m.data:
+            lines.append(f"  {_c_type(v.type)} {self.var(v, False)} = {v.init};"
+                         f"  /* {v.name} : {v.type} */")
+        codes = list(range(m.activity.type.size))
+        order = [m.activity.init] + [c for c in codes if c != m.activity.init]
+        by_source: dict[int, list[Action]] = {}
+        for a in m.actions:
+            by_source.setdefault(a.source, []).append(a)
+        for k, code in enumerate(order):
+            label = self.label(m, code)
+            end = ";" if k < len(order) - 1 else ""
+            actions = by_source.get(code, [])
+            if not actions:
+                lines.append(f"{label}: false{end}  /* {m.activities[code]}: no action */")
+                continue
+            lines.append(f"{label}:  /* {m.activities[code]} */")
+            lines.append("  if")
+            for a in actions:
+                first, *more = self.action(m, a)
+                lines.append(f"  :: {first}  /* {_comment(a.text)} */")
+                lines += [f"  :: {option}" for option in more]
+            lines.append(f"  fi{end}")
+        lines.append("}")
+        return lines
+
+    # -- properties
+
+    def ltl(self, f: LtlFormula) -> str:
+        if isinstance(f, Atom):
+            return self.expr(f.expr, None, None)
+        args = [self.ltl(a) for a in f.args]
+        unary = {"not": "!", "next": "X", "always": "[]", "eventually": "<>"}
+        if f.op in unary:
+            return f"({unary[f.op]} {args[0]})"
+        binary = {"and": "&&", "or": "||", "implies": "->", "until": "U"}
+        return "(" + f" {binary[f.op]} ".join(args) + ")"
+
+
+def _all(parts: list[str | None]) -> str | None:
+    """The conjunction of the conditions given (None stands for true)."""
+    kept = [p for p in parts if p is not None and p != "1"]
+    if not kept:
+        return None
+    return kept[0] if len(kept) == 1 else "(" + " && ".join(kept) + ")"
+
+
+def _any(parts: list[str | None]) -> str | None:
+    """The disjunction of the conditions given (None stands for false here)."""
+    kept = [p for p in parts if p is not None and p != "0"]
+    if not kept:
+        return None
+    return kept[0] if len(kept) == 1 else "(" + " || ".join(kept) + ")"
+
+
+def _not(cond: str | None) -> str | None:
+    """The negation of a condition that None means true of; None (false) for None."""
+    return None if cond is None else f"(!{cond})"
+
+
+def _bounds(e: Expr, variables: list[Variable]) -> tuple[int, int]:
+    """Interval bounds of `e` from the variables' types (sound, not always tight)."""
+    if isinstance(e, Const):
+        return e.value, e.value
+    if isinstance(e, Slot):
+        t = variables[e.index].type
+        return t.lo, t.hi
+    if isinstance(e, Count):
+        return 0, len(e.args)
+    if isinstance(e, Unary):
+        lo, hi = _bounds(e.arg, variables)
+        return (0, 1) if e.op == "not" else (-hi, -lo)
+    if e.op not in ("+", "-", "*", "/", "%"):
+        return 0, 1
+    (a, b), (c, d) = _bounds(e.left, variables), _bounds(e.right, variables)
+    if e.op == "+":
+        return a + c, b + d
+    if e.op == "-":
+        return a - d, b - c
+    if e.op == "*":
+        products = [a * c, a * d, b * c, b * d]
+        return min(products), max(products)
+    top = max(abs(a), abs(b))
+    if e.op == "/":
+        return -top, top
+    div = max(abs(c), abs(d))
+    return (-div, div) if a < 0 else (0, div)
+
+
+def _reads(e: Expr, slots: set[int]) -> bool:
+    if isinstance(e, Slot):
+        return e.index in slots
+    if isinstance(e, Unary):
+        return _reads(e.arg, slots)
+    if isinstance(e, Binary):
+        return _reads(e.left, slots) or _reads(e.right, slots)
+    if isinstance(e, Count):
+        return any(_reads(a, slots) for a in e.args)
+    return False
+
+
+def _comment(text: str) -> str:
+    return text.replace("*/", "* /")
+
+
+def to_promela(system: System, source: str = "") -> str:
+    """The Promela model of `system` (see the module's docstring for the correspondence)."""
+    t = _Translator(system)
+    body: list[str] = []
+    for m in system.machines:
+        body += t.proctype(m) + [""]
+    claims: list[str] = []
+    for p in system.properties:
+        formula = f"[] {t.expr(p.formula, None, None)}" if p.kind == "invariant" else t.ltl(p.ltl)
+        claims.append(f"ltl {t.names.get('property', p.name)} {{ {formula} }}  /* {_comment(p.text)} */")
+    channels = sorted({a.channel for m in system.machines for a in m.actions if a.channel})
+    head = [f"/* esm export of system {system.name}" + (f" ({source})" if source else "") + ".",
+            " *",
+            " * One process per machine, its activity the control location, one SPIN transition",
+            " * per ESM step: SPIN's \"states, stored\" is esm's number of reachable states.",
+            " *   spin -o1 -o2 -o3 -a FILE.pml && gcc -DNOREDUCE -DNOCLAIM -o pan pan.c && ./pan -E",
+            " * counts them (drop -E to report deadlocks as invalid end states); for a property:",
+            " *   gcc -DNOREDUCE -o pan pan.c && ./pan -a -N NAME   (add -f for weak fairness)",
+            *_fairness_note(system),
+            " */", ""]
+    decls = [f"chan {t.names.get('chan', c)} = [0] of {{ byte, int }};" for c in channels]
+    decls += [f"hidden {kind} {name};" for name, kind in t.temps]
+    tags = [f"/* message tags: {NO_SEND} = guard of the send false, {NO_RECEIVE} = guard of the receive false"]
+    tags += [f" * {code}..{code + 3} = `{r.op_text}` in {r.machine} (step; run-time errors: sender's guard,"
+             " value, receiver's guard)" for code, r in sorted(t.tags.values(), key=lambda cr: cr[0])]
+    tags[-1] += " */"
+    return "\n".join(head + tags + decls + [""] + body + claims) + "\n"
+
+
+def _fairness_note(system: System) -> list[str]:
+    if not system.fairness:
+        return []
+    kinds = sorted(set(system.fairness.values()))
+    units = set(system.fairness)
+    machines = {m.name for m in system.machines}
+    if kinds == ["weak"] and units == machines:
+        return [" * The file assumes weak fairness of every machine: SPIN's `-f`."]
+    return [" * The file's fairness (" + ", ".join(f"{u}: {k}" for u, k in sorted(system.fairness.items()))
+            + ") has no Promela counterpart beyond weak fairness of every process (`-f`)."]

@@ -1,0 +1,134 @@
+"""`esm export --promela` cross-checked with SPIN: the exported model must have esm's product.
+
+For every spec in specs/ and for random valid specs (hypothesis), SPIN (`spin -o1 -o2 -o3 -a`,
+pan compiled with -DNOREDUCE) must store exactly esm's reachable states, count esm's
+transitions plus one (SPIN counts the arrival in the initial state), find a deadlock exactly
+when esm does, fail an assertion exactly when esm finds a run-time error, and agree on every
+property's verdict. Random specs run on a sample here; ESM_HEAVY=1 (`make test-all`) runs many.
+Skipped when `spin` or `gcc` is missing."""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, Phase, given, settings
+from test_fuzz import valid_specs
+
+import esm
+from esm.check.reference import explore
+from esm.check.verdicts import check
+from esm.cli import main
+from esm.export.promela import to_promela
+
+ROOT = Path(__file__).resolve().parent.parent
+SPECS = sorted((ROOT / "specs").glob("*.esm"))
+SPIN, GCC = shutil.which("spin"), shutil.which("gcc")
+pytestmark = pytest.mark.skipif(
+    SPIN is None or GCC is None,
+    reason="SPIN cross-check needs `spin` and `gcc` on PATH (Debian/Ubuntu: apt-get install spin gcc)")
+HEAVY = bool(os.environ.get("ESM_HEAVY"))
+
+
+def _run(cmd: list[str], cwd: Path) -> str:
+    done = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, f"{' '.join(cmd)} failed:\n{done.stdout[-2000:]}\n{done.stderr[-2000:]}"
+    return done.stdout
+
+
+class Pan:
+    """SPIN's verifier for one exported model: counting states (no claim) and checking claims."""
+
+    def __init__(self, pml: str, workdir: Path):
+        self.dir = workdir
+        (workdir / "model.pml").write_text(pml)
+        _run([SPIN, "-o1", "-o2", "-o3", "-a", "model.pml"], workdir)
+        _run([GCC, "-O1", "-DNOREDUCE", "-DNOCLAIM", "-o", "count", "pan.c"], workdir)
+        self.has_claims = "\nltl " in pml
+        if self.has_claims:
+            _run([GCC, "-O1", "-DNOREDUCE", "-DNFAIR=8", "-o", "claims", "pan.c"], workdir)
+
+    def _pan(self, exe: str, *flags: str) -> str:
+        cmd = [str(self.dir / exe), "-m10000000", *flags]
+        return subprocess.run(cmd, cwd=self.dir, capture_output=True, text=True, timeout=300).stdout
+
+    def counts(self) -> dict:
+        full = self._pan("count", "-E")  # -E: deadlocks are not errors, so all is stored
+        plain = self._pan("count")
+        return {"stored": int(re.search(r"(\d+) states, stored", full).group(1)),
+                "transitions": int(re.search(r"(\d+) transitions \(= stored\+matched\)", full).group(1)),
+                "assertion": "assertion violated" in full,
+                "deadlock": re.search(r"pan:\d+: invalid end state", plain) is not None}
+
+    def claim_fails(self, name: str, fair: bool = False) -> bool:
+        out = self._pan("claims", "-a", "-E", *(["-f"] if fair else []), "-N", name)
+        errors = re.search(r"errors: (\d+)", out)
+        assert errors, out
+        return int(errors.group(1)) > 0
+
+
+def _agree(system, workdir: Path) -> None:
+    """Assert that SPIN, on the export of `system`, finds what esm finds."""
+    pml = to_promela(system)
+    pan = Pan(pml, workdir)
+    ours = explore(system, stop_early=False)
+    assert ours.complete
+    spin = pan.counts()
+    assert spin["assertion"] == (ours.runtime_error is not None), pml
+    if ours.runtime_error is not None:
+        return  # SPIN stops at the first failed assertion; esm explores on past it
+    assert (spin["stored"], spin["transitions"]) == (ours.states, ours.transitions + 1), pml
+    assert spin["deadlock"] == (ours.deadlock is not None)
+    result = check(system, fairness="none", engine="reference")
+    for p in system.properties:
+        claim = re.search(rf"^ltl (\w+) \{{.*/\* {re.escape(p.text[:40])}", pml, re.M).group(1)
+        assert pan.claim_fails(claim) == (result.verdict(p.name).holds is False), (p.name, pml)
+
+
+@pytest.mark.parametrize("path", SPECS, ids=[p.stem for p in SPECS])
+def test_spin_finds_esms_product_in_the_export_of_every_spec(path, tmp_path):
+    for name, system in esm.load(path).systems.items():
+        workdir = tmp_path / name
+        workdir.mkdir()
+        _agree(system, workdir)
+
+
+def test_weak_fairness_is_spins_f(tmp_path):
+    system = esm.load(ROOT / "specs" / "biped-live.esm").system()
+    pml = to_promela(system)
+    assert "SPIN's `-f`" in pml
+    pan = Pan(pml, tmp_path)
+    weak = check(system, fairness="weak", engine="reference")
+    for p in system.properties:
+        claim = re.search(rf"^ltl (\w+) \{{.*/\* {re.escape(p.text[:40])}", pml, re.M).group(1)
+        assert pan.claim_fails(claim, fair=True) == (weak.verdict(p.name).holds is False), p.name
+
+
+@settings(max_examples=200 if HEAVY else 12, deadline=None,
+          phases=list(Phase) if HEAVY else [Phase.explicit, Phase.reuse, Phase.generate],
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(valid_specs())
+def test_spin_agrees_on_random_specs(tmp_path_factory, src):
+    """Guards, simultaneous updates, handshakes with values, divisions by zero and values
+    outside their types (esm's run-time errors, SPIN's failed assertions)."""
+    _agree(esm.loads(src, "random.esm").system(), tmp_path_factory.mktemp("random"))
+
+
+def test_the_command_writes_the_model(tmp_path, capsys):
+    out = tmp_path / "biped.pml"
+    assert main(["export", str(ROOT / "specs" / "biped.esm"), "--promela", "-o", str(out)]) == 0
+    text = out.read_text()
+    assert "active proctype CONTROLADOR()" in text
+    assert "ltl never_both_in_transfer" in text
+    assert capsys.readouterr().out == f"wrote {out}\n"
+
+
+def test_names_spin_reserves_are_renamed(tmp_path):
+    system = esm.loads("esm init { activity do : {if, od} = if\n actions { if -> od : run\n"
+                       " od -> if } events run }\n").system()
+    pml = to_promela(system)
+    assert "active proctype e_init()" in pml and "in_if" in pml
+    Pan(pml, tmp_path)  # SPIN accepts it
