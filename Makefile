@@ -1,7 +1,7 @@
 # The two commands of the README: `make walk` (the main job) and `make test` (the suite).
 # Both set everything up first (tools/setup is idempotent).
 
-.PHONY: setup walk test bench examples
+.PHONY: setup walk test test-all bench examples
 
 setup:
 	@tools/setup
@@ -14,6 +14,10 @@ walk: setup
 
 test: setup
 	.venv/bin/python -m pytest
+
+# Everything, heavy cross-checks in full (many random specs through SPIN): longer than `make test`.
+test-all: setup
+	ESM_HEAVY=1 .venv/bin/python -m pytest
 
 bench: setup
 	.venv/bin/python bench/bench_explore.py

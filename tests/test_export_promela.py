@@ -46,14 +46,16 @@ class Pan:
         self.dir = workdir
         (workdir / "model.pml").write_text(pml)
         _run([SPIN, "-o1", "-o2", "-o3", "-a", "model.pml"], workdir)
-        _run([GCC, "-O1", "-DNOREDUCE", "-DNOCLAIM", "-o", "count", "pan.c"], workdir)
+        _run([GCC, "-O0", "-DNOREDUCE", "-DNOCLAIM", "-o", "count", "pan.c"], workdir)
         self.has_claims = "\nltl " in pml
         if self.has_claims:
-            _run([GCC, "-O1", "-DNOREDUCE", "-DNFAIR=8", "-o", "claims", "pan.c"], workdir)
+            _run([GCC, "-O0", "-DNOREDUCE", "-DNFAIR=8", "-o", "claims", "pan.c"], workdir)
 
     def _pan(self, exe: str, *flags: str) -> str:
-        cmd = [str(self.dir / exe), "-m10000000", *flags]
-        return subprocess.run(cmd, cwd=self.dir, capture_output=True, text=True, timeout=300).stdout
+        cmd = [str(self.dir / exe), "-m200000", *flags]
+        out = subprocess.run(cmd, cwd=self.dir, capture_output=True, text=True, timeout=300).stdout
+        assert "max search depth too small" not in out
+        return out
 
     def counts(self) -> dict:
         full = self._pan("count", "-E")  # -E: deadlocks are not errors, so all is stored
@@ -127,8 +129,9 @@ def test_the_command_writes_the_model(tmp_path, capsys):
 
 
 def test_names_spin_reserves_are_renamed(tmp_path):
-    system = esm.loads("esm init { activity do : {if, od} = if\n actions { if -> od : run\n"
-                       " od -> if } events run }\n").system()
+    system = esm.loads("esm run { activity do : {od, skip} = od\n data len : 0..1\n events goto\n"
+                       " actions { od -> skip : goto[len : 1]\n skip -> od } }\n"
+                       "property chan : always run.len <= 1\n").system()
     pml = to_promela(system)
-    assert "active proctype e_init()" in pml and "in_if" in pml
+    assert "active proctype e_run()" in pml and "e_len = 1" in pml and "ltl e_chan" in pml
     Pan(pml, tmp_path)  # SPIN accepts it
