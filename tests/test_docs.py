@@ -12,6 +12,8 @@ What a block is decides how it is checked (an HTML comment just before a block c
 - usage lines (`esm check FILE [--system NAME] …`) must list every option of the parser, with
   its choices;
 - a `python` block is run, and a line `expression  # value` asserts the value;
+- `<!-- shell: TEXT -->` marks shell lines (SPIN's, say) that are run in order with bash, the
+  venv's `esm` first on PATH; what they print must contain TEXT (skipped when a program is missing);
 - a `toml` block must be a valid gait file, a `json` block valid JSON (a schematic one, with
   `…`, aside); `<!-- step: FILE -->` marks a trace step that FILE's first counterexample has.
 
@@ -37,8 +39,8 @@ from esm.cli.main import build_parser
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 SPEC_START = re.compile(r"^(esm \w[\w\[\]:., -]*\{|const |type |system |property |fair )")
-COMMAND = re.compile(r"^esm (check|animate|diagram)\b")
-USAGE = re.compile(r"esm (check|animate|diagram) [A-Z]+\b[^`\n]*(?:\n +[\[-][^`\n]*)*")
+COMMAND = re.compile(r"^esm (check|animate|diagram|export)\b")
+USAGE = re.compile(r"esm (check|animate|diagram|export) [A-Z]+\b[^`\n]*(?:\n +[\[-][^`\n]*)*")
 TIMING = re.compile(r"\d+\.\d+ s, [\d,]+ states/s")
 
 
@@ -73,7 +75,7 @@ BLOCKS = _blocks()
 def _kind(block: Block) -> str:
     lines = [line for line in block.text.splitlines() if line.strip()]
     first = lines[0] if lines else ""
-    if block.marker.split(":")[0] in ("error", "excerpt", "fragment", "step"):
+    if block.marker.split(":")[0] in ("error", "excerpt", "fragment", "step", "shell"):
         return block.marker.split(":")[0]
     if block.lang in ("python", "toml", "json"):
         return block.lang
@@ -234,6 +236,27 @@ def test_a_usage_line_lists_every_option_with_its_choices(where, usage):
             assert shown[named[0]] == action.metavar, f"{where}: {named[0]} {action.metavar}, as in --help"
     known = {o for a in parser._actions for o in a.option_strings}
     assert set(shown) <= known, f"{where}: options the parser does not have: {set(shown) - known}"
+
+
+# ---------------------------------------------------------------- shell
+
+
+@pytest.mark.parametrize("block", _of("shell"), ids=_ids(_of("shell")))
+def test_shell_lines_run_and_print_what_the_docs_say(block, scratch):
+    import subprocess
+    import sys
+
+    programs = {line.split()[0] for line in block.text.splitlines() if line.strip()}
+    missing = [p for p in programs if not p.startswith("./") and shutil.which(p) is None
+               and p != "esm"]
+    if missing:
+        pytest.skip(f"needs {', '.join(sorted(missing))}")
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    done = subprocess.run(["bash", "-e", "-c", block.text], cwd=scratch, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    expected = block.marker.split(":", 1)[1].strip()
+    assert expected in done.stdout, f"{block.where}: `{expected}` not in\n{done.stdout[-2000:]}"
 
 
 # ---------------------------------------------------------------- python, toml, json
