@@ -19,7 +19,7 @@ from ..lang.model import Action, Expr, System, Variable
 from .product import Product, RuntimeFault, Step
 from .reference import DEFAULT_MAX_STATES, Exploration, Violation, _with_violation
 from .trace import Trace
-from .vector_eval import evaluate_many_checked
+from .vector_eval import Bounds, evaluate_many_checked, fits
 
 CHUNK = 1 << 16  # frontier states expanded together; bounds the memory of one expansion
 
@@ -42,13 +42,18 @@ class Packing:
     """Mixed-radix packing of states (tuples of ints) into int64 keys and back."""
 
     def __init__(self, variables: list[Variable]):
-        self.lo = np.array([v.type.lo for v in variables], dtype=np.int64)
         sizes = [v.type.size for v in variables]
         total = 1
         for s in sizes:
             total *= s
-        if total >= 2**63:
-            raise NotPackable(f"the variables have {total:.3g} combinations; at most 2^63 can be packed")
+        if total >= 2**63:  # said in bits: a float of the count itself overflows past 2^1024
+            raise NotPackable(f"a state needs {(total - 1).bit_length()} bits; at most 63 fit in "
+                              "the numpy engine's key")
+        wide = next((v for v in variables if not fits((v.type.lo, v.type.hi))), None)
+        if wide is not None:
+            raise NotPackable(f"the values of {wide.qualname} ({wide.type}) do not fit in 64 bits")
+        self.lo = np.array([v.type.lo for v in variables], dtype=np.int64)
+        self.bounds = [(v.type.lo, v.type.hi) for v in variables]
         self.sizes = np.array(sizes, dtype=np.int64)
         mult = [1] * len(sizes)
         for i in range(len(sizes) - 2, -1, -1):
@@ -118,10 +123,11 @@ class _Expansion:
     fault_move: np.ndarray  # … and those moves
 
 
-def _expand(frontier: np.ndarray, frontier_keys: np.ndarray, moves: list[_Move], mult: np.ndarray
-            ) -> _Expansion:
+def _expand(frontier: np.ndarray, frontier_keys: np.ndarray, moves: list[_Move], mult: np.ndarray,
+            bounds: Bounds) -> _Expansion:
     """Every enabled move from every frontier state. A successor's key is its source's key plus
-    the change of the few slots the move writes, so successors are never packed in full."""
+    the change of the few slots the move writes, so successors are never packed in full.
+    `bounds` are the slots' type ranges, for the exactness of the arithmetic (vector_eval)."""
     sources, move_ids, keys, faults, fault_moves = [], [], [], [], []
     at: dict[tuple[int, int], np.ndarray] = {}  # (activity slot, code) -> mask, shared by moves
 
@@ -142,17 +148,19 @@ def _expand(frontier: np.ndarray, frontier_keys: np.ndarray, moves: list[_Move],
         enabled = np.ones(len(sel), dtype=bool)
         error = np.zeros(len(sel), dtype=bool)
         for guard in move.guards:  # the reference evaluates the second guard only if the first holds
-            value, err = evaluate_many_checked(guard, sub)
+            value, err = evaluate_many_checked(guard, sub, bounds)
             error |= enabled & err
             enabled &= (value != 0) & ~err
         delta = np.full(len(sel), sum((dest - src) * int(mult[slot]) for slot, src, dest in move.activities),
                         dtype=np.int64)
         for slot, expr, var in move.updates:
-            value, err = evaluate_many_checked(expr, sub)
+            value, err = evaluate_many_checked(expr, sub, bounds)
             bad = enabled & (err | (value < var.type.lo) | (value > var.type.hi))
             error |= bad
             enabled &= ~bad
-            delta += np.where(enabled, value - sub[:, slot], 0) * mult[slot]
+            # Where enabled the value is within its type, so int64 even if computed exactly.
+            new = np.where(enabled, value, sub[:, slot]).astype(np.int64)
+            delta += (new - sub[:, slot]) * mult[slot]
         if error.any():
             faults.append(sel[error])
             fault_moves.append(np.full(int(error.sum()), mi, dtype=np.int32))
@@ -266,7 +274,7 @@ class _VectorSearch:
         for p in self.props:
             if p.name in self.result.violations or not len(rows):
                 continue
-            value, err = evaluate_many_checked(p.formula, rows)
+            value, err = evaluate_many_checked(p.formula, rows, self.packing.bounds)
             bad = np.nonzero((value == 0) | err)[0]
             if len(bad):
                 found[p.name] = int(bad[0])
@@ -283,7 +291,7 @@ class _VectorSearch:
         result, store = self.result, self.store
         frontier_keys = store.keys[begin:end]
         frontier = self.packing.unpack(frontier_keys)
-        ex = _expand(frontier, frontier_keys, self.moves, self.packing.mult)
+        ex = _expand(frontier, frontier_keys, self.moves, self.packing.mult, self.packing.bounds)
         uniq, first = np.unique(ex.keys, return_index=True)
         fresh = np.sort(first[~self.visited.contains(uniq)])  # new states, by candidate position
         # The reference stops at the first candidate that would be a state beyond max_states.
