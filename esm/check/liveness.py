@@ -26,7 +26,7 @@ from ..lang.evaluate import EvalError, compile_expr
 from ..lang.model import LtlFormula, Property, System, Temporal, action_unit
 from .ltl import Buchi, translate
 from .product import Step
-from .reference import StateGraph
+from .reference import MemoryBudget, MemoryLimit, StateGraph
 
 if TYPE_CHECKING:
     import networkx as nx
@@ -48,10 +48,18 @@ class Lasso:
     stutter: bool
 
 
-class _Product:
-    """The reachable part of (state graph) × (Büchi automaton of the negated property)."""
+# Bytes per node and per edge of the product with the automaton, its networkx graph included
+# (measured with tracemalloc on the dining philosophers, peaks included, rounded up).
+NODE_BYTES, EDGE_BYTES = 600, 900
 
-    def __init__(self, system: System, graph: StateGraph, automaton: Buchi, fair: dict[str, str]):
+
+class _Product:
+    """The reachable part of (state graph) × (Büchi automaton of the negated property).
+    Raises MemoryLimit when it would not fit in `memory` bytes."""
+
+    def __init__(self, system: System, graph: StateGraph, automaton: Buchi, fair: dict[str, str],
+                 memory: int | None = None):
+        self.budget = None if memory is None else MemoryBudget(memory, NODE_BYTES, EDGE_BYTES)
         self.graph = graph
         self.automaton = automaton
         self.fair = fair
@@ -102,7 +110,11 @@ class _Product:
         for q, b in enumerate(self.automaton.states):
             if b.initial and self._reads(q, 0):
                 self.initial.append(self._node(0, q, todo))
+        edges = 0
         while todo:
+            if self.budget is not None and not self.budget.allows(len(self.nodes), edges):
+                raise MemoryLimit(f"the product with the property's automaton needs more than "
+                                  f"{self.budget.limit:,} bytes")
             i = todo.popleft()
             s, q = self.nodes[i]
             successors = self.automaton.states[q].successors
@@ -112,6 +124,7 @@ class _Product:
                 for r in successors:
                     if r in fits:
                         self.edges[i].append(_Edge(self._node(t, r, todo), step, moved))
+                        edges += 1
 
     def digraph(self, nodes: Iterable[int]) -> nx.DiGraph:
         keep = set(nodes)
@@ -250,11 +263,12 @@ def _lasso(p: _Product, comp: set[int]) -> tuple[list[tuple[int, _Edge | None]],
 
 
 def find_violation(system: System, prop: Property, graph: StateGraph,
-                   fairness: dict[str, str]) -> Lasso | None:
-    """A fair run of `graph` on which `prop` fails, as a lasso; None when the property holds."""
+                   fairness: dict[str, str], memory: int | None = None) -> Lasso | None:
+    """A fair run of `graph` on which `prop` fails, as a lasso; None when the property holds.
+    Raises MemoryLimit when the search would need more than `memory` bytes."""
     assert prop.ltl is not None
     for part in conjuncts(prop.ltl):  # the runs violating A and B are those violating A or B
-        p = _Product(system, graph, translate(Temporal("not", (part,))), fairness)
+        p = _Product(system, graph, translate(Temporal("not", (part,))), fairness, memory)
         comp = _fair_component(p, set(range(len(p.nodes))))
         if comp is not None:
             path, loop = _lasso(p, comp)

@@ -5,6 +5,7 @@ first violation found of each kind has a shortest trace, rebuilt by following pa
 """
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -15,6 +16,60 @@ from .product import Product, RuntimeFault, State, Step
 from .trace import Trace
 
 DEFAULT_MAX_STATES = 2_000_000
+GIB = 1 << 30
+
+
+def default_max_memory() -> int:
+    """The default memory bound of a check: 4 GiB, or half the physical memory if that is less."""
+    try:
+        physical = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):  # not a POSIX system: no way to ask
+        return 4 * GIB
+    return min(4 * GIB, max(physical // 2, GIB // 4))
+
+
+DEFAULT_MAX_MEMORY = default_max_memory()
+
+
+def format_bytes(n: int) -> str:
+    """`n` bytes as a person says it: "4 GiB", "1.5 MiB", "800 bytes"."""
+    for unit, size in (("TiB", 1 << 40), ("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n} bytes"
+
+
+class MemoryLimit(Exception):
+    """A search would need more memory than its bound (`--max-memory`)."""
+
+
+@dataclass(frozen=True)
+class MemoryBudget:
+    """The bytes a search may use, estimated from what it stores: so much per stored state and
+    per stored edge (measured with tracemalloc, peaks included, rounded up)."""
+
+    limit: int
+    per_state: int
+    per_edge: int = 0
+
+    def allows(self, states: int, edges: int = 0) -> bool:
+        return states * self.per_state + edges * self.per_edge <= self.limit
+
+    @property
+    def states(self) -> int:
+        """How many states fit, edges aside."""
+        return self.limit // self.per_state
+
+    def left(self, states: int, edges: int = 0) -> int:
+        """The bytes still free after storing `states` and `edges`."""
+        return max(self.limit - states * self.per_state - edges * self.per_edge, 0)
+
+
+def reference_budget(system: System, max_memory: int, keep_graph: bool = False) -> MemoryBudget:
+    """What the reference explorer stores: per state a tuple of one pointer per variable, its
+    dict entry, parent, step and level (about 320 bytes besides the tuple); per edge of a kept
+    graph its tuple and step (about 200 bytes)."""
+    return MemoryBudget(max_memory, 320 + 8 * len(system.variables), 200 if keep_graph else 0)
 
 
 @dataclass
@@ -40,10 +95,17 @@ class Exploration:
     deadlock: Violation | None = None
     runtime_error: Violation | None = None
     limit_reached: bool = False
+    limit: str | None = None  # what stopped the search: "states", "memory", "out-of-memory"
+    max_memory: int | None = None  # the memory bound of the search, in bytes
     interrupted: bool = False
     complete: bool = False
     graph: "StateGraph | None" = None
     engine: str = "reference"
+
+    def stop_at_limit(self, limit: str) -> None:
+        """Record that `limit` stopped the search: "states" (max_states), "memory" (the estimate
+        reached max_memory) or "out-of-memory" (a real MemoryError)."""
+        self.limit_reached, self.limit = True, limit
 
     @property
     def states_per_second(self) -> float:
@@ -92,19 +154,24 @@ class _Search:
 
 def explore(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: bool = True,
             properties: list[str] | None = None, stop_early: bool = True, keep_graph: bool = False,
-            on_progress: Callable[[Exploration], None] | None = None) -> Exploration:
+            on_progress: Callable[[Exploration], None] | None = None,
+            max_memory: int = DEFAULT_MAX_MEMORY) -> Exploration:
     """Breadth-first exploration of `system`'s product, checking invariants, deadlocks and run-time
     faults. At most `max_states` states are stored: meeting a state beyond them stops the search
     with `limit_reached` (a product of exactly `max_states` states is explored completely).
+    Likewise for `max_memory` bytes, estimated from the states (and edges) stored; a real
+    MemoryError ends the search the same way, with the statistics so far.
     With `stop_early` the search ends once every check has a verdict (all violated).
     KeyboardInterrupt ends the search with `interrupted` set and the statistics so far."""
     product = Product(system)
     props = [p for p in system.properties if (properties is None or p.name in properties)
              and p.kind == "invariant"]  # linear-time properties are checked on the graph (liveness.py)
     checks = [(p, compile_expr(p.formula)) for p in props]
-    result = Exploration(system)
+    result = Exploration(system, max_memory=max_memory)
     search = _Search(product)
     edges: list[tuple[int, Step, int]] = []
+    budget = reference_budget(system, max_memory, keep_graph)
+    cap = min(max_states, budget.states)  # states allowed by both limits, edges aside
     start = time.monotonic()
 
     def verdict(i: int) -> None:
@@ -146,8 +213,12 @@ def explore(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: b
                         result.runtime_error = Violation("runtime", "runtime", item.message, trace)
                     continue
                 step, nxt = item
-                if len(search.states) >= max_states and nxt not in search.index:
-                    result.limit_reached = True  # a state beyond the limit: stop before storing it
+                if len(search.states) >= cap and nxt not in search.index:
+                    # a state beyond the limit: stop before storing it
+                    result.stop_at_limit("states" if cap == max_states else "memory")
+                    break
+                if keep_graph and not budget.allows(len(search.states) + 1, len(edges) + 1):
+                    result.stop_at_limit("memory")
                     break
                 enabled += 1
                 result.transitions += 1
@@ -169,6 +240,10 @@ def explore(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: b
                 on_progress(result)
     except KeyboardInterrupt:
         result.interrupted = True
+    except MemoryError:  # the estimate was short: stop as at the bound, the graph given up
+        edges.clear()
+        keep_graph = False
+        result.stop_at_limit("out-of-memory")
     result.states = len(search.states)
     result.depth = max(search.level) if search.level else 0
     result.seconds = time.monotonic() - start

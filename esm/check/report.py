@@ -8,7 +8,7 @@ import os
 import sys
 from typing import Any, TextIO
 
-from .reference import Violation
+from .reference import Violation, format_bytes
 from .trace import Trace, step_label
 from .verdicts import CheckResult
 
@@ -68,7 +68,7 @@ def format_text(result: CheckResult, stream: TextIO | None = None) -> str:
     lines.append(f"  {ex.states} states, {ex.transitions} transitions, depth {ex.depth}, "
                  f"{ex.seconds:.2f} s, {rate} states/s ({ex.engine} engine)")
     if ex.limit_reached:
-        lines.append(style.bad(f"  limit reached: stopped after {ex.states} states (raise --max-states)"))
+        lines.append(style.bad(f"  limit reached: {_limit_text(ex)}"))
     if ex.interrupted:
         lines.append(style.bad(f"  interrupted: explored {ex.states} states to depth {ex.depth}"))
     if not ex.complete and not ex.limit_reached and not ex.interrupted:
@@ -87,6 +87,18 @@ def format_text(result: CheckResult, stream: TextIO | None = None) -> str:
             lines.append(style.bad(f"{v.message}") + f" — shortest trace, {len(v.trace)} steps:")
         lines.append(format_trace(v.trace))
     return "\n".join(lines)
+
+
+def _limit_text(ex) -> str:
+    """Which limit stopped the search, and how to get further."""
+    if ex.limit == "out-of-memory":
+        return f"out of memory after {ex.states} states (lower --max-memory to stop in time)"
+    if ex.limit == "memory":
+        bound = format_bytes(ex.max_memory or 0)
+        if ex.complete:  # the graph was whole: its product with a property's automaton was not
+            return f"memory limit {bound} reached checking linear-time properties (raise --max-memory)"
+        return f"memory limit {bound} reached after {ex.states} states (raise --max-memory)"
+    return f"stopped after {ex.states} states (raise --max-states)"
 
 
 def format_trace(trace: Trace) -> str:
@@ -183,6 +195,7 @@ def to_json_dict(result: CheckResult, spec_file: str | None = None) -> dict[str,
         "engine": ex.engine,
         "complete": ex.complete,
         "limit_reached": ex.limit_reached,
+        "limit": ex.limit,
         "interrupted": ex.interrupted,
         "initial": result.system.decode(result.system.initial_state()),
         "deadlock": (_violation_json(ex.deadlock) if ex.deadlock else None),

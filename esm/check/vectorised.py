@@ -17,11 +17,27 @@ import numpy as np
 
 from ..lang.model import Action, Expr, System, Variable
 from .product import Product, RuntimeFault, Step
-from .reference import DEFAULT_MAX_STATES, Exploration, Violation, _with_violation
+from .reference import (DEFAULT_MAX_MEMORY, DEFAULT_MAX_STATES, Exploration, MemoryBudget, Violation,
+                        _with_violation)
 from .trace import Trace
 from .vector_eval import Bounds, evaluate_many_checked, fits
 
-CHUNK = 1 << 16  # frontier states expanded together; bounds the memory of one expansion
+CHUNK = 1 << 16  # frontier states expanded together at most; bounds the memory of one expansion
+STATE_BYTES = 112  # per stored state: key, parent, move (arrays grown by doubling), visited set
+
+
+def expansion_bytes(variables: int, moves: int) -> int:
+    """The most one frontier state can cost while its chunk is expanded: its row unpacked, and
+    per move a candidate (key, source, move, sorted copies) and its row unpacked to check it."""
+    return 48 * variables + moves * (24 * variables + 64)
+
+
+def vectorised_budget(system: System, moves: int, max_memory: int) -> tuple[MemoryBudget, int]:
+    """The memory bound of the stored states, and the chunk size: a quarter of `max_memory` at
+    most goes to expanding a chunk, the rest to the states."""
+    per_frontier = expansion_bytes(len(system.variables), moves)
+    chunk = max(1, min(CHUNK, max_memory // 4 // per_frontier))
+    return MemoryBudget(max(max_memory - chunk * per_frontier, 0), STATE_BYTES), chunk
 
 
 class NotPackable(Exception):
@@ -206,24 +222,28 @@ class _Store:
 
 def explore_vectorised(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: bool = True,
                        properties: list[str] | None = None, stop_early: bool = True,
-                       on_progress: Callable[[Exploration], None] | None = None) -> Exploration:
+                       on_progress: Callable[[Exploration], None] | None = None,
+                       max_memory: int = DEFAULT_MAX_MEMORY) -> Exploration:
     """Breadth-first exploration as `esm.check.reference.explore` does it (same states, same order, same
     verdicts and traces), level by level over numpy arrays. Raises NotPackable for state spaces
-    whose states cannot be packed into 63 bits."""
-    search = _VectorSearch(system, max_states, deadlock, properties, stop_early)
+    whose states cannot be packed into 63 bits. `max_memory` bounds the bytes used (estimated;
+    it stops the search as `max_states` does, at a different count than the reference's)."""
+    search = _VectorSearch(system, max_states, deadlock, properties, stop_early, max_memory)
     return search.run(on_progress)
 
 
 class _VectorSearch:
     def __init__(self, system: System, max_states: int, deadlock: bool,
-                 properties: list[str] | None, stop_early: bool):
+                 properties: list[str] | None, stop_early: bool, max_memory: int = DEFAULT_MAX_MEMORY):
         self.system = system
         self.packing = Packing(system.variables)
         self.moves = _moves(system)
         self.props = [p for p in system.properties if (properties is None or p.name in properties)
                       and p.kind == "invariant"]
+        budget, self.chunk = vectorised_budget(system, len(self.moves), max_memory)
         self.max_states, self.deadlock, self.stop_early = max_states, deadlock, stop_early
-        self.result = Exploration(system, engine="numpy")
+        self.cap = min(max_states, budget.states)  # states allowed by both limits
+        self.result = Exploration(system, engine="numpy", max_memory=max_memory)
         self.store = _Store()
         self.visited = _Visited()
         self.processed = 0  # frontier states expanded so far
@@ -248,8 +268,8 @@ class _VectorSearch:
                     break
                 level_end = store.size
                 stop = False
-                for begin in range(frontier_start, level_end, CHUNK):
-                    stop = self._expand_chunk(begin, min(begin + CHUNK, level_end))
+                for begin in range(frontier_start, level_end, self.chunk):
+                    stop = self._expand_chunk(begin, min(begin + self.chunk, level_end))
                     if store.size > level_end:
                         result.depth = level + 1
                     if on_progress is not None:
@@ -262,6 +282,8 @@ class _VectorSearch:
                 frontier_start, level = level_end, level + 1
         except KeyboardInterrupt:
             result.interrupted = True
+        except MemoryError:  # the estimate was short: stop as at the bound, with what was found
+            result.stop_at_limit("out-of-memory")
         result.states = store.size
         result.seconds = time.monotonic() - start
         result.complete = (finished or self.processed >= store.size) and not (
@@ -295,7 +317,7 @@ class _VectorSearch:
         uniq, first = np.unique(ex.keys, return_index=True)
         fresh = np.sort(first[~self.visited.contains(uniq)])  # new states, by candidate position
         # The reference stops at the first candidate that would be a state beyond max_states.
-        room = max(self.max_states - store.size, 0)
+        room = max(self.cap - store.size, 0)
         limit_at = int(fresh[room]) if room < len(fresh) else None
         added = fresh[:room] if limit_at is not None else fresh
         # A state with a faulty step is no deadlock: the run-time error is reported instead.
@@ -315,7 +337,7 @@ class _VectorSearch:
         elif limit_at is not None:
             cut, stop_after = limit_at, None
             fault_bound = (int(ex.source[limit_at]), int(ex.move[limit_at]))
-            result.limit_reached = True
+            result.stop_at_limit("states" if self.cap == self.max_states else "memory")
         else:
             cut, fault_bound = len(ex.keys), (len(frontier), 0)
             self.processed = end
@@ -385,17 +407,18 @@ PROBE_STATES = 20_000
 WIDE = 64  # average states per BFS level above which whole-level expansion pays
 
 
-def choose_engine(system: System) -> str:
+def choose_engine(system: System, max_memory: int = DEFAULT_MAX_MEMORY) -> str:
     """"numpy" when the state space is packable and wide (many states per BFS level), else
     "reference": a deep, narrow search pays numpy's per-level overhead at every level. Decided by
-    a short probe with the reference explorer (at most PROBE_STATES states)."""
+    a short probe with the reference explorer (at most PROBE_STATES states, and `max_memory`)."""
     try:
         Packing(system.variables)
     except NotPackable:
         return "reference"
     from .reference import explore
 
-    probe = explore(system, max_states=PROBE_STATES, deadlock=False, properties=[], stop_early=False)
+    probe = explore(system, max_states=PROBE_STATES, deadlock=False, properties=[], stop_early=False,
+                    max_memory=max_memory)
     if probe.complete:
         return "reference"
     return "numpy" if probe.states / (probe.depth + 1) >= WIDE else "reference"

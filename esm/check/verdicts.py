@@ -5,7 +5,8 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from ..lang.model import System
-from .reference import DEFAULT_MAX_STATES, Exploration, Violation, explore
+from .reference import (DEFAULT_MAX_MEMORY, DEFAULT_MAX_STATES, Exploration, MemoryLimit, Violation,
+                        explore, reference_budget)
 
 
 @dataclass
@@ -63,8 +64,8 @@ class CheckResult:
 
     @property
     def ok(self) -> bool:
-        """Everything checked holds and the search was complete."""
-        return not self.violations and self.exploration.complete
+        """Everything checked holds and the search was complete (no limit stopped a verdict)."""
+        return not self.violations and self.exploration.complete and not self.exploration.limit_reached
 
     def verdict(self, name: str) -> PropertyVerdict:
         return next(p for p in self.properties if p.name == name)
@@ -72,14 +73,17 @@ class CheckResult:
 
 def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: bool = True,
           properties: list[str] | None = None, engine: str = "auto", fairness: str | None = None,
-          on_progress: Callable[[Exploration], None] | None = None) -> CheckResult:
+          on_progress: Callable[[Exploration], None] | None = None,
+          max_memory: int = DEFAULT_MAX_MEMORY) -> CheckResult:
     """Explore `system` breadth-first and give a verdict per property, plus deadlock freedom.
 
     `engine` is "reference" (plain Python BFS, the oracle), "numpy" (whole BFS levels over numpy
     arrays: the same states, verdicts and traces, faster on wide state spaces) or "auto".
     Linear-time properties need the whole state graph, so they are checked after a complete
     exploration by the reference engine, under `fairness` ("none", "weak", "strong" for every
-    machine; None: the file's `fair` declarations)."""
+    machine; None: the file's `fair` declarations). `max_memory` bounds the bytes the search may
+    use (estimated from what it stores): past it, the search stops as past `max_states`, with
+    `limit` "memory"; so does a real MemoryError."""
     if properties is not None:
         known = {p.name for p in system.properties}
         missing = [p for p in properties if p not in known]
@@ -97,14 +101,16 @@ def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: boo
     linear = [p for p in selected if p.kind == "ltl"]
     if linear:
         result = explore(system, max_states=max_states, deadlock=deadlock, properties=properties,
-                         stop_early=False, keep_graph=True, on_progress=on_progress)
+                         stop_early=False, keep_graph=True, on_progress=on_progress,
+                         max_memory=max_memory)
     else:
-        result = _engine(system, engine)(system, max_states=max_states, deadlock=deadlock,
-                                         properties=properties, on_progress=on_progress)
+        result = _engine(system, engine, max_memory)(
+            system, max_states=max_states, deadlock=deadlock, properties=properties,
+            on_progress=on_progress, max_memory=max_memory)
     verdicts = []
     for p in selected:
         if p.kind == "ltl":
-            verdicts.append(_linear_verdict(system, p, result, fairness))
+            verdicts.append(_linear_verdict(system, p, result, fairness, max_memory))
             continue
         v = result.violations.get(p.name)
         holds = False if v else (True if result.complete else None)
@@ -118,14 +124,22 @@ def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: boo
 FAIRNESS = ("none", "weak", "strong", "weak-actions", "strong-actions")
 
 
-def _linear_verdict(system: System, p, result: Exploration, fairness: str | None) -> PropertyVerdict:
+def _linear_verdict(system: System, p, result: Exploration, fairness: str | None,
+                    max_memory: int = DEFAULT_MAX_MEMORY) -> PropertyVerdict:
     """A linear-time property needs the whole product: unknown after an incomplete search or a
-    run-time error (the faulty steps are missing from the graph)."""
+    run-time error (the faulty steps are missing from the graph), or when its product with the
+    property's automaton does not fit in what `max_memory` leaves beside the graph."""
     if not result.complete or result.runtime_error is not None or result.graph is None:
         return PropertyVerdict(p.name, p.text, None)
     from .liveness import fairness_of, find_violation
 
-    lasso = find_violation(system, p, result.graph, fairness_of(system, fairness))
+    memory = reference_budget(system, max_memory, keep_graph=True).left(
+        len(result.graph.states), len(result.graph.edges))
+    try:
+        lasso = find_violation(system, p, result.graph, fairness_of(system, fairness), memory)
+    except (MemoryLimit, MemoryError) as exc:  # the estimate said so, or the system did
+        result.stop_at_limit("memory" if isinstance(exc, MemoryLimit) else "out-of-memory")
+        return PropertyVerdict(p.name, p.text, None)
     if lasso is None:
         return PropertyVerdict(p.name, p.text, True)
     lasso.trace.violation = {"kind": "ltl", "property": p.name, "loop_start": lasso.trace.loop_start,
@@ -138,7 +152,7 @@ def _linear_verdict(system: System, p, result: Exploration, fairness: str | None
 ENGINES = ("auto", "reference", "numpy")
 
 
-def _engine(system: System, name: str):
+def _engine(system: System, name: str, max_memory: int = DEFAULT_MAX_MEMORY):
     from .vectorised import NotPackable, choose_engine, explore_vectorised
 
     if name not in ENGINES:
@@ -146,7 +160,7 @@ def _engine(system: System, name: str):
 
         raise InputError(f"unknown engine `{name}` (engines: {', '.join(ENGINES)})")
     if name == "auto":
-        name = choose_engine(system)
+        name = choose_engine(system, max_memory)
     if name == "numpy":
         def vectorised(system: System, **options) -> Exploration:
             try:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..check.reference import DEFAULT_MAX_STATES, Exploration
+from ..check.reference import DEFAULT_MAX_MEMORY, DEFAULT_MAX_STATES, Exploration, format_bytes
 from .exits import EXIT_INTERRUPTED, EXIT_LIMIT, EXIT_OK, EXIT_VIOLATION
 
 
@@ -18,6 +18,10 @@ def register(sub) -> None:
                    help="check only this property (repeatable)")
     p.add_argument("--max-states", type=_positive, default=DEFAULT_MAX_STATES, metavar="N",
                    help=f"stop after N states (default {DEFAULT_MAX_STATES:,})")
+    p.add_argument("--max-memory", type=_size, default=DEFAULT_MAX_MEMORY, metavar="SIZE",
+                   help="stop before the search needs more than SIZE bytes (estimated), e.g. 512M, "
+                        "2G (default: 4 GiB, or half the physical memory if that is less; here "
+                        f"{format_bytes(DEFAULT_MAX_MEMORY)})")
     p.add_argument("--no-deadlock", action="store_true", help="do not report deadlocks")
     p.add_argument("--engine", choices=("auto", "reference", "numpy"), default="auto",
                    help="exploration engine: the plain-Python reference, numpy (whole BFS levels at "
@@ -43,6 +47,24 @@ def _positive(text: str) -> int:
     return n
 
 
+_UNITS = {"": 1, "K": 1 << 10, "M": 1 << 20, "G": 1 << 30, "T": 1 << 40}
+
+
+def _size(text: str) -> int:
+    """A size in bytes: a whole number, optionally with K, M, G or T (powers of 1024), as in
+    `512M`, `2G`, `1.5GiB`."""
+    raw = text.strip().upper().replace("_", "").replace(",", "")
+    number = raw.removesuffix("IB").removesuffix("B")
+    unit = number[-1:] if number[-1:] in _UNITS else ""
+    try:
+        n = int(float(number[: len(number) - len(unit)]) * _UNITS[unit])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a size such as 512M or 4G, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError("must be at least 1 byte")
+    return n
+
+
 def run(args: argparse.Namespace) -> int:
     from ..api import load
     from ..base.progress import Progress
@@ -61,9 +83,15 @@ def run(args: argparse.Namespace) -> int:
         latest[:] = [ex]
         progress.tick()
 
-    result = spec.check(args.system, max_states=args.max_states, deadlock=not args.no_deadlock,
-                        properties=args.properties, engine=args.engine, fairness=args.fairness,
-                        on_progress=on_progress)
+    try:
+        result = spec.check(args.system, max_states=args.max_states, deadlock=not args.no_deadlock,
+                            properties=args.properties, engine=args.engine, fairness=args.fairness,
+                            on_progress=on_progress, max_memory=args.max_memory)
+    except MemoryError:  # past what the estimates foresaw: a limit, never a traceback or exit 1
+        latest.clear()
+        progress.done()
+        print(OUT_OF_MEMORY, file=sys.stderr)
+        return EXIT_LIMIT
     progress.done()
     if args.trace_out and result.violations:
         from ..base.files import atomic_output
@@ -74,6 +102,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"esm: no counterexample, so {args.trace_out} was not written", file=sys.stderr)
     print(format_json(result, args.file) if args.json else format_text(result, sys.stdout))
     return exit_code(result)
+
+
+OUT_OF_MEMORY = ("esm: error: out of memory while checking; lower --max-memory (or --max-states) "
+                 "to stop in time with the statistics so far")
 
 
 def _progress_line(ex: Exploration) -> str:
