@@ -59,12 +59,12 @@ def test_liveness_stops_at_the_memory_limit_while_exploring(capsys, tmp_path):
 
 
 def test_liveness_stops_at_the_memory_limit_of_the_automaton_product(capsys, tmp_path):
-    # The graph (4,096 states, 49,152 edges) fits in 20 MiB; its product with the automaton not.
-    code, data = check_json(capsys, tmp_path, toggles(12, liveness=True), "--max-memory", "20M")
+    # The graph (1,024 states, 10,240 edges) fits in 8 MiB; its product with the automaton not.
+    code, data = check_json(capsys, tmp_path, toggles(10, liveness=True), "--max-memory", "8M")
     assert code == 3 and data["limit"] == "memory" and data["complete"] and not data["ok"]
     assert data["properties"]["p"]["holds"] is True and data["properties"]["q"]["holds"] is None
     assert data["deadlock"] is None
-    code, data = check_json(capsys, tmp_path, toggles(12, liveness=True), "--max-memory", "200M")
+    code, data = check_json(capsys, tmp_path, toggles(10, liveness=True), "--max-memory", "200M")
     assert code == 1 and data["properties"]["q"]["holds"] is False
 
 
@@ -74,15 +74,15 @@ def test_liveness_stops_at_the_memory_limit_of_the_automaton_product(capsys, tmp
     lambda s, m: explore_vectorised(s, max_memory=m),
 ], ids=["reference", "reference-graph", "numpy"])
 def test_the_estimate_bounds_the_real_peak(run):
-    system = esm.loads(toggles(60)).system()
+    system = esm.loads(toggles(24)).system()
     tracemalloc.start()
     try:
-        ex = run(system, 4 * MIB)
+        ex = run(system, 2 * MIB)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
     assert ex.limit == "memory" and ex.states > 1000
-    assert peak <= 4 * MIB
+    assert peak <= 2 * MIB
 
 
 def test_a_real_memory_error_in_the_search_keeps_the_statistics(capsys, tmp_path, monkeypatch):
@@ -142,3 +142,16 @@ def test_bad_sizes_are_input_errors(capsys, tmp_path, text):
     spec.write_text(toggles(2))
     assert main(["check", str(spec), "--max-memory", text]) == 2
     assert "--max-memory" in capsys.readouterr().err
+
+
+def test_a_memory_error_while_reporting_is_exit_3_too(capsys, tmp_path, monkeypatch):
+    import esm.check.report
+
+    def format_text(*args):
+        raise MemoryError
+
+    monkeypatch.setattr(esm.check.report, "format_text", format_text)
+    spec = tmp_path / "s.esm"
+    spec.write_text(toggles(2))
+    assert main(["check", str(spec)]) == 3
+    assert "out of memory" in capsys.readouterr().err

@@ -66,6 +66,16 @@ def _size(text: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    """`esm check`; running out of memory anywhere in it is a limit reached (exit 3), in one line:
+    never a traceback, nor exit 1, which scripts would read as a violation."""
+    try:
+        return _check(args)
+    except MemoryError:
+        print(OUT_OF_MEMORY, file=sys.stderr)
+        return EXIT_LIMIT
+
+
+def _check(args: argparse.Namespace) -> int:
     from ..api import load
     from ..base.progress import Progress
     from ..check.report import format_json, format_text
@@ -83,15 +93,9 @@ def run(args: argparse.Namespace) -> int:
         latest[:] = [ex]
         progress.tick()
 
-    try:
-        result = spec.check(args.system, max_states=args.max_states, deadlock=not args.no_deadlock,
-                            properties=args.properties, engine=args.engine, fairness=args.fairness,
-                            on_progress=on_progress, max_memory=args.max_memory)
-    except MemoryError:  # past what the estimates foresaw: a limit, never a traceback or exit 1
-        latest.clear()
-        progress.done()
-        print(OUT_OF_MEMORY, file=sys.stderr)
-        return EXIT_LIMIT
+    result = spec.check(args.system, max_states=args.max_states, deadlock=not args.no_deadlock,
+                        properties=args.properties, engine=args.engine, fairness=args.fairness,
+                        on_progress=on_progress, max_memory=args.max_memory)
     progress.done()
     if args.trace_out and result.violations:
         from ..base.files import atomic_output
