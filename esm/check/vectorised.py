@@ -26,18 +26,28 @@ CHUNK = 1 << 16  # frontier states expanded together at most; bounds the memory 
 STATE_BYTES = 112  # per stored state: key, parent, move (arrays grown by doubling), visited set
 
 
-def expansion_bytes(variables: int, moves: int) -> int:
-    """The most one frontier state can cost while its chunk is expanded: its row unpacked, and
-    per move a candidate (key, source, move, sorted copies) and its row unpacked to check it."""
-    return 48 * variables + moves * (24 * variables + 64)
+def expansion_bytes(variables: int, successors: float) -> int:
+    """What one frontier state costs while its chunk is expanded: its row unpacked, and per
+    successor a candidate (key, source, move, sorted copies) and its row unpacked to check it."""
+    return int(48 * variables + successors * (24 * variables + 64))
 
 
-def vectorised_budget(system: System, moves: int, max_memory: int) -> tuple[MemoryBudget, int]:
-    """The memory bound of the stored states, and the chunk size: a quarter of `max_memory` at
-    most goes to expanding a chunk, the rest to the states."""
-    per_frontier = expansion_bytes(len(system.variables), moves)
-    chunk = max(1, min(CHUNK, max_memory // 4 // per_frontier))
-    return MemoryBudget(max(max_memory - chunk * per_frontier, 0), STATE_BYTES), chunk
+class _Chunking:
+    """How many frontier states to expand at once: as many as fit in a quarter of the memory
+    bound (the rest is for the stored states), judged by the most successors per state seen so
+    far, with a margin of two (a BFS level's fan-out rarely jumps more than that)."""
+
+    def __init__(self, variables: int, max_memory: int):
+        self.variables, self.memory = variables, max_memory // 4
+        self.fanout = 1.0
+
+    def observe(self, states: int, successors: int) -> None:
+        if states:
+            self.fanout = max(self.fanout, successors / states)
+
+    @property
+    def size(self) -> int:
+        return max(1, min(CHUNK, self.memory // expansion_bytes(self.variables, 2 * self.fanout)))
 
 
 class NotPackable(Exception):
@@ -240,7 +250,8 @@ class _VectorSearch:
         self.moves = _moves(system)
         self.props = [p for p in system.properties if (properties is None or p.name in properties)
                       and p.kind == "invariant"]
-        budget, self.chunk = vectorised_budget(system, len(self.moves), max_memory)
+        self.chunking = _Chunking(len(system.variables), max_memory)
+        budget = MemoryBudget(max_memory - self.chunking.memory, STATE_BYTES)
         self.max_states, self.deadlock, self.stop_early = max_states, deadlock, stop_early
         self.cap = min(max_states, budget.states)  # states allowed by both limits
         self.result = Exploration(system, engine="numpy", max_memory=max_memory)
@@ -268,8 +279,11 @@ class _VectorSearch:
                     break
                 level_end = store.size
                 stop = False
-                for begin in range(frontier_start, level_end, self.chunk):
-                    stop = self._expand_chunk(begin, min(begin + self.chunk, level_end))
+                begin = frontier_start
+                while begin < level_end:
+                    end = min(begin + self.chunking.size, level_end)
+                    stop = self._expand_chunk(begin, end)
+                    begin = end
                     if store.size > level_end:
                         result.depth = level + 1
                     if on_progress is not None:
@@ -314,6 +328,7 @@ class _VectorSearch:
         frontier_keys = store.keys[begin:end]
         frontier = self.packing.unpack(frontier_keys)
         ex = _expand(frontier, frontier_keys, self.moves, self.packing.mult, self.packing.bounds)
+        self.chunking.observe(len(frontier), len(ex.keys))
         uniq, first = np.unique(ex.keys, return_index=True)
         fresh = np.sort(first[~self.visited.contains(uniq)])  # new states, by candidate position
         # The reference stops at the first candidate that would be a state beyond max_states.
