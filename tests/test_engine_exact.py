@@ -142,8 +142,8 @@ def _term(draw, depth: int = 0):
 
 @st.composite
 def large_spec(draw):
-    """One machine with a wide integer `v` and a small `w`, guards, assignments and a property
-    whose arithmetic goes far past int64."""
+    """A machine with a wide integer `v` and a small `w`, guards, assignments, a handshake and a
+    property whose arithmetic goes far past int64."""
     lo, hi = draw(st.sampled_from([(0, 2**40), (-(2**58), 2**58), (0, 4000000000), (-5, 5)]))
     init = draw(st.sampled_from([lo, hi, 3037000500 if hi >= 3037000500 else hi]))
     lines = []
@@ -151,9 +151,13 @@ def large_spec(draw):
         guard = f"[{draw(_term())} {draw(st.sampled_from(['<', '>=', '=', '!=']))} {draw(_term())}] "
         rhs = draw(_term())
         lines.append(f"A -> A : {draw(st.sampled_from(['', guard]))}e[v : {rhs}, w : (w + 1) % 4]")
+    # A handshake passes a term to Q's x : -1..1: out of its type (a run-time error) or not.
+    lines.append(f"A -> A : c!({draw(_term())}){draw(st.sampled_from(['', ' % 2', ' - v']))}")
     prop = f"always {draw(_term())} {draw(st.sampled_from(['<', '>=', '!=']))} {draw(_term())}"
     return (f"esm P {{ activity a : {{A}} = A\n data v : {lo}..{hi} = {init}\n data w : 0..3 = 0\n"
-            f" events e\n actions {{\n" + "\n".join(lines) + f"\n }}\n}}\nproperty p : {prop}\n")
+            f" channels c\n events e\n actions {{\n" + "\n".join(lines) + "\n }\n}\n"
+            "esm Q { activity a : {B} = B\n data x : -1..1 = 0\n channels c\n actions { B -> B : c?x } }\n"
+            f"property p : {prop}\n")
 
 
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
