@@ -155,3 +155,10 @@ def test_a_memory_error_while_reporting_is_exit_3_too(capsys, tmp_path, monkeypa
     spec.write_text(toggles(2))
     assert main(["check", str(spec)]) == 3
     assert "out of memory" in capsys.readouterr().err
+
+
+def test_sizes_are_shown_as_people_say_them():
+    from esm.check.reference import format_bytes
+
+    assert [format_bytes(n) for n in (4 << 30, 3 << 29, 2 * MIB, 800, 1)] == [
+        "4 GiB", "1.5 GiB", "2 MiB", "800 bytes", "1 byte"]

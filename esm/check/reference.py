@@ -32,11 +32,11 @@ DEFAULT_MAX_MEMORY = default_max_memory()
 
 
 def format_bytes(n: int) -> str:
-    """`n` bytes as a person says it: "4 GiB", "1.5 MiB", "800 bytes"."""
+    """`n` bytes as a person says it: "4 GiB", "1.5 MiB", "800 bytes", "1 byte"."""
     for unit, size in (("TiB", 1 << 40), ("GiB", 1 << 30), ("MiB", 1 << 20), ("KiB", 1 << 10)):
         if n >= size:
             return f"{n / size:.3g} {unit}"
-    return f"{n} bytes"
+    return f"{n} byte" + ("" if n == 1 else "s")
 
 
 class MemoryLimit(Exception):
