@@ -17,11 +17,37 @@ import numpy as np
 
 from ..lang.model import Action, Expr, System, Variable
 from .product import Product, RuntimeFault, Step
-from .reference import DEFAULT_MAX_STATES, Exploration, Violation, _with_violation
+from .reference import (DEFAULT_MAX_MEMORY, DEFAULT_MAX_STATES, Exploration, MemoryBudget, Violation,
+                        _with_violation)
 from .trace import Trace
-from .vector_eval import evaluate_many_checked
+from .vector_eval import Bounds, evaluate_many_checked, fits
 
-CHUNK = 1 << 16  # frontier states expanded together; bounds the memory of one expansion
+CHUNK = 1 << 16  # frontier states expanded together at most; bounds the memory of one expansion
+STATE_BYTES = 112  # per stored state: key, parent, move (arrays grown by doubling), visited set
+
+
+def expansion_bytes(variables: int, successors: float) -> int:
+    """What one frontier state costs while its chunk is expanded: its row unpacked, and per
+    successor a candidate (key, source, move, sorted copies) and its row unpacked to check it."""
+    return int(48 * variables + successors * (24 * variables + 64))
+
+
+class _Chunking:
+    """How many frontier states to expand at once: as many as fit in a quarter of the memory
+    bound (the rest is for the stored states), judged by the most successors per state seen so
+    far, with a margin of two (a BFS level's fan-out rarely jumps more than that)."""
+
+    def __init__(self, variables: int, max_memory: int):
+        self.variables, self.memory = variables, max_memory // 4
+        self.fanout = 1.0
+
+    def observe(self, states: int, successors: int) -> None:
+        if states:
+            self.fanout = max(self.fanout, successors / states)
+
+    @property
+    def size(self) -> int:
+        return max(1, min(CHUNK, self.memory // expansion_bytes(self.variables, 2 * self.fanout)))
 
 
 class NotPackable(Exception):
@@ -42,13 +68,18 @@ class Packing:
     """Mixed-radix packing of states (tuples of ints) into int64 keys and back."""
 
     def __init__(self, variables: list[Variable]):
-        self.lo = np.array([v.type.lo for v in variables], dtype=np.int64)
         sizes = [v.type.size for v in variables]
         total = 1
         for s in sizes:
             total *= s
-        if total >= 2**63:
-            raise NotPackable(f"the variables have {total:.3g} combinations; at most 2^63 can be packed")
+        if total >= 2**63:  # said in bits: a float of the count itself overflows past 2^1024
+            raise NotPackable(f"a state needs {(total - 1).bit_length()} bits; at most 63 fit in "
+                              "the numpy engine's key")
+        wide = next((v for v in variables if not fits((v.type.lo, v.type.hi))), None)
+        if wide is not None:
+            raise NotPackable(f"the values of {wide.qualname} ({wide.type}) do not fit in 64 bits")
+        self.lo = np.array([v.type.lo for v in variables], dtype=np.int64)
+        self.bounds = [(v.type.lo, v.type.hi) for v in variables]
         self.sizes = np.array(sizes, dtype=np.int64)
         mult = [1] * len(sizes)
         for i in range(len(sizes) - 2, -1, -1):
@@ -118,10 +149,11 @@ class _Expansion:
     fault_move: np.ndarray  # … and those moves
 
 
-def _expand(frontier: np.ndarray, frontier_keys: np.ndarray, moves: list[_Move], mult: np.ndarray
-            ) -> _Expansion:
+def _expand(frontier: np.ndarray, frontier_keys: np.ndarray, moves: list[_Move], mult: np.ndarray,
+            bounds: Bounds) -> _Expansion:
     """Every enabled move from every frontier state. A successor's key is its source's key plus
-    the change of the few slots the move writes, so successors are never packed in full."""
+    the change of the few slots the move writes, so successors are never packed in full.
+    `bounds` are the slots' type ranges, for the exactness of the arithmetic (vector_eval)."""
     sources, move_ids, keys, faults, fault_moves = [], [], [], [], []
     at: dict[tuple[int, int], np.ndarray] = {}  # (activity slot, code) -> mask, shared by moves
 
@@ -142,17 +174,19 @@ def _expand(frontier: np.ndarray, frontier_keys: np.ndarray, moves: list[_Move],
         enabled = np.ones(len(sel), dtype=bool)
         error = np.zeros(len(sel), dtype=bool)
         for guard in move.guards:  # the reference evaluates the second guard only if the first holds
-            value, err = evaluate_many_checked(guard, sub)
+            value, err = evaluate_many_checked(guard, sub, bounds)
             error |= enabled & err
             enabled &= (value != 0) & ~err
         delta = np.full(len(sel), sum((dest - src) * int(mult[slot]) for slot, src, dest in move.activities),
                         dtype=np.int64)
         for slot, expr, var in move.updates:
-            value, err = evaluate_many_checked(expr, sub)
+            value, err = evaluate_many_checked(expr, sub, bounds)
             bad = enabled & (err | (value < var.type.lo) | (value > var.type.hi))
             error |= bad
             enabled &= ~bad
-            delta += np.where(enabled, value - sub[:, slot], 0) * mult[slot]
+            # Where enabled the value is within its type, so int64 even if computed exactly.
+            new = np.where(enabled, value, sub[:, slot]).astype(np.int64)
+            delta += (new - sub[:, slot]) * mult[slot]
         if error.any():
             faults.append(sel[error])
             fault_moves.append(np.full(int(error.sum()), mi, dtype=np.int32))
@@ -198,24 +232,29 @@ class _Store:
 
 def explore_vectorised(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: bool = True,
                        properties: list[str] | None = None, stop_early: bool = True,
-                       on_progress: Callable[[Exploration], None] | None = None) -> Exploration:
+                       on_progress: Callable[[Exploration], None] | None = None,
+                       max_memory: int = DEFAULT_MAX_MEMORY) -> Exploration:
     """Breadth-first exploration as `esm.check.reference.explore` does it (same states, same order, same
     verdicts and traces), level by level over numpy arrays. Raises NotPackable for state spaces
-    whose states cannot be packed into 63 bits."""
-    search = _VectorSearch(system, max_states, deadlock, properties, stop_early)
+    whose states cannot be packed into 63 bits. `max_memory` bounds the bytes used (estimated;
+    it stops the search as `max_states` does, at a different count than the reference's)."""
+    search = _VectorSearch(system, max_states, deadlock, properties, stop_early, max_memory)
     return search.run(on_progress)
 
 
 class _VectorSearch:
     def __init__(self, system: System, max_states: int, deadlock: bool,
-                 properties: list[str] | None, stop_early: bool):
+                 properties: list[str] | None, stop_early: bool, max_memory: int = DEFAULT_MAX_MEMORY):
         self.system = system
         self.packing = Packing(system.variables)
         self.moves = _moves(system)
         self.props = [p for p in system.properties if (properties is None or p.name in properties)
                       and p.kind == "invariant"]
+        self.chunking = _Chunking(len(system.variables), max_memory)
+        budget = MemoryBudget(max_memory - self.chunking.memory, STATE_BYTES)
         self.max_states, self.deadlock, self.stop_early = max_states, deadlock, stop_early
-        self.result = Exploration(system, engine="numpy")
+        self.cap = min(max_states, budget.states)  # states allowed by both limits
+        self.result = Exploration(system, engine="numpy", max_memory=max_memory)
         self.store = _Store()
         self.visited = _Visited()
         self.processed = 0  # frontier states expanded so far
@@ -240,8 +279,11 @@ class _VectorSearch:
                     break
                 level_end = store.size
                 stop = False
-                for begin in range(frontier_start, level_end, CHUNK):
-                    stop = self._expand_chunk(begin, min(begin + CHUNK, level_end))
+                begin = frontier_start
+                while begin < level_end:
+                    end = min(begin + self.chunking.size, level_end)
+                    stop = self._expand_chunk(begin, end)
+                    begin = end
                     if store.size > level_end:
                         result.depth = level + 1
                     if on_progress is not None:
@@ -254,6 +296,8 @@ class _VectorSearch:
                 frontier_start, level = level_end, level + 1
         except KeyboardInterrupt:
             result.interrupted = True
+        except MemoryError:  # the estimate was short: stop as at the bound, with what was found
+            result.stop_at_limit("out-of-memory")
         result.states = store.size
         result.seconds = time.monotonic() - start
         result.complete = (finished or self.processed >= store.size) and not (
@@ -266,7 +310,7 @@ class _VectorSearch:
         for p in self.props:
             if p.name in self.result.violations or not len(rows):
                 continue
-            value, err = evaluate_many_checked(p.formula, rows)
+            value, err = evaluate_many_checked(p.formula, rows, self.packing.bounds)
             bad = np.nonzero((value == 0) | err)[0]
             if len(bad):
                 found[p.name] = int(bad[0])
@@ -283,11 +327,12 @@ class _VectorSearch:
         result, store = self.result, self.store
         frontier_keys = store.keys[begin:end]
         frontier = self.packing.unpack(frontier_keys)
-        ex = _expand(frontier, frontier_keys, self.moves, self.packing.mult)
+        ex = _expand(frontier, frontier_keys, self.moves, self.packing.mult, self.packing.bounds)
+        self.chunking.observe(len(frontier), len(ex.keys))
         uniq, first = np.unique(ex.keys, return_index=True)
         fresh = np.sort(first[~self.visited.contains(uniq)])  # new states, by candidate position
         # The reference stops at the first candidate that would be a state beyond max_states.
-        room = max(self.max_states - store.size, 0)
+        room = max(self.cap - store.size, 0)
         limit_at = int(fresh[room]) if room < len(fresh) else None
         added = fresh[:room] if limit_at is not None else fresh
         # A state with a faulty step is no deadlock: the run-time error is reported instead.
@@ -307,7 +352,7 @@ class _VectorSearch:
         elif limit_at is not None:
             cut, stop_after = limit_at, None
             fault_bound = (int(ex.source[limit_at]), int(ex.move[limit_at]))
-            result.limit_reached = True
+            result.stop_at_limit("states" if self.cap == self.max_states else "memory")
         else:
             cut, fault_bound = len(ex.keys), (len(frontier), 0)
             self.processed = end
@@ -377,17 +422,18 @@ PROBE_STATES = 20_000
 WIDE = 64  # average states per BFS level above which whole-level expansion pays
 
 
-def choose_engine(system: System) -> str:
+def choose_engine(system: System, max_memory: int = DEFAULT_MAX_MEMORY) -> str:
     """"numpy" when the state space is packable and wide (many states per BFS level), else
     "reference": a deep, narrow search pays numpy's per-level overhead at every level. Decided by
-    a short probe with the reference explorer (at most PROBE_STATES states)."""
+    a short probe with the reference explorer (at most PROBE_STATES states, and `max_memory`)."""
     try:
         Packing(system.variables)
     except NotPackable:
         return "reference"
     from .reference import explore
 
-    probe = explore(system, max_states=PROBE_STATES, deadlock=False, properties=[], stop_early=False)
+    probe = explore(system, max_states=PROBE_STATES, deadlock=False, properties=[], stop_early=False,
+                    max_memory=max_memory)
     if probe.interrupted:  # Ctrl-C during the probe stops the command, not just the probe
         raise KeyboardInterrupt
     if probe.complete:
