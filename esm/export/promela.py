@@ -135,7 +135,8 @@ class _Translator:
         """`e` in Promela; `here`/`at`: the machine and activity the expression is evaluated in
         (its own activity is then a constant); None for properties (remote references)."""
         if isinstance(e, Const):
-            return str(e.value)
+            # SPIN re-reads its own print of an ltl formula, where `x < -3` comes out as `x<-(3)`.
+            return str(e.value) if e.value >= 0 else f"(0 - {-e.value})"
         if isinstance(e, Slot):
             v = self.variables[e.index]
             m = self.owner[e.index]
@@ -146,7 +147,7 @@ class _Translator:
             return self.var(v, remote=here is None or m.name != here.name)
         if isinstance(e, Unary):
             inner = self.expr(e.arg, here, at)
-            return f"(!{inner})" if e.op == "not" else f"(-{inner})"
+            return f"(!{inner})" if e.op == "not" else f"(0 - {inner})"
         if isinstance(e, Count):
             if not e.args:
                 return "0"
@@ -357,9 +358,13 @@ class _Translator:
 
     # -- properties
 
+    def state_formula(self, e: Expr) -> str:
+        """A state formula of a property: false where it cannot be computed, as esm counts it."""
+        return _all([self.safe(e, None, None), self.expr(e, None, None)]) or "true"
+
     def ltl(self, f: LtlFormula) -> str:
         if isinstance(f, Atom):
-            return self.expr(f.expr, None, None)
+            return self.state_formula(f.expr)
         args = [self.ltl(a) for a in f.args]
         unary = {"not": "!", "next": "X", "always": "[]", "eventually": "<>"}
         if f.op in unary:
@@ -442,7 +447,7 @@ def to_promela(system: System, source: str = "") -> str:
         body += t.proctype(m) + [""]
     claims: list[str] = []
     for p in system.properties:
-        formula = f"[] {t.expr(p.formula, None, None)}" if p.kind == "invariant" else t.ltl(p.ltl)
+        formula = f"[] {t.state_formula(p.formula)}" if p.kind == "invariant" else t.ltl(p.ltl)
         claims.append(f"ltl {t.names.get('property', p.name)} {{ {formula} }}  /* {_comment(p.text)} */")
     channels = sorted({a.channel for m in system.machines for a in m.actions if a.channel})
     head = [f"/* esm export of system {system.name}" + (f" ({source})" if source else "") + ".",
