@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import difflib
+import functools
 from dataclasses import dataclass, field
 from typing import Iterable, Sequence
 
@@ -22,6 +23,20 @@ class Pos:
 NOWHERE = Pos()
 
 
+@functools.lru_cache(maxsize=4)
+def source_lines(source: str) -> tuple[str, ...]:
+    """The lines of a source as the parsers count them: split at `\\n` only, so that a form feed,
+    a vertical tab or U+2028 in a comment does not shift later lines (str.splitlines would split
+    there too). A trailing `\\r` (CRLF files) is dropped. Cached: a SpecError renders many
+    diagnostics against one source."""
+    return tuple(line[:-1] if line.endswith("\r") else line for line in source.split("\n"))
+
+
+# Characters that break a line on a terminal but not for the parsers: shown as spaces, so that
+# the caret under the line stays in its column.
+_LAYOUT_SHOWN_AS_SPACE = {ord(c): " " for c in "\f\v\r\x1c\x1d\x1e\x85\u2028\u2029"}
+
+
 @dataclass(frozen=True)
 class Diagnostic:
     """One error or warning about an input file."""
@@ -37,9 +52,9 @@ class Diagnostic:
         where = f"{self.filename}:{self.pos.line}:{self.pos.column}" if self.pos else self.filename
         lines = [f"{where}: {self.severity}: {self.message}"]
         if source is not None and self.pos:
-            text_lines = source.splitlines()
+            text_lines = source_lines(source)
             if 0 < self.pos.line <= len(text_lines):
-                text = text_lines[self.pos.line - 1].expandtabs(1)
+                text = text_lines[self.pos.line - 1].expandtabs(1).translate(_LAYOUT_SHOWN_AS_SPACE)
                 shown = text if len(text) <= 200 else text[max(0, self.pos.column - 100):][:200]
                 offset = self.pos.column - 1 if len(text) <= 200 else min(self.pos.column - 1, 99)
                 width = 1

@@ -3,11 +3,11 @@ from __future__ import annotations
 
 import functools
 import os
-import sys
+import re
 from pathlib import Path
 from typing import Iterator
 
-from lark import Lark, Token, Transformer, v_args
+from lark import Lark, Token, v_args
 from lark.exceptions import (
     UnexpectedCharacters,
     UnexpectedEOF,
@@ -15,15 +15,16 @@ from lark.exceptions import (
     UnexpectedToken,
     VisitError,
 )
+from lark.visitors import Transformer_NonRecursive
 
-from ..base.errors import Diagnostic, Pos, SpecError
+from ..base.errors import Diagnostic, Pos, SpecError, source_lines
 from . import syntax as S
+from .limits import MAX_CONST, MAX_CONST_BITS, MAX_NESTING, MAX_TOKENS
 
 KEYWORDS = frozenset(
     "esm activity data channels events actions system property always eventually next until "
     "never not and or true false type init fair const for in forall exists count bool TRUE FALSE".split()
 )
-MAX_NESTING = 200  # deeper brackets are refused before parsing: the tree walkers recurse
 
 
 class _ActionLines:
@@ -90,16 +91,16 @@ def _pos(meta_or_tok) -> Pos:
     return Pos(meta_or_tok.line, meta_or_tok.column, meta_or_tok.end_line, meta_or_tok.end_column)
 
 
-def _slice(source_lines: list[str], pos: Pos) -> str:
+def _slice(lines: tuple[str, ...], pos: Pos) -> str:
     """The source text between two positions, with layout squeezed to single spaces."""
     if not pos:
         return ""
     if pos.line == pos.end_line:
-        text = source_lines[pos.line - 1][pos.column - 1: pos.end_column - 1]
+        text = lines[pos.line - 1][pos.column - 1: pos.end_column - 1]
     else:
-        parts = [source_lines[pos.line - 1][pos.column - 1:]]
-        parts += source_lines[pos.line: pos.end_line - 1]
-        parts.append(source_lines[pos.end_line - 1][: pos.end_column - 1])
+        parts = [lines[pos.line - 1][pos.column - 1:]]
+        parts += lines[pos.line: pos.end_line - 1]
+        parts.append(lines[pos.end_line - 1][: pos.end_column - 1])
         text = " ".join(p.split("#")[0] for p in parts)
     return " ".join(text.split())
 
@@ -113,12 +114,13 @@ class _Keyword(Exception):
 
 
 @v_args(meta=True)
-class _ToSyntax(Transformer):
-    """Parse tree → `syntax` dataclasses."""
+class _ToSyntax(Transformer_NonRecursive):
+    """Parse tree → `syntax` dataclasses. Non-recursive, so that a chain of ten thousand `->` is
+    built (and then refused by `_depth_error`, with its position) rather than overflowing the stack."""
 
     def __init__(self, source: str):
         super().__init__()
-        self.lines = source.splitlines() or [""]
+        self.lines = source_lines(source)
 
     def text(self, meta) -> str:
         return _slice(self.lines, _pos(meta))
@@ -150,7 +152,13 @@ class _ToSyntax(Transformer):
     # -- expressions
 
     def int_lit(self, meta, children):
-        return S.IntLit(int(children[0]), _pos(meta))
+        digits = str(children[0])
+        # Check the length first: Python refuses to convert more than 4,300 digits.
+        if len(digits) > len(str(MAX_CONST)) or int(digits) > MAX_CONST:
+            raise _Positioned(f"the number has {len(digits)} digits; numbers lie within "
+                              f"±2^{MAX_CONST_BITS} ({len(str(MAX_CONST))} digits)", _pos(meta),
+                              "integer types are bounded ranges; use a smaller number")
+        return S.IntLit(int(digits), _pos(meta))
 
     def true_lit(self, meta, children):
         return S.BoolLit(True, _pos(meta))
@@ -421,9 +429,11 @@ def _syntax_error(exc: UnexpectedInput, source: str, filename: str) -> Diagnosti
         return Diagnostic("error", f"unexpected character {char!r}", Pos(exc.line, exc.column,
                           exc.line, exc.column + 1), hint, filename)
     if isinstance(exc, UnexpectedEOF) or (isinstance(exc, UnexpectedToken) and exc.token.type == "$END"):
-        lines = source.splitlines() or [""]
+        lines = list(source_lines(source))
+        if len(lines) > 1 and not lines[-1]:
+            lines.pop()  # a final newline does not start a line
         line = len(lines)
-        col = len(lines[-1]) + 1 if lines else 1
+        col = len(lines[-1]) + 1
         expected = _expected_text(set(exc.expected), parser)
         return Diagnostic("error", "the file ends in the middle of a declaration",
                           Pos(line, col), f"expected {expected}; is a `}}` or `)` missing?", filename)
@@ -458,39 +468,66 @@ def _syntax_error(exc: UnexpectedInput, source: str, filename: str) -> Diagnosti
     return Diagnostic("error", f"unexpected {found}", pos, hint, filename)
 
 
-def _nesting_error(source: str, filename: str) -> Diagnostic | None:
-    depth = 0
-    line, col = 1, 0
-    for ch in source:
-        col += 1
-        if ch == "\n":
-            line, col = line + 1, 0
-        elif ch in "([{":
+# What the pre-scan counts: a comment (skipped), or one token as the lexer will see it — a name or
+# number, a two-character operator, or any other single character. Layout matches nothing.
+_SCAN = re.compile(r"(?:#|//)[^\n]*|\w+|->|\.\.|<=|>=|!=|\|\||<>|\S")
+_OPEN, _CLOSE = frozenset("([{"), frozenset(")]}")
+
+
+def _size_error(source: str, filename: str) -> Diagnostic | None:
+    """Refuse, before parsing, a file of more than MAX_TOKENS tokens or with brackets nested more
+    than MAX_NESTING deep. One cheap pass that stops at the first excess: lark needs about 20 µs and
+    a kilobyte per token, so a million actions would take minutes and gigabytes before the
+    resolver's own limits could refuse them."""
+    depth = tokens = 0
+    for match in _SCAN.finditer(source):
+        text = match.group()
+        if text[0] == "#" or text.startswith("//"):
+            continue
+        tokens += 1
+        if tokens > MAX_TOKENS:
+            return Diagnostic("error", f"the file has more than {MAX_TOKENS:,} words, numbers and "
+                              "symbols", _offset_pos(source, match.start()),
+                              "that is far beyond a model written by hand; use families (`esm Leg[i : "
+                              "0..5]`) and `for` loops instead of writing each copy out", filename)
+        if text in _OPEN:
             depth += 1
             if depth > MAX_NESTING:
                 return Diagnostic("error", f"brackets nested more than {MAX_NESTING} deep",
-                                  Pos(line, col), "simplify the expression", filename)
-        elif ch in ")]}":
+                                  _offset_pos(source, match.start()), "simplify the expression", filename)
+        elif text in _CLOSE:
             depth = max(0, depth - 1)
     return None
 
 
+def _offset_pos(source: str, offset: int) -> Pos:
+    line = source.count("\n", 0, offset) + 1
+    return Pos(line, offset - (source.rfind("\n", 0, offset) + 1) + 1)
+
+
+def normalise_newlines(source: str) -> str:
+    """`\\r\\n` and a lone `\\r` (old Mac files) become `\\n`, the only line break lark counts;
+    columns stay as they were (a `\\r` only ever ends a line)."""
+    return source.replace("\r\n", "\n").replace("\r", "\n") if "\r" in source else source
+
+
 def parse(source: str, filename: str = "<input>") -> S.SpecFile:
     """Parse ESM text into a `SpecFile`; raises SpecError (with position and hint) on bad syntax."""
+    source = normalise_newlines(source)
     if not source.strip() or all(l.strip().startswith(("#", "//")) or not l.strip()
-                                 for l in source.splitlines()):
-        raise SpecError([Diagnostic("error", "the file declares nothing", Pos(1, 1), 
+                                 for l in source_lines(source)):
+        raise SpecError([Diagnostic("error", "the file declares nothing", Pos(1, 1),
                                     "a spec declares at least one `esm NAME { … }`", filename)], source)
-    deep = _nesting_error(source, filename)
-    if deep:
-        raise SpecError([deep], source)
+    too_big = _size_error(source, filename)
+    if too_big:
+        raise SpecError([too_big], source)
     try:
         tree = _parser().parse(source)
     except UnexpectedInput as exc:
         raise SpecError([_syntax_error(exc, source, filename)], source) from None
-    old_limit = sys.getrecursionlimit()
+    except _Positioned as exc:  # from the post-lexer
+        raise SpecError([Diagnostic("error", exc.message, exc.pos, exc.hint, filename)], source) from None
     try:
-        sys.setrecursionlimit(max(old_limit, 20000))
         spec = _ToSyntax(source).transform(tree)
     except VisitError as exc:
         inner = exc.orig_exc
@@ -504,11 +541,6 @@ def parse(source: str, filename: str = "<input>") -> S.SpecFile:
             raise SpecError([Diagnostic("error", inner.message, inner.pos, inner.hint, filename)],
                             source) from None
         raise
-    except RecursionError:
-        raise SpecError([Diagnostic("error", "expression nested too deeply", Pos(1, 1),
-                                    "simplify the expression", filename)], source) from None
-    finally:
-        sys.setrecursionlimit(old_limit)
     deep = _depth_error(spec, filename)
     if deep:
         raise SpecError([deep], source)

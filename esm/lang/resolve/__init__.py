@@ -10,7 +10,8 @@ from __future__ import annotations
 from ...base.errors import Diagnostics, Pos
 from .. import model as M
 from .. import syntax as S
-from .common import MAX_ACTIONS, MAX_EXPANSION, MAX_INT, MAX_NAMES, _Bail, _Instance
+from ..limits import MAX_ACTIONS, MAX_EXPANSION, MAX_INT, MAX_NAMES
+from .common import _Bail, _Instance
 from .expressions import Expressions
 from .machines import Machines
 from .names import Names
@@ -31,11 +32,14 @@ class Resolver(Names, Machines, Expressions, Systems):
         self.enum_types: dict[frozenset, M.EnumType] = {}
         self.instances: dict[str, _Instance] = {}
         self.families: dict[str, list[_Instance]] = {}
+        self.refused_machines: set[str] = set()  # declarations refused (an error said why)
+        self.refused_consts: set[str] = set()  # their uses are not errors of their own
         self._seen_errors: set[tuple] = set()
         self._typed: set[str] = set()
         self._warnings: dict[tuple[int, int], tuple[str, Pos, str | None, set[str]]] = {}
         self._expanded_actions = 0
         self._expanded_names = 0
+        self._quantified = 0  # instances of quantified bodies expanded so far (MAX_QUANTIFIED)
 
     # -- diagnostics, once per source position
 
@@ -84,7 +88,7 @@ class Resolver(Names, Machines, Expressions, Systems):
             try:
                 self.consts[c.name] = self.const_int(c.value, dict(self.consts))
             except _Bail:
-                pass
+                self.refused_consts.add(c.name)
 
     def _named_types(self) -> None:
         for t in self.spec.types:

@@ -8,11 +8,8 @@ from typing import Optional
 from ...base.errors import Pos
 from .. import model as M
 from .. import syntax as S
+from ..limits import MAX_INT
 
-MAX_EXPANSION = 10_000  # members of a range that a family, a `for` or a quantifier may expand to
-MAX_ACTIONS = 100_000  # basic actions of a whole file once families and `for` loops are expanded
-MAX_NAMES = 500_000  # indexed names (`c[0..9]`) a whole file may expand to, summed over its families
-MAX_INT = 2**62  # bounds of integer types, so that packed states fit numpy's int64
 INT = M.RangeType(-MAX_INT, MAX_INT)  # the type of integer expressions
 
 
@@ -48,6 +45,7 @@ class _Scope:
     families: dict[str, list[_Instance]] | None = None
     ambiguous: dict[str, list[str]] = field(default_factory=dict)
     where: str = "guard"
+    weight: int = 1  # how many times this expression is expanded: the enclosing quantifiers' sizes
 
 
 def _negative_index_hint(name: str) -> str | None:

@@ -7,6 +7,7 @@ from ...base.errors import Pos, did_you_mean
 from .. import model as M
 from .. import syntax as S
 from ..evaluate import EvalError, evaluate
+from ..limits import MAX_QUANTIFIED
 from .common import INT, _Bail, _Instance, _Scope
 
 
@@ -35,7 +36,7 @@ class Expressions:
                 return _fold(M.Unary("not", arg)), M.BOOL
             arg, t = self.compile(node.arg, scope, INT)
             self._want(node.arg, t, INT, "`-`")
-            return _fold(M.Unary("neg", arg)), INT
+            return self._folded_int(M.Unary("neg", arg), node), INT
         if isinstance(node, S.BinaryOp):
             return self._compile_binary(node, scope)
         if isinstance(node, S.InActivity):
@@ -86,7 +87,14 @@ class Expressions:
         if op in ("/", "%") and isinstance(right, M.Const) and right.value == 0:
             self.error("division by zero", node.right.pos)
             raise _Bail
-        return _fold(M.Binary(op, left, right)), INT
+        return self._folded_int(M.Binary(op, left, right), node), INT
+
+    def _folded_int(self, expr: M.Expr, node: S.Node) -> M.Expr:
+        """`expr` folded; a folded constant must stay within the constants' limit."""
+        folded = _fold(expr)
+        if isinstance(folded, M.Const):
+            self.within_const_limit(folded.value, node)
+        return folded
 
     def _is_bare_value(self, node: S.Node, scope: _Scope) -> bool:
         if not (isinstance(node, S.Qualified) and node.machine is None and not node.name.indexes):
@@ -104,6 +112,8 @@ class Expressions:
                 return M.Const(scope.env[ident]), INT
             if ident in self.consts:
                 return M.Const(self.consts[ident]), INT
+            if ident in self.refused_consts and ident not in scope.variables:
+                raise _Bail  # its declaration has the error
         try:
             name = self.name_str(node.name, scope.env)
         except _Bail:
@@ -187,9 +197,10 @@ class Expressions:
     def _compile_quantifier(self, node: S.Quantifier, scope: _Scope):
         self._fresh_bound_name(node.var, scope.env, node.pos)
         values = self.const_range(node.range, scope.env)
+        weight = self.reserve_quantified(len(values), scope.weight, node)
         parts = []
         for v in values:
-            inner = replace(scope, env={**scope.env, node.var: v})
+            inner = replace(scope, env={**scope.env, node.var: v}, weight=weight)
             expr, t = self.compile(node.body, inner, M.BOOL)
             self._want(node.body, t, M.BOOL, f"`{node.kind}`")
             parts.append(expr)
@@ -202,6 +213,27 @@ class Expressions:
             paired = [_fold(M.Binary(op, a, b)) for a, b in zip(level[::2], level[1::2])]
             level = paired + ([level[-1]] if len(level) % 2 else [])
         return _fold(level[0]) if isinstance(level[0], M.Binary) else level[0], M.BOOL
+
+    def reserve_quantified(self, members: int, weight: int, node: S.Quantifier) -> int:
+        """Account for a quantifier of `members` members expanded `weight` times (once per value
+        of its enclosing quantifiers); refuse beyond MAX_QUANTIFIED, before expanding anything.
+        Returns the weight of its body."""
+        total = weight * members
+        if total > MAX_QUANTIFIED:
+            self.error(f"nested quantifiers expand to {total:,} instances of this body; at most "
+                       f"{MAX_QUANTIFIED:,} can be expanded", node.pos,
+                       "nested quantifiers multiply: use smaller ranges, or fewer levels")
+            raise _Bail
+        if self._quantified > MAX_QUANTIFIED:
+            raise _Bail  # already refused, at the quantifier that crossed the limit
+        self._quantified += members
+        if self._quantified > MAX_QUANTIFIED:
+            self.error(f"the quantifiers of this file expand to more than {MAX_QUANTIFIED:,} "
+                       "instances of their bodies", node.pos,
+                       "every `forall`, `exists` and `count(i in …)` expands each member; use "
+                       "smaller ranges")
+            raise _Bail
+        return total
 
     def _compile_count_family(self, node: S.CountFamily, scope: _Scope):
         if scope.families is None:

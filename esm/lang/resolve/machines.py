@@ -8,7 +8,8 @@ from .. import model as M
 from .. import syntax as S
 from ..evaluate import EvalError, compile_expr
 from ..unparse import unparse
-from .common import MAX_ACTIONS, _Bail, _Instance, _negative_index_hint, _Scope
+from ..limits import MAX_ACTIONS, MAX_FAMILY, MAX_MACHINES
+from .common import _Bail, _Instance, _negative_index_hint, _Scope
 from .expressions import _slots_in
 
 
@@ -23,7 +24,15 @@ class Machines:
             try:
                 members = self._family_members(decl)
             except _Bail:
+                self.refused_machines.add(decl.name)
                 continue
+            if len(self.instances) + len(members) > MAX_MACHINES:
+                self.error(f"more than {MAX_MACHINES:,} machines once families are expanded "
+                           f"(`{decl.name}` adds {len(members):,} to {len(self.instances):,})", decl.pos,
+                           "a product of so many machines cannot be explored; model fewer")
+                self.refused_machines.update(d.name for d in self.spec.machines[
+                    self.spec.machines.index(decl):])
+                return
             insts = []
             for env_extra, index in members:
                 name = decl.name if not decl.params else f"{decl.name}[{', '.join(map(str, index))}]"
@@ -36,11 +45,11 @@ class Machines:
     def _family_members(self, decl: S.EsmDecl) -> list[tuple[dict[str, int], tuple[int, ...]]]:
         if not decl.params:
             return [({}, ())]
-        ranges = [self.const_range(p.range, dict(self.consts), 1024) for p in decl.params]
+        ranges = [self.const_range(p.range, dict(self.consts), MAX_FAMILY) for p in decl.params]
         names = [p.name for p in decl.params]
-        combos = list(itertools.islice(itertools.product(*ranges), 1025))
-        if len(combos) > 1024:
-            self.error(f"family `{decl.name}` has more than 1024 members", decl.pos)
+        combos = list(itertools.islice(itertools.product(*ranges), MAX_FAMILY + 1))
+        if len(combos) > MAX_FAMILY:
+            self.error(f"family `{decl.name}` has more than {MAX_FAMILY} members", decl.pos)
             raise _Bail
         return [(dict(zip(names, c)), tuple(c)) for c in combos]
 
@@ -164,7 +173,9 @@ class Machines:
                     self.error(f"{what} `{name}` is declared twice in `{inst.name}`", n.pos)
                 into[name] = n.pos
 
-    def _flatten_actions(self, items, env: dict[str, int]):
+    def _flatten_actions(self, items, env: dict[str, int], weight: int = 1):
+        """The basic actions of `items`, `for` loops expanded; `weight` is how many times the
+        enclosing loops repeat `items`, so that nested loops are refused before they run."""
         for item in items:
             if isinstance(item, S.ForActions):
                 try:
@@ -172,8 +183,14 @@ class Machines:
                     values = self.const_range(item.range, env)
                 except _Bail:
                     continue
+                if weight * len(values) > MAX_ACTIONS:
+                    self.error(f"nested `for` loops repeat this one {weight * len(values):,} times; "
+                               f"at most {MAX_ACTIONS:,} basic actions can be expanded", item.pos,
+                               "nested `for` loops multiply; use fewer or smaller ranges")
+                    continue
                 for v in values:
-                    yield from self._flatten_actions(item.body, {**env, item.var: v})
+                    yield from self._flatten_actions(item.body, {**env, item.var: v},
+                                                     weight * len(values))
             else:
                 yield item, env
 

@@ -7,7 +7,8 @@ from ...base.errors import Pos, did_you_mean
 from .. import model as M
 from .. import syntax as S
 from ..evaluate import _div, _mod
-from .common import MAX_EXPANSION, MAX_INT, MAX_NAMES, _Bail
+from ..limits import MAX_CONST, MAX_CONST_BITS, MAX_EXPANSION, MAX_INT, MAX_NAMES
+from .common import _Bail
 
 
 class Names:
@@ -25,6 +26,8 @@ class Names:
                 return env[ident]
             if ident in self.consts:
                 return self.consts[ident]
+            if ident in self.refused_consts:
+                raise _Bail  # its declaration has the error
             self.error(f"`{ident}` is not a constant", node.pos,
                        did_you_mean(ident, [*env, *self.consts]) or
                        "indexes and bounds are built from numbers, constants and family indexes")
@@ -36,9 +39,20 @@ class Names:
             if node.op in "/%" and b == 0:
                 self.error("division by zero in a constant expression", node.pos)
                 raise _Bail
-            return {"+": a + b, "-": a - b, "*": a * b, "/": _div(a, b) if b else 0,
-                    "%": _mod(a, b) if b else 0}[node.op]
+            return self.within_const_limit({"+": a + b, "-": a - b, "*": a * b,
+                                            "/": _div(a, b) if b else 0,
+                                            "%": _mod(a, b) if b else 0}[node.op], node)
         self.error("expected a constant number here", getattr(node, "pos", Pos()))
+        raise _Bail
+
+    def within_const_limit(self, value: int, node: S.Node) -> int:
+        """`value`, the result of `node`, unless it is beyond ±MAX_CONST: then an error there.
+        Checked at every operation, so that squaring a constant forty times stops at the eighth."""
+        if -MAX_CONST <= value <= MAX_CONST:
+            return value
+        self.error(f"this constant is beyond ±2^{MAX_CONST_BITS}", getattr(node, "pos", Pos()),
+                   "constants are exact integers up to 2^256 (78 digits); integer types are bounded "
+                   "ranges, so a larger constant cannot be a value")
         raise _Bail
 
     def const_range(self, rng: S.Range, env: dict[str, int], limit: int | None = MAX_EXPANSION

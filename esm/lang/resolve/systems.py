@@ -34,7 +34,10 @@ class Systems:
 
     def _system_parts(self, d: S.SystemDecl) -> list[_Instance]:
         parts: list[_Instance] = []
+        named: set[str] = set()  # a set: a system of thousands of machines stays linear
         for part in d.parts:
+            if part.name in self.refused_machines:
+                continue  # its declaration was refused, with an error saying why
             try:
                 names = self._part_names(part)
             except _Bail:
@@ -45,10 +48,11 @@ class Systems:
                     self.error(f"unknown machine `{n}` in system `{d.name}`", part.pos,
                                did_you_mean(n, [*self.instances, *self.families]))
                     continue
-                if inst in parts:
+                if n in named:
                     self.error(f"machine `{n}` appears twice in system `{d.name}`", part.pos,
                                "a machine appears in a system at most once")
                     continue
+                named.add(n)
                 parts.append(inst)
         return parts
 
@@ -194,8 +198,10 @@ class Systems:
             return M.Temporal(node.op, (self._ltl(node.left, scope), self._ltl(node.right, scope)))
         if isinstance(node, S.Quantifier) and node.kind in ("forall", "exists"):
             self._fresh_bound_name(node.var, scope.env, node.pos)
-            parts = [self._ltl(node.body, replace(scope, env={**scope.env, node.var: v}))
-                     for v in self.const_range(node.range, scope.env)]
+            values = self.const_range(node.range, scope.env)
+            weight = self.reserve_quantified(len(values), scope.weight, node)
+            parts = [self._ltl(node.body, replace(scope, env={**scope.env, node.var: v}, weight=weight))
+                     for v in values]
             if not parts:
                 return M.Atom(M.Const(int(node.kind == "forall")))
             return _balanced("and" if node.kind == "forall" else "or", parts)
