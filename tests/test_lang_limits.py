@@ -188,3 +188,11 @@ def test_crlf_files_keep_their_columns(capsys, tmp_path):
     line, column = at(MACHINE.replace("T -> S", "T -> Q"), "Q")
     assert code == EXIT_INPUT and f"bad.esm:{line}:{column}: error:" in err
     assert "\r" not in err
+
+
+def test_warnings_of_a_cr_only_file_point_at_their_line(capsys, tmp_path):
+    src = ("# the old Mac\n" + MACHINE.replace("T -> S", "T -> S : [y > 5]")).replace("\n", "\r")
+    code, err = check_cli(capsys, tmp_path, src)
+    line, column = at(src.replace("\r", "\n"), "T -> S")
+    assert f"bad.esm:{line}:{column}: warning: action `T -> S : [y > 5]` can never be enabled" in err
+    assert "    T -> S : [y > 5]\n" in err

@@ -27,9 +27,15 @@ NOWHERE = Pos()
 def source_lines(source: str) -> tuple[str, ...]:
     """The lines of a source as the parsers count them: split at `\\n` only, so that a form feed,
     a vertical tab or U+2028 in a comment does not shift later lines (str.splitlines would split
-    there too). A trailing `\\r` (CRLF files) is dropped. Cached: a SpecError renders many
-    diagnostics against one source."""
-    return tuple(line[:-1] if line.endswith("\r") else line for line in source.split("\n"))
+    there too). `\\r\\n` and a lone `\\r` end a line as `\\n` does (the spec parser reads them so).
+    Cached: a SpecError renders many diagnostics against one source."""
+    return tuple(normalise_newlines(source).split("\n"))
+
+
+def normalise_newlines(source: str) -> str:
+    """`\\r\\n` and a lone `\\r` (old Mac files) become `\\n`, the only line break lark counts;
+    columns stay as they were (a `\\r` only ever ends a line)."""
+    return source.replace("\r\n", "\n").replace("\r", "\n") if "\r" in source else source
 
 
 # Characters that break a line on a terminal but not for the parsers: shown as spaces, so that

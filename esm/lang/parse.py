@@ -17,7 +17,7 @@ from lark.exceptions import (
 )
 from lark.visitors import Transformer_NonRecursive
 
-from ..base.errors import Diagnostic, Pos, SpecError, source_lines
+from ..base.errors import Diagnostic, Pos, SpecError, normalise_newlines, source_lines
 from . import syntax as S
 from .limits import MAX_CONST, MAX_CONST_BITS, MAX_NESTING, MAX_TOKENS
 
@@ -503,12 +503,6 @@ def _size_error(source: str, filename: str) -> Diagnostic | None:
 def _offset_pos(source: str, offset: int) -> Pos:
     line = source.count("\n", 0, offset) + 1
     return Pos(line, offset - (source.rfind("\n", 0, offset) + 1) + 1)
-
-
-def normalise_newlines(source: str) -> str:
-    """`\\r\\n` and a lone `\\r` (old Mac files) become `\\n`, the only line break lark counts;
-    columns stay as they were (a `\\r` only ever ends a line)."""
-    return source.replace("\r\n", "\n").replace("\r", "\n") if "\r" in source else source
 
 
 def parse(source: str, filename: str = "<input>") -> S.SpecFile:
