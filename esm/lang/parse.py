@@ -23,7 +23,8 @@ from .limits import MAX_CONST, MAX_CONST_BITS, MAX_NESTING, MAX_TOKENS
 
 KEYWORDS = frozenset(
     "esm activity data channels events actions system property always eventually next until "
-    "never not and or true false type init fair const for in forall exists count bool TRUE FALSE".split()
+    "never not and or true false type tipo init fair const for in forall exists count bool TRUE FALSE"
+    .split()
 )
 
 
@@ -31,12 +32,15 @@ class _ActionLines:
     """Post-lexer: a newline separates actions inside `actions { … }` (and `for … { … }` in it),
     and is layout everywhere else."""
 
-    always_accept = ("NEWLINE",)
+    always_accept = ("NEWLINE", "COMMA")  # a comma between actions is made a separator here
 
     def process(self, stream: Iterator[Token]) -> Iterator[Token]:
         stack: list[str] = []
         previous = ""
         for tok in stream:
+            if tok.value == "," and stack and stack[-1] == "actions":
+                # The paper separates its actions by commas: `[(…)] , [(…)]`.
+                tok = Token.new_borrow_pos("_SEP", ";", tok)
             if tok.type in ("NEWLINE", "_SEP"):
                 in_actions = bool(stack) and stack[-1] == "actions"
                 if in_actions and previous not in ("{", ";"):
@@ -301,12 +305,21 @@ class _ToSyntax(Transformer_NonRecursive):
     # -- declarations
 
     def activity_decl(self, meta, children):
-        return S.VarDecl("activity", str(children[0]), children[1],
-                         children[2] if len(children) > 2 else None, _pos(meta))
+        name, *rest = children
+        return S.VarDecl("activity", str(name), *_type_and_init(rest), _pos(meta))
 
     def data_decl(self, meta, children):
-        return S.VarDecl("data", children[0], children[1],
-                         children[2] if len(children) > 2 else None, _pos(meta))
+        names = [c for c in children if isinstance(c, S.Name)]
+        vtype, init = _type_and_init(children[len(names):])
+        # `data y_E, y_D` (the paper's Y) declares each; the first keeps the declaration's start.
+        return [S.VarDecl("data", n, vtype, init, _pos(meta) if i == 0 else n.pos)
+                for i, n in enumerate(names)]
+
+    def paren_enum_type(self, meta, children):
+        return S.EnumTypeExpr([S.Name(str(c), [], _pos(c)) for c in children], _pos(meta))
+
+    def var_type_decl(self, meta, children):
+        return ("tipo", S.VarTypeDecl(str(children[0]), children[1], _pos(children[0]), _pos(meta)))
 
     def channels_decl(self, meta, children):
         return ("channels", children[0])
@@ -325,7 +338,11 @@ class _ToSyntax(Transformer_NonRecursive):
         decl = S.EsmDecl(str(name), [], [], [], [], [], [], 0, _pos(meta), _pos(name))
         for member in members:
             if isinstance(member, S.VarDecl):
-                (decl.activities if member.kind == "activity" else decl.data).append(member)
+                decl.activities.append(member)
+            elif isinstance(member, list):
+                decl.data += member
+            elif member[0] == "tipo":
+                decl.var_types.append(member[1])
             elif member[0] == "params":
                 decl.params = member[1]
             elif member[0] == "channels":
@@ -377,6 +394,16 @@ class _ToSyntax(Transformer_NonRecursive):
             else:
                 spec.properties.append(item)
         return spec
+
+
+_TYPE_NODES = (S.EnumTypeExpr, S.RangeTypeExpr, S.BoolTypeExpr, S.TypeOf, S.NamedType)
+
+
+def _type_and_init(rest: list) -> tuple:
+    """The optional type and optional initial value after a variable's name."""
+    vtype = rest[0] if rest and isinstance(rest[0], _TYPE_NODES) else None
+    init = rest[-1] if rest and rest[-1] is not vtype else None
+    return vtype, init
 
 
 def _node_pos(node) -> Pos:

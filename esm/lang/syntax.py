@@ -189,8 +189,18 @@ class ForActions:
 class VarDecl:
     kind: str  # "activity" or "data"
     name: Union[str, Name]  # a data variable may be indexed: `data y[0..5] : …`
-    type: TypeExpr
+    type: Optional[TypeExpr]  # None: given by a `tipo(x) = …` of the machine (the resolver checks)
     init: Optional[Node]
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class VarTypeDecl:
+    """The paper's `tipo(x) = (A, B)`: the type of variable x of the same machine."""
+
+    var: str
+    type: TypeExpr
+    var_pos: Pos = NOWHERE
     pos: Pos = NOWHERE
 
 
@@ -213,6 +223,7 @@ class EsmDecl:
     actions_blocks: int = 0
     pos: Pos = NOWHERE
     name_pos: Pos = NOWHERE
+    var_types: list[VarTypeDecl] = field(default_factory=list)
 
 
 @dataclass

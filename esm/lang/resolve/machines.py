@@ -84,19 +84,23 @@ class Machines:
         decl = inst.decl
         if not decl.activities:
             return
+        given = self._tipo_types(decl)
         for vdecl in [decl.activities[0], *decl.data]:
             names: list[str] = []
             try:
                 names = ([vdecl.name] if isinstance(vdecl.name, str)
                          else self.expand_decl_names(vdecl.name, inst.env))
-                vtype, declared = self.type_of(vdecl.type, inst.env)
+                texpr = vdecl.type or given.get(_ident(vdecl))
+                if texpr is None:
+                    self._no_type(vdecl)
+                vtype, declared = self.type_of(texpr, inst.env)
             except _Bail:
                 for n in names:
                     inst.variables.pop(n, None)
                 continue
             if vdecl.kind == "activity" and not isinstance(vtype, M.EnumType):
                 self.error("an activity variable needs an enumeration type, its activities",
-                           vdecl.type.pos, "write `activity x : {A, B, C} = A`")
+                           texpr.pos, "write `activity x : {A, B, C} = A`")
                 continue
             for vname in names:
                 var = inst.variables.get(vname)
@@ -104,6 +108,31 @@ class Machines:
                     continue
                 var.type = vtype
                 var.init = self._initial_value(vdecl, vtype, declared, inst)
+
+    def _tipo_types(self, decl: S.EsmDecl) -> dict[str, S.TypeExpr]:
+        """The types the paper's `tipo(x) = …` gives the variables of `decl` declared without one."""
+        variables = {_ident(v): v for v in [*decl.activities, *decl.data]}
+        given: dict[str, S.TypeExpr] = {}
+        for t in decl.var_types:
+            var = variables.get(t.var)
+            if var is None:
+                self.error(f"machine `{decl.name}` has no variable `{t.var}`", t.var_pos,
+                           did_you_mean(t.var, variables) or
+                           f"declare it first: `activity {t.var}` or `data {t.var}`")
+            elif var.type is not None:
+                self.error(f"`{t.var}` already has a type, given where it is declared", t.pos,
+                           f"remove this `tipo({t.var}) = …`, or the type after `{t.var} :`")
+            elif t.var in given:
+                self.error(f"`tipo({t.var})` is given twice", t.pos)
+            else:
+                given[t.var] = t.type
+        return given
+
+    def _no_type(self, vdecl: S.VarDecl) -> None:
+        name = _ident(vdecl)
+        self.error(f"variable `{name}` has no type", vdecl.pos,
+                   f"write `{vdecl.kind} {name} : {{A, B}}`, or the paper's `tipo({name}) = {{A, B}}`")
+        raise _Bail
 
     def _initial_value(self, vdecl: S.VarDecl, vtype: M.Type, declared: list[str] | None,
                        inst: _Instance) -> int:
@@ -370,3 +399,6 @@ class Machines:
                      f"`{inst.name}`'s variables satisfy its guard", action.pos)
 
 
+def _ident(vdecl: S.VarDecl) -> str:
+    """The declared name of a variable, without its indexes."""
+    return vdecl.name if isinstance(vdecl.name, str) else vdecl.name.ident
