@@ -40,6 +40,8 @@ class Resolver(Names, Machines, Expressions, Systems):
         self._expanded_actions = 0
         self._expanded_names = 0
         self._quantified = 0  # instances of quantified bodies expanded so far (MAX_QUANTIFIED)
+        self._conflicts: dict[str, tuple[str, Pos, str | None, list[int]]] = {}
+        self._owners: dict[str, list[_Instance]] | None = None  # variable name -> machines with one
 
     # -- diagnostics, once per source position
 
@@ -56,6 +58,28 @@ class Resolver(Names, Machines, Expressions, Systems):
             self._warnings[key] = (message, pos, hint, set())
         elif message != self._warnings[key][0]:
             self._warnings[key][3].add(message)
+
+    def type_conflict(self, var: M.Variable | None, message: str, pos: Pos, hint: str | None = None
+                      ) -> None:
+        """An error that a use of `var` disagrees with its type. A mistyped declaration makes every
+        use disagree: the first is the error, the others only add their lines to it."""
+        if var is None:
+            self.error(message, pos, hint)
+            return
+        first = self._conflicts.get(var.qualname)
+        if first is None:
+            self._conflicts[var.qualname] = (message, pos, hint, [])
+        elif pos.line != first[1].line and pos.line not in first[3]:
+            first[3].append(pos.line)
+
+    def _emit_conflicts(self) -> None:
+        for message, pos, hint, lines in self._conflicts.values():
+            if lines:
+                lines = sorted(lines)
+                listed = (f"line {lines[0]}" if len(lines) == 1 else
+                          f"lines {', '.join(map(str, lines[:-1]))} and {lines[-1]}")
+                message += f" (the same conflict on {listed})"
+            self.error(message, pos, hint)
 
     def _emit_warnings(self) -> None:
         for message, pos, hint, others in self._warnings.values():
@@ -76,6 +100,7 @@ class Resolver(Names, Machines, Expressions, Systems):
         for inst in self.instances.values():
             self._build_machine(inst)
         systems = self._systems()
+        self._emit_conflicts()
         self._emit_warnings()
         self.diag.raise_if_errors()
         return systems

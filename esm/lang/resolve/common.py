@@ -32,6 +32,7 @@ class _Instance:
     channels: dict[str, Pos] = field(default_factory=dict)
     events: dict[str, Pos] = field(default_factory=dict)
     machine: Optional[M.Machine] = None
+    broken: bool = False  # an action was dropped for an error: the machine is not what was written
 
 
 @dataclass
@@ -46,6 +47,8 @@ class _Scope:
     ambiguous: dict[str, list[str]] = field(default_factory=dict)
     where: str = "guard"
     weight: int = 1  # how many times this expression is expanded: the enclosing quantifiers' sizes
+    subject: Optional[M.Variable] = None  # the variable whose type the expression must have
+    incomplete: bool = False  # the system lost a machine to an error: names of it are no new error
 
 
 def _negative_index_hint(name: str) -> str | None:

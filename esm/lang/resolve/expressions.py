@@ -17,9 +17,11 @@ class Expressions:
     def agree(self, want: M.Type, got: M.Type) -> bool:
         return want.same_as(got)
 
-    def type_mismatch(self, node: S.Node, want: M.Type, got: M.Type, where: str) -> None:
-        self.error(f"type mismatch in {where}: expected {_kind(want)}, got {_kind(got)}",
-                   getattr(node, "pos", Pos()))
+    def type_mismatch(self, node: S.Node, want: M.Type, got: M.Type, where: str,
+                      var: M.Variable | None = None) -> None:
+        """`node` has type `got` where `want` is needed (the type of `var`, when it is a variable's)."""
+        self.type_conflict(var, f"type mismatch in {where}: expected {_kind(want)}, got {_kind(got)}",
+                           getattr(node, "pos", Pos()), _declared_hint(var))
 
     def compile(self, node: S.Node, scope: _Scope, expected: M.Type | None) -> tuple[M.Expr, M.Type]:
         """Type-check and compile an expression to the IR; raises _Bail after recording an error."""
@@ -69,9 +71,11 @@ class Expressions:
             # An enumeration value takes the type of the other side: compile that side first.
             if self._is_bare_value(node.left, scope) and not self._is_bare_value(node.right, scope):
                 right, rt = self.compile(node.right, scope, None)
+                self._comparable_value(node, node.left, node.right, rt, scope)
                 left, lt = self.compile(node.left, scope, rt)
             else:
                 left, lt = self.compile(node.left, scope, None)
+                self._comparable_value(node, node.right, node.left, lt, scope)
                 right, rt = self.compile(node.right, scope, lt)
             if not lt.same_as(rt):
                 self.error(f"cannot compare {_kind(lt)} with {_kind(rt)}", node.pos,
@@ -95,6 +99,28 @@ class Expressions:
         if isinstance(folded, M.Const):
             self.within_const_limit(folded.value, node)
         return folded
+
+    def _comparable_value(self, node: S.BinaryOp, value: S.Node, known: S.Node, known_type: M.Type,
+                          scope: _Scope) -> None:
+        """Refuse `y = T_E` when `T_E` is an enumeration value and `y` is no enumeration: say so,
+        rather than call `T_E` an unknown variable."""
+        if isinstance(known_type, M.EnumType) or not self._is_bare_value(value, scope):
+            return
+        name = self.name_str(value.name, scope.env)  # type: ignore[union-attr]
+        holders = [t for t in self.enum_types.values() if name in t.values]
+        if not holders:
+            return
+        var = self._plain_variable(known, scope)
+        who = f"`{var.name}`, {_kind(known_type)}," if var else _kind(known_type)
+        self.type_conflict(var, f"cannot compare {who} with `{name}`, {_kind(holders[0])}", node.pos,
+                           _declared_hint(var))
+        raise _Bail
+
+    def _plain_variable(self, node: S.Node, scope: _Scope) -> M.Variable | None:
+        """The variable `node` names, when it is just a variable of the scope."""
+        if isinstance(node, S.Qualified) and node.machine is None and not node.name.indexes:
+            return scope.variables.get(node.name.ident)
+        return None
 
     def _is_bare_value(self, node: S.Node, scope: _Scope) -> bool:
         if not (isinstance(node, S.Qualified) and node.machine is None and not node.name.indexes):
@@ -138,6 +164,10 @@ class Expressions:
             self.error(f"`{name}` is not a value of the type {expected}", node.pos,
                        did_you_mean(name, expected.values) or f"the values are {expected}")
             raise _Bail
+        if isinstance(expected, (M.RangeType, M.BoolType)) and candidates:
+            self.type_conflict(scope.subject, f"`{name}` is a value of {candidates[0]}, not "
+                               f"{_kind(expected)}", node.pos, _declared_hint(scope.subject))
+            raise _Bail
         if len(candidates) == 1 and not isinstance(expected, (M.RangeType, M.BoolType)):
             t = candidates[0]
             return M.Const(t.encode(name)), t
@@ -152,10 +182,33 @@ class Expressions:
                 self.error(f"initial value `{name}` is not in the type {expected}", node.pos,
                            did_you_mean(name, expected.values) or f"the values are {expected}")
                 raise _Bail
+        owner = self._owner_elsewhere(name, scope)
+        if owner is not None and scope.incomplete:
+            raise _Bail  # a machine the system lost to an error: that error is the one to fix
+        if owner is not None and scope.machines is None and scope.where != "initial value":
+            self._foreign_variable(name, owner, node.pos, scope)
         what = "variable" if scope.where != "property" else "variable or machine"
         self.error(f"unknown {what} `{name}` in {scope.where}", node.pos, did_you_mean(name, known)
                    or ("a guard sees only its own machine's variables; the other machines' state comes by "
                        "messages" if scope.where == "guard" else None))
+        raise _Bail
+
+    def _owner_elsewhere(self, name: str, scope: _Scope) -> str | None:
+        """The machine, other than the scope's own, that has a variable `name` (the first declared)."""
+        if self._owners is None:  # built on the first error that needs it: every name is declared by then
+            self._owners = {}
+            for inst in self.instances.values():
+                for vname in inst.variables:
+                    self._owners.setdefault(vname, []).append(inst)
+        return next((i.name for i in self._owners.get(name, []) if i.variables is not scope.variables),
+                    None)
+
+    def _foreign_variable(self, name: str, owner: str, pos: Pos, scope: _Scope) -> None:
+        reader = "a guard" if scope.where == "guard" else "an action"
+        self.error(f"`{name}` is a variable of machine `{owner}`; {reader} may read only its own "
+                   "machine's variables", pos,
+                   f"`{owner}` can send it in a message: `c!{name}` there, `c?v` into a data "
+                   "variable `v` here")
         raise _Bail
 
     def _var_expr(self, var: M.Variable, scope: _Scope) -> M.Expr:
@@ -170,6 +223,8 @@ class Expressions:
             raise _Bail
         mname = self.name_str(name, scope.env)
         inst = scope.machines.get(mname)
+        if (inst is None or inst.machine is None) and scope.incomplete:
+            raise _Bail  # the system lost a machine to an error: that error is the one to fix
         if inst is None or inst.machine is None:
             hint = did_you_mean(mname, scope.machines)
             if mname in self.instances:
@@ -179,6 +234,11 @@ class Expressions:
         return inst
 
     def _compile_qualified_var(self, node: S.Qualified, scope: _Scope):
+        if scope.machines is None:  # a machine's own expression naming another machine's variable
+            owner = self.instances.get(self.name_str(node.machine, scope.env))  # type: ignore[arg-type]
+            vname = self.name_str(node.name, scope.env)
+            if owner is not None and vname in owner.variables:
+                self._foreign_variable(vname, owner.name, node.pos, scope)
         inst = self._machine(node.machine, scope)  # type: ignore[arg-type]
         vname = self.name_str(node.name, scope.env)
         var = inst.variables.get(vname)
@@ -260,6 +320,12 @@ def _kind(t: M.Type) -> str:
     if isinstance(t, M.RangeType):
         return "an integer"
     return f"a value of {t}"
+
+
+def _declared_hint(var: M.Variable | None) -> str | None:
+    if var is None:
+        return None
+    return f"`{var.name}` is declared `{var.type}` on line {var.pos.line}" if var.pos else None
 
 
 def _enum_hint(a: M.Type, b: M.Type) -> str | None:

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import itertools
+from dataclasses import replace
 
 from ...base.errors import Pos, did_you_mean
 from .. import model as M
@@ -107,7 +108,7 @@ class Machines:
                 if var is None:
                     continue
                 var.type = vtype
-                var.init = self._initial_value(vdecl, vtype, declared, inst)
+                var.init = self._initial_value(vdecl, var, declared, inst)
 
     def _tipo_types(self, decl: S.EsmDecl) -> dict[str, S.TypeExpr]:
         """The types the paper's `tipo(x) = …` gives the variables of `decl` declared without one."""
@@ -134,20 +135,21 @@ class Machines:
                    f"write `{vdecl.kind} {name} : {{A, B}}`, or the paper's `tipo({name}) = {{A, B}}`")
         raise _Bail
 
-    def _initial_value(self, vdecl: S.VarDecl, vtype: M.Type, declared: list[str] | None,
+    def _initial_value(self, vdecl: S.VarDecl, var: M.Variable, declared: list[str] | None,
                        inst: _Instance) -> int:
+        vtype = var.type
         if vdecl.init is None:
             # Documented choice: an omitted initial value is the type's first value as written.
             if declared is not None:
                 return vtype.encode(declared[0])  # type: ignore[arg-type]
             return vtype.lo
-        scope = _Scope(dict(inst.env), {}, where="initial value")
+        scope = _Scope(dict(inst.env), {}, where="initial value", subject=var)
         try:
             expr, etype = self.compile(vdecl.init, scope, vtype)
         except _Bail:
             return vtype.lo
         if not self.agree(vtype, etype):
-            self.type_mismatch(vdecl.init, vtype, etype, "initial value")
+            self.type_mismatch(vdecl.init, vtype, etype, "initial value", var)
             return vtype.lo
         if not isinstance(expr, M.Const):
             self.error("an initial value must be a constant", vdecl.init.pos)
@@ -184,7 +186,7 @@ class Machines:
             try:
                 actions.append(self._action(inst, adecl, env, len(actions)))
             except _Bail:
-                pass
+                inst.broken = True
         data = [v for v in inst.variables.values() if v is not activity]
         inst.machine = M.Machine(inst.name, activity, data, list(inst.channels), list(inst.events),
                                  actions, decl.name if decl.params else None, inst.index, decl.pos)
@@ -260,7 +262,7 @@ class Machines:
                            "compare it: `[y = V]`")
         action = M.Action(inst.name, index, source, dest, guard, pos=a.pos)
         if op is not None:
-            self._operation(inst, op, env, scope, action)
+            self._operation(inst, op, env, replace(scope, where="action"), action)
         action.guard_text = unparse(guard_node, env) if guard_node is not None else ""
         action.op_text = unparse(op, env) if op is not None else ""
         activity = inst.variables[inst.decl.activities[0].name]  # type: ignore[index]
@@ -306,9 +308,9 @@ class Machines:
                 if tname in targets:
                     self.error(f"`{tname}` is assigned twice in one action", pos)
                 targets.add(tname)
-                expr, etype = self.compile(value, scope, var.type)
+                expr, etype = self.compile(value, replace(scope, subject=var), var.type)
                 if not self.agree(var.type, etype):
-                    self.type_mismatch(value, var.type, etype, f"assignment to `{tname}`")
+                    self.type_mismatch(value, var.type, etype, f"assignment to `{tname}`", var)
                 assignments.append((self._local_slot(inst, var), expr))
             action.assignments = tuple(assignments)
             return
@@ -336,7 +338,26 @@ class Machines:
                 raise _Bail
             action.target = self._local_slot(inst, var)
         else:
+            if tname not in inst.events:
+                self._received_value(inst, op, tname, env)
             action.event = self._event(inst, target, env)
+
+    def _received_value(self, inst: _Instance, op: S.Operation, name: str, env: dict[str, int]) -> None:
+        """`c?S_E`, `c?N`: a receive names a value, not a variable to store the message in."""
+        holders = [t for t in self.enum_types.values() if name in t.values]
+        if name in env or name in self.consts:
+            what, fits = "a constant", lambda t: isinstance(t, M.RangeType)
+        elif holders:
+            what, fits = f"a value of {holders[0]}", lambda t: t.same_as(holders[0])
+        else:
+            return
+        var = next((v for v in inst.variables.values() if v.kind == "data" and fits(v.type)), None)
+        channel = self.name_str(op.channel, env)  # type: ignore[arg-type]
+        example = (f"`{channel}?{var.name}`, then `[{var.name} = {name}]` in the next action's guard"
+                   if var else f"`{channel}?y` with `data y : …`, then `[y = {name}]` in a guard")
+        self.error(f"cannot receive into `{name}`: it is {what}, not a data variable", op.target.pos,  # type: ignore[union-attr]
+                   f"receive into a data variable and test it: {example}")
+        raise _Bail
 
     def _undeclared_event_like(self, inst: _Instance, msg: S.Qualified, env, scope) -> bool:
         """A bare name sent that is neither a variable, a constant nor an enumeration value is

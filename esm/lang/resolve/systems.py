@@ -22,31 +22,37 @@ class Systems:
                 return {}
             name = "main"
             parts = [inst for inst in self.instances.values()]
-            systems[name] = self._system(name, parts, Pos())
+            systems[name] = self._system(name, parts, Pos(), bool(self.refused_machines))
             return systems
         for d in decls:
             if d.name in systems:
                 self.error(f"system `{d.name}` is declared twice", d.pos)
                 continue
-            parts = self._system_parts(d)
-            systems[d.name] = self._system(d.name, parts, d.pos)
+            parts, lost = self._system_parts(d)
+            systems[d.name] = self._system(d.name, parts, d.pos, lost)
         return systems
 
-    def _system_parts(self, d: S.SystemDecl) -> list[_Instance]:
+    def _system_parts(self, d: S.SystemDecl) -> tuple[list[_Instance], bool]:
+        """The machines of system `d`, and whether it lost one to an error (an unknown or a refused
+        machine): then what only follows from the loss is not reported."""
         parts: list[_Instance] = []
         named: set[str] = set()  # a set: a system of thousands of machines stays linear
+        lost = False
         for part in d.parts:
             if part.name in self.refused_machines:
+                lost = True
                 continue  # its declaration was refused, with an error saying why
             try:
                 names = self._part_names(part)
             except _Bail:
+                lost = True
                 continue
             for n in names:
                 inst = self.instances.get(n)
                 if inst is None:
                     self.error(f"unknown machine `{n}` in system `{d.name}`", part.pos,
                                did_you_mean(n, [*self.instances, *self.families]))
+                    lost = True
                     continue
                 if n in named:
                     self.error(f"machine `{n}` appears twice in system `{d.name}`", part.pos,
@@ -54,7 +60,7 @@ class Systems:
                     continue
                 named.add(n)
                 parts.append(inst)
-        return parts
+        return parts, lost
 
     def _part_names(self, part: S.SystemPart) -> list[str]:
         if not part.indexes:
@@ -63,7 +69,10 @@ class Systems:
             return [part.name]
         return self.expand_decl_names(S.Name(part.name, part.indexes, part.pos), dict(self.consts))
 
-    def _system(self, name: str, parts: list[_Instance], pos: Pos) -> M.System:
+    def _system(self, name: str, parts: list[_Instance], pos: Pos, lost: bool) -> M.System:
+        lost = lost or any(p.machine is None for p in parts)
+        # A machine that lost an action to an error may leave messages unmatched: no warning then.
+        quiet = lost or any(p.broken for p in parts)
         parts = [p for p in parts if p.machine is not None]
         machines: list[M.Machine] = []
         slot = 0
@@ -76,8 +85,8 @@ class Systems:
             machines.append(m)
         system = M.System(name, machines, [], filename=self.spec.filename)
         self._channel_rules(system, parts)
-        system.handshakes = self._handshakes(system)
-        system.properties = self._properties(system, parts, slot_of)
+        system.handshakes = self._handshakes(system, quiet)
+        system.properties = self._properties(system, parts, slot_of, lost)
         system.fairness = self._fairness(system)
         return system
 
@@ -106,7 +115,7 @@ class Systems:
                 self.error(f"machine `{mname}` both sends and receives on channel `{channel}`", a.pos,
                            "there is no internal communication: use another channel, to another machine")
 
-    def _handshakes(self, system: M.System) -> list[M.Handshake]:
+    def _handshakes(self, system: M.System, quiet: bool = False) -> list[M.Handshake]:
         sends = [a for m in system.machines for a in m.actions if a.op == "send"]
         receives = [a for m in system.machines for a in m.actions if a.op == "receive"]
         by_channel: dict[str, list[M.Action]] = {}
@@ -127,18 +136,20 @@ class Systems:
                              if r.target is not None and r.machine != s.machine]
             if id(s) not in matched and s.term is not None and data_receives:
                 r = data_receives[0]
-                self.error(f"type mismatch in message: `{s.op_text}` sends {_kind(s.term_type)}, but "
-                           f"`{r.op_text}` in `{r.machine}` receives {_kind(variables[r.target].type)}",
-                           s.pos, "a send matches a receive into a variable of the message's type")
-                matched.add(id(s))
+                target = variables[r.target]  # type: ignore[index]
+                self.type_conflict(target, f"type mismatch in message: `{s.op_text}` sends "
+                                   f"{_kind(s.term_type)}, but `{r.op_text}` in `{r.machine}` receives "
+                                   f"{_kind(target.type)}", s.pos,
+                                   "a send matches a receive into a variable of the message's type")
+                matched.update(id(a) for a in (s, *data_receives))  # the error says it all
         for a in [*sends, *receives]:
-            if id(a) not in matched:
+            if id(a) not in matched and not quiet:
                 self.warning(_unmatched_message(a, system), a.pos,
                              "check the channel name and the message's label or type")
         return result
 
-    def _properties(self, system: M.System, parts: list[_Instance], slot_of: dict[int, int]
-                    ) -> list[M.Property]:
+    def _properties(self, system: M.System, parts: list[_Instance], slot_of: dict[int, int],
+                    lost: bool = False) -> list[M.Property]:
         visible: dict[str, M.Variable] = {}
         owners: dict[str, list[str]] = {}
         for inst in parts:
@@ -153,7 +164,7 @@ class Systems:
             if inst.decl.params:
                 families.setdefault(inst.decl.name, []).append(inst)
         scope = _Scope(dict(self.consts), visible, slot_of, {i.name: i for i in parts}, families,
-                       ambiguous, "property")
+                       ambiguous, "property", incomplete=lost)
         props: list[M.Property] = []
         names: set[str] = set()
         for p in self.spec.properties:

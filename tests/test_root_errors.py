@@ -1,0 +1,85 @@
+"""One root error, not a cascade (issue 7, what a new user hit): each mistake below is reported
+once, where it is, with a hint that names the real cause, and without the follow-on errors and
+warnings that only come from it."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from frontend_helpers import at
+
+import esm
+from esm.base.errors import SpecError
+
+BIPED = (Path(__file__).resolve().parent.parent / "specs" / "biped.esm").read_text()
+
+
+def diagnostics(src: str) -> list:
+    with pytest.raises(SpecError) as info:
+        esm.loads(src, "bad.esm")
+    return info.value.diagnostics
+
+
+def test_a_variable_of_the_wrong_type_is_one_error_not_a_cascade():
+    src = BIPED.replace("data y_E : {S_E, T_E} = S_E", "data y_E : 0..3 = 0")
+    (d,) = diagnostics(src)  # no "unknown variable `T_E`", no warnings about unmatched messages
+    assert d.severity == "error" and (d.pos.line, d.pos.column) == at(src, "y_E = T_E")
+    assert d.message.startswith("cannot compare `y_E`, an integer, with `T_E`, a value of {S_E, T_E}")
+    lines = [at(src, "S_E -> S_E : m_E!x_E")[0], at(src, "T_E -> T_E : m_E!x_E")[0],
+             at(src, "y_E = S_E")[0]]
+    assert f"lines {lines[0]}, {lines[1]} and {lines[2]}" in d.message
+    assert f"`y_E` is declared `0..3` on line {at(src, 'data y_E')[0]}" in d.hint
+
+
+def test_an_enumeration_value_where_an_integer_is_expected_is_named_as_such():
+    src = BIPED.replace("data y_E : {S_E, T_E} = S_E", "data y_E : 0..3 = S_E")
+    errors = [d for d in diagnostics(src) if d.severity == "error"]
+    assert (errors[0].pos.line, errors[0].pos.column) == at(src, "S_E\n  data y_D")
+    assert "`S_E` is a value of {S_E, T_E}, not an integer" in errors[0].message
+    assert len(errors) == 1
+
+
+def test_an_unknown_machine_in_a_system_is_reported_without_follow_on_warnings():
+    src = BIPED.replace("system Biped = P_E || P_D || CONTROLADOR", "system Biped = P_E || P_X || CONTROLADOR")
+    (d,) = diagnostics(src)  # not six warnings about P_D's channels, nor `x_D` in the property
+    assert d.severity == "error" and d.message == "unknown machine `P_X` in system `Biped`"
+    assert (d.pos.line, d.pos.column) == at(src, "P_X")
+
+
+def test_warnings_still_come_when_there_is_no_error():
+    spec = esm.loads(BIPED.replace("    S_D -> T_D : c_D?alpha_D\n", ""))
+    assert [w.message for w in spec.warnings] == [
+        "send `c_D!alpha_D` in `CONTROLADOR` can never happen: no receive on `c_D` in system `Biped` "
+        "matches it"]
+
+
+@pytest.mark.parametrize("guard, name", [("x_D = S_D", "x_D"), ("P_D.x_D = S_D", "P_D.x_D")])
+def test_a_guard_reading_another_machines_variable_says_so(guard, name):
+    src = BIPED.replace("T_E -> S_E : beta_E", f"T_E -> S_E : [{guard}] beta_E")
+    (d,) = [d for d in diagnostics(src) if d.severity == "error"]
+    assert (d.pos.line, d.pos.column) == at(src, name)
+    assert d.message == "`x_D` is a variable of machine `P_D`; a guard may read only its own machine's variables"
+    assert "message" in d.hint
+
+
+def test_an_assignment_reading_another_machines_variable_says_so():
+    src = BIPED.replace("L2 -> L1 : [y_E = T_E]", "L2 -> L1 : alpha_E[y_E : x_E]")
+    (d,) = [d for d in diagnostics(src) if d.severity == "error"]
+    assert (d.pos.line, d.pos.column) == at(src, "x_E]")
+    assert d.message == "`x_E` is a variable of machine `P_E`; an action may read only its own machine's variables"
+
+
+@pytest.mark.parametrize("target, what", [("S_E", "a value of {S_E, T_E}"), ("N", "a constant")])
+def test_receiving_into_a_constant_gets_the_right_hint(target, what):
+    src = "const N = 2\n" + BIPED.replace("L1 -> L2 : m_E?y_E", f"L1 -> L2 : m_E?{target}")
+    (d,) = [d for d in diagnostics(src) if d.severity == "error"]
+    line, column = at(src, f"m_E?{target}")
+    assert (d.pos.line, d.pos.column) == (line, column + len("m_E?"))
+    assert d.message == f"cannot receive into `{target}`: it is {what}, not a data variable"
+    assert "receive into a data variable" in d.hint
+
+
+def test_receiving_a_value_names_the_variable_to_receive_into():
+    src = BIPED.replace("L1 -> L2 : m_E?y_E", "L1 -> L2 : m_E?S_E")
+    (d,) = [d for d in diagnostics(src) if d.severity == "error"]
+    assert "`m_E?y_E`" in d.hint and "`[y_E = S_E]`" in d.hint
