@@ -5,12 +5,16 @@ from __future__ import annotations
 
 import pytest
 from frontend_helpers import at, dedent
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import esm
 from esm.base.errors import SpecError
 from esm.cli import main
 from esm.cli.exits import EXIT_INPUT
 from esm.lang import limits
+from esm.lang.parse import parse
+from esm.lang.resolve import Resolver
 
 MACHINE = dedent("""
     esm A {
@@ -196,3 +200,37 @@ def test_warnings_of_a_cr_only_file_point_at_their_line(capsys, tmp_path):
     line, column = at(src.replace("\r", "\n"), "T -> S")
     assert f"bad.esm:{line}:{column}: warning: action `T -> S : [y > 5]` can never be enabled" in err
     assert "    T -> S : [y > 5]\n" in err
+
+
+# ---------------------------------------------------------------- random inputs
+
+LAYOUT = "\f\v\r\x1c\x1d\x1e\x85\u2028\u2029 \t"
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.text(alphabet=LAYOUT + "ab#/", max_size=12), min_size=1, max_size=4))
+def test_comments_of_any_layout_keep_every_position(comments):
+    header = "".join(f"# {c.replace(chr(13), ' ')}\n" for c in comments)
+    src = header + MACHINE.replace("T -> S", "T -> Q")
+    text, d = refused(src)
+    assert (d.pos.line, d.pos.column) == at(src, "Q")
+    assert "\n        T -> Q\n" in text
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.integers(-10**40, 10**40), min_size=1, max_size=9))
+def test_constant_products_are_exact_or_refused_where_they_overflow(factors):
+    src = "const c = " + " * ".join(f"({f})" for f in factors) + "\n" + MACHINE
+    prefix, refused_at = 1, None
+    for i, f in enumerate(factors):
+        prefix *= f
+        if abs(prefix) > limits.MAX_CONST:
+            refused_at = i
+            break
+    if refused_at is None:
+        resolver = Resolver(parse(src))
+        resolver.resolve()
+        assert resolver.consts["c"] == prefix
+    else:
+        _, d = refused(src)
+        assert d.pos.line == 1 and "2^256" in d.message

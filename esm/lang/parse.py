@@ -21,6 +21,7 @@ from ..base.errors import Diagnostic, Pos, SpecError, normalise_newlines, source
 from . import syntax as S
 from .limits import MAX_CONST, MAX_CONST_BITS, MAX_NESTING, MAX_TOKENS
 
+_MAX_DIGITS = len(str(MAX_CONST))
 KEYWORDS = frozenset(
     "esm activity data channels events actions system property always eventually next until "
     "never not and or true false type tipo init fair const for in forall exists count bool TRUE FALSE"
@@ -158,9 +159,9 @@ class _ToSyntax(Transformer_NonRecursive):
     def int_lit(self, meta, children):
         digits = str(children[0])
         # Check the length first: Python refuses to convert more than 4,300 digits.
-        if len(digits) > len(str(MAX_CONST)) or int(digits) > MAX_CONST:
+        if len(digits) > _MAX_DIGITS or int(digits) > MAX_CONST:
             raise _Positioned(f"the number has {len(digits)} digits; numbers lie within "
-                              f"±2^{MAX_CONST_BITS} ({len(str(MAX_CONST))} digits)", _pos(meta),
+                              f"±2^{MAX_CONST_BITS} ({_MAX_DIGITS} digits)", _pos(meta),
                               "integer types are bounded ranges; use a smaller number")
         return S.IntLit(int(digits), _pos(meta))
 

@@ -51,8 +51,8 @@ class Names:
         if -MAX_CONST <= value <= MAX_CONST:
             return value
         self.error(f"this constant is beyond ±2^{MAX_CONST_BITS}", getattr(node, "pos", Pos()),
-                   "constants are exact integers up to 2^256 (78 digits); integer types are bounded "
-                   "ranges, so a larger constant cannot be a value")
+                   f"constants are exact integers within ±2^{MAX_CONST_BITS} (78 digits); no variable "
+                   "can hold more (types lie within ±2^62): is something multiplied once too often?")
         raise _Bail
 
     def const_range(self, rng: S.Range, env: dict[str, int], limit: int | None = MAX_EXPANSION
