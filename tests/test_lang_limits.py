@@ -234,3 +234,18 @@ def test_constant_products_are_exact_or_refused_where_they_overflow(factors):
     else:
         _, d = refused(src)
         assert d.pos.line == 1 and "2^256" in d.message
+
+
+def test_an_expression_whose_values_need_more_than_4096_bits_is_refused(capsys, tmp_path):
+    product = "y"
+    for _ in range(7):  # 128 factors of y: up to 8,064 bits
+        product = f"({product} * {product})"
+    src = MACHINE.replace("S -> T", f"S -> T : e[y : {product} % 4]").replace("  actions", "  events e\n  actions")
+    code, err = check_cli(capsys, tmp_path, src)
+    assert code == EXIT_INPUT and "may need 8,064 bits; at most 4,096" in err
+
+
+def test_products_of_a_few_wide_variables_are_fine():
+    src = MACHINE.replace("data y : 0..3 = 0", "data y : 0..4611686018427387904 = 2").replace(
+        "S -> T", "S -> T : [y * y * y * y * y * y > 0]")
+    assert esm.loads(src).check().states == 2

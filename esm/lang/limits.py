@@ -9,6 +9,7 @@ MAX_TOKENS = 200_000  # words, numbers and symbols of a file (comments and layou
 MAX_NESTING = 200  # brackets, and operators, nested in one another: the tree walkers recurse
 MAX_CONST_BITS = 256  # a constant value (literal, `const`, a folded subexpression) lies within ±2^256
 MAX_CONST = 2**MAX_CONST_BITS
+MAX_VALUE_BITS = 4096  # bits an expression's values may need, counting each variable as 63 bits
 MAX_INT = 2**62  # bounds of integer types, so that packed states fit numpy's int64
 MAX_EXPANSION = 10_000  # members of a range that a family, a `for` or a quantifier may expand to
 MAX_FAMILY = 1024  # members of one family of machines

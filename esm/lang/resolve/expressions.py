@@ -7,7 +7,7 @@ from ...base.errors import Pos, did_you_mean
 from .. import model as M
 from .. import syntax as S
 from ..evaluate import EvalError, evaluate
-from ..limits import MAX_QUANTIFIED
+from ..limits import MAX_QUANTIFIED, MAX_VALUE_BITS
 from .common import INT, _Bail, _Instance, _Scope
 
 
@@ -94,11 +94,41 @@ class Expressions:
         return self._folded_int(M.Binary(op, left, right), node), INT
 
     def _folded_int(self, expr: M.Expr, node: S.Node) -> M.Expr:
-        """`expr` folded; a folded constant must stay within the constants' limit."""
+        """`expr` folded; a folded constant must stay within the constants' limit, and the values
+        of the rest within MAX_VALUE_BITS (so that a run never builds integers of a million digits)."""
         folded = _fold(expr)
         if isinstance(folded, M.Const):
             self.within_const_limit(folded.value, node)
+            return folded
+        bits = self._value_bits(folded)
+        self._bits[id(folded)] = (folded, bits)
+        if bits > MAX_VALUE_BITS:
+            self.error(f"the values of this expression may need {bits:,} bits; at most "
+                       f"{MAX_VALUE_BITS:,} are allowed", node.pos,
+                       "each `*` adds the sizes of its operands (a variable counts as 63 bits): "
+                       "multiply fewer variables")
+            raise _Bail
         return folded
+
+    def _value_bits(self, e: M.Expr) -> int:
+        """An upper bound on the bit length of `e`'s values, every variable within ±2^62. The
+        arithmetic below `e` was bounded when it was built (`_bits`), so this looks one level down."""
+        known = self._bits.get(id(e))
+        if known is not None and known[0] is e:
+            return known[1]
+        if isinstance(e, M.Const):
+            return abs(e.value).bit_length()
+        if isinstance(e, M.Slot):
+            return 63
+        if isinstance(e, M.Count):
+            return len(e.args).bit_length()
+        if isinstance(e, M.Unary):
+            return 1 if e.op == "not" else self._value_bits(e.arg)
+        if isinstance(e, M.Binary) and e.op in ("+", "-", "*", "/", "%"):
+            left, right = self._value_bits(e.left), self._value_bits(e.right)
+            return {"+": max(left, right) + 1, "-": max(left, right) + 1, "*": left + right,
+                    "/": left, "%": min(left, right)}[e.op]
+        return 1  # comparisons and connectives are 0 or 1
 
     def _comparable_value(self, node: S.BinaryOp, value: S.Node, known: S.Node, known_type: M.Type,
                           scope: _Scope) -> None:
