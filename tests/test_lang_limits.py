@@ -249,3 +249,24 @@ def test_products_of_a_few_wide_variables_are_fine():
     src = MACHINE.replace("data y : 0..3 = 0", "data y : 0..4611686018427387904 = 2").replace(
         "S -> T", "S -> T : [y * y * y * y * y * y > 0]")
     assert esm.loads(src).check().states == 2
+
+
+def test_a_machine_of_ten_thousand_variables_reads_each_in_its_slot():
+    """Each use of a variable finds its slot in a map (a list search per use made this file take
+    20 s); the guards and assignments still read and write the right variables."""
+    src = dedent("""
+        esm A {
+          activity x : {S} = S
+          data y[0..9999] : 0..1
+          events e
+          actions {
+            for j in 0..9999 {
+              S -> S : [y[j] = 0 and y[(j + 1) % 10000] = 0] e[y[j] : 1]
+            }
+          }
+        }
+    """)
+    machine = esm.loads(src).system().machine("A")
+    last = machine.actions[-1]
+    assert last.guard_text == "y[9999] = 0 and y[0] = 0"
+    assert [slot for slot, _ in last.assignments] == [10000]

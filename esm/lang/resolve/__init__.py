@@ -42,6 +42,7 @@ class Resolver(Names, Machines, Expressions, Systems):
         self._quantified = 0  # instances of quantified bodies expanded so far (MAX_QUANTIFIED)
         self._conflicts: dict[str, tuple[str, Pos, str | None, list[int]]] = {}
         self._owners: dict[str, list[_Instance]] | None = None  # variable name -> machines with one
+        self._local_slots: dict[int, tuple[dict, dict[int, int]]] = {}  # see `local_slot`
         self._bits: dict[int, tuple[M.Expr, int]] = {}  # id -> (arithmetic expression, its value bits)
 
     # -- diagnostics, once per source position

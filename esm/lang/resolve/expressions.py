@@ -243,8 +243,17 @@ class Expressions:
 
     def _var_expr(self, var: M.Variable, scope: _Scope) -> M.Expr:
         if scope.slot_of is None:
-            return M.Slot(list(scope.variables.values()).index(var))
+            return M.Slot(self.local_slot(scope.variables, var))
         return M.Slot(scope.slot_of[id(var)])
+
+    def local_slot(self, variables: dict[str, M.Variable], var: M.Variable) -> int:
+        """The index of `var` among its machine's `variables` (the machine's own numbering). Kept
+        in a map per machine: a list search per use was quadratic in a machine of 10,000 variables."""
+        cached = self._local_slots.get(id(variables))
+        if cached is None or cached[0] is not variables or len(cached[1]) != len(variables):
+            cached = (variables, {id(v): i for i, v in enumerate(variables.values())})
+            self._local_slots[id(variables)] = cached
+        return cached[1][id(var)]
 
     def _machine(self, name: S.Name, scope: _Scope) -> _Instance:
         if scope.machines is None:

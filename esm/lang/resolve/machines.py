@@ -190,8 +190,10 @@ class Machines:
         data = [v for v in inst.variables.values() if v is not activity]
         inst.machine = M.Machine(inst.name, activity, data, list(inst.channels), list(inst.events),
                                  actions, decl.name if decl.params else None, inst.index, decl.pos)
+        variables = list(inst.variables.values())
+        initial = [v.init for v in variables]
         for a in actions:
-            self._warn_never_enabled(inst, a)
+            self._warn_never_enabled(inst, a, variables, initial)
 
     def _declare_names(self, inst: _Instance, names: list[S.Name], into: dict[str, Pos], what: str):
         for n in names:
@@ -384,18 +386,18 @@ class Machines:
         return name
 
     def _local_slot(self, inst: _Instance, var: M.Variable) -> int:
-        return list(inst.variables.values()).index(var)
+        return self.local_slot(inst.variables, var)
 
     # ---------------------------------------------------------------- warnings on actions
 
-    def _warn_never_enabled(self, inst: _Instance, action: M.Action) -> None:
+    def _warn_never_enabled(self, inst: _Instance, action: M.Action, variables: list[M.Variable],
+                            initial: list[int]) -> None:
         """Warn when no values of the machine's own variables make the guard true."""
         if isinstance(action.guard, M.Const):
             if not action.guard.value:
                 self.warning(f"action `{action.text}` can never be enabled: its guard is false",
                              action.pos)
             return
-        variables = list(inst.variables.values())
         used = sorted(_slots_in(action.guard))
         sizes = [1 if i == 0 else variables[i].type.size for i in used]
         total = 1
@@ -404,7 +406,7 @@ class Machines:
         if total > 4096:
             return  # too many valuations to enumerate; stay silent rather than guess
         fn = compile_expr(action.guard)
-        state = [v.init for v in variables]
+        state = list(initial)
         state[0] = action.source
         choices = [[action.source] if i == 0 else range(variables[i].type.lo, variables[i].type.hi + 1)
                    for i in used]
