@@ -157,7 +157,7 @@ class _ToSyntax(Transformer_NonRecursive):
     # -- expressions
 
     def int_lit(self, meta, children):
-        digits = str(children[0])
+        digits = str(children[0]).lstrip("0") or "0"
         # Check the length first: Python refuses to convert more than 4,300 digits.
         if len(digits) > _MAX_DIGITS or int(digits) > MAX_CONST:
             raise _Positioned(f"the number has {len(digits)} digits; numbers lie within "
