@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import difflib
+import functools
 from dataclasses import dataclass, field
 from typing import Iterable, Sequence
 
@@ -22,6 +23,26 @@ class Pos:
 NOWHERE = Pos()
 
 
+@functools.lru_cache(maxsize=4)
+def source_lines(source: str) -> tuple[str, ...]:
+    """The lines of a source as the parsers count them: split at `\\n` only, so that a form feed,
+    a vertical tab or U+2028 in a comment does not shift later lines (str.splitlines would split
+    there too). `\\r\\n` and a lone `\\r` end a line as `\\n` does (the spec parser reads them so).
+    Cached: a SpecError renders many diagnostics against one source."""
+    return tuple(normalise_newlines(source).split("\n"))
+
+
+def normalise_newlines(source: str) -> str:
+    """`\\r\\n` and a lone `\\r` (old Mac files) become `\\n`, the only line break lark counts;
+    columns stay as they were (a `\\r` only ever ends a line)."""
+    return source.replace("\r\n", "\n").replace("\r", "\n") if "\r" in source else source
+
+
+# Characters that break a line on a terminal but not for the parsers: shown as spaces, so that
+# the caret under the line stays in its column.
+_LAYOUT_SHOWN_AS_SPACE = {ord(c): " " for c in "\f\v\r\x1c\x1d\x1e\x85\u2028\u2029"}
+
+
 @dataclass(frozen=True)
 class Diagnostic:
     """One error or warning about an input file."""
@@ -37,9 +58,9 @@ class Diagnostic:
         where = f"{self.filename}:{self.pos.line}:{self.pos.column}" if self.pos else self.filename
         lines = [f"{where}: {self.severity}: {self.message}"]
         if source is not None and self.pos:
-            text_lines = source.splitlines()
+            text_lines = source_lines(source)
             if 0 < self.pos.line <= len(text_lines):
-                text = text_lines[self.pos.line - 1].expandtabs(1)
+                text = text_lines[self.pos.line - 1].expandtabs(1).translate(_LAYOUT_SHOWN_AS_SPACE)
                 shown = text if len(text) <= 200 else text[max(0, self.pos.column - 100):][:200]
                 offset = self.pos.column - 1 if len(text) <= 200 else min(self.pos.column - 1, 99)
                 width = 1

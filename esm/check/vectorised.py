@@ -17,8 +17,14 @@ import numpy as np
 
 from ..lang.model import Action, Expr, System, Variable
 from .product import Product, RuntimeFault, Step
-from .reference import (DEFAULT_MAX_MEMORY, DEFAULT_MAX_STATES, Exploration, MemoryBudget, Violation,
-                        _with_violation)
+from .reference import (
+    DEFAULT_MAX_MEMORY,
+    DEFAULT_MAX_STATES,
+    Exploration,
+    MemoryBudget,
+    Violation,
+    _with_violation,
+)
 from .trace import Trace
 from .vector_eval import Bounds, evaluate_many_checked, fits
 

@@ -6,8 +6,15 @@ from typing import Callable
 
 from ..base.text import count
 from ..lang.model import System
-from .reference import (DEFAULT_MAX_MEMORY, DEFAULT_MAX_STATES, Exploration, MemoryLimit, Violation,
-                        explore, reference_budget)
+from .reference import (
+    DEFAULT_MAX_MEMORY,
+    DEFAULT_MAX_STATES,
+    Exploration,
+    MemoryLimit,
+    Violation,
+    explore,
+    reference_budget,
+)
 
 
 @dataclass

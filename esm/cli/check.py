@@ -4,7 +4,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..check.reference import DEFAULT_MAX_MEMORY, DEFAULT_MAX_STATES, Exploration, format_bytes
+from ..check.reference import (
+    DEFAULT_MAX_MEMORY,
+    DEFAULT_MAX_STATES,
+    Exploration,
+    format_bytes,
+)
 from .exits import EXIT_INTERRUPTED, EXIT_LIMIT, EXIT_OK, EXIT_VIOLATION
 
 

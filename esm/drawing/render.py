@@ -9,8 +9,8 @@ frame restores it and draws only the moving artists over it (blitting).
 from __future__ import annotations
 
 import math
-import struct
 import os
+import struct
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -421,7 +421,7 @@ class _GifStream:
     def _write_pending(self) -> None:
         if self.pending is None:
             return
-        from PIL import Image, GifImagePlugin
+        from PIL import GifImagePlugin, Image
 
         pixels, offset, ms = self.pending
         image = Image.fromarray(np.ascontiguousarray(pixels), mode="P")

@@ -279,10 +279,10 @@ class _Translator:
                      (_all([ready, _not(value_ok)]) if value_ok else None, tag + self.VALUE, "0", fail),
                      (ready if self.safe(r.guard, self._machine(r), r.source) else None,
                       tag + self.RECEIVER_GUARD, "0", fail)]
-            for k, (when, code, field, then) in enumerate(sends):
+            for k, (when, code, payload, then) in enumerate(sends):
                 if k == 0 or when is not None:
                     message = str(code) if when is None else f"({when} -> {code} : {NO_SEND})"
-                    options.append(f"{self.chan(a)}!{message},{field} -> {then}")
+                    options.append(f"{self.chan(a)}!{message},{payload} -> {then}")
         return options or [f"false -> {go}  /* no receive matches it */"]
 
     def _value(self, s: Action, r: Action, m: Machine) -> tuple[str, str | None]:
@@ -312,9 +312,9 @@ class _Translator:
         if safe is not None and peers:
             accepts.append((_not(safe), tag + self.RECEIVER_GUARD, "_", fail))
         options = []
-        for when, code, field, then in accepts:
+        for when, code, payload, then in accepts:
             accepted = str(code) if when is None else f"({when} -> {code} : {NO_RECEIVE})"
-            options.append(f"{self.chan(a)}?eval({accepted}),{field} -> {then}")
+            options.append(f"{self.chan(a)}?eval({accepted}),{payload} -> {then}")
         return options
 
     def chan(self, a: Action) -> str:

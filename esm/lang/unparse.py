@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import re
 
-from . import syntax as S
 from ..base.errors import Pos
+from . import syntax as S
 
 _IDENT = re.compile(r"[^\W\d]\w*")
 

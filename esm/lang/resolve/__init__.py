@@ -10,7 +10,8 @@ from __future__ import annotations
 from ...base.errors import Diagnostics, Pos
 from .. import model as M
 from .. import syntax as S
-from .common import MAX_ACTIONS, MAX_EXPANSION, MAX_INT, MAX_NAMES, _Bail, _Instance
+from ..limits import MAX_ACTIONS, MAX_EXPANSION, MAX_INT, MAX_NAMES
+from .common import _Bail, _Instance
 from .expressions import Expressions
 from .machines import Machines
 from .names import Names
@@ -31,11 +32,18 @@ class Resolver(Names, Machines, Expressions, Systems):
         self.enum_types: dict[frozenset, M.EnumType] = {}
         self.instances: dict[str, _Instance] = {}
         self.families: dict[str, list[_Instance]] = {}
+        self.refused_machines: set[str] = set()  # declarations refused (an error said why)
+        self.refused_consts: set[str] = set()  # their uses are not errors of their own
         self._seen_errors: set[tuple] = set()
         self._typed: set[str] = set()
         self._warnings: dict[tuple[int, int], tuple[str, Pos, str | None, set[str]]] = {}
         self._expanded_actions = 0
         self._expanded_names = 0
+        self._quantified = 0  # instances of quantified bodies expanded so far (MAX_QUANTIFIED)
+        self._conflicts: dict[str, tuple[str, Pos, str | None, list[int]]] = {}
+        self._owners: dict[str, list[_Instance]] | None = None  # variable name -> machines with one
+        self._local_slots: dict[int, tuple[dict, dict[int, int]]] = {}  # see `local_slot`
+        self._bits: dict[int, tuple[M.Expr, int]] = {}  # id -> (arithmetic expression, its value bits)
 
     # -- diagnostics, once per source position
 
@@ -52,6 +60,28 @@ class Resolver(Names, Machines, Expressions, Systems):
             self._warnings[key] = (message, pos, hint, set())
         elif message != self._warnings[key][0]:
             self._warnings[key][3].add(message)
+
+    def type_conflict(self, var: M.Variable | None, message: str, pos: Pos, hint: str | None = None
+                      ) -> None:
+        """An error that a use of `var` disagrees with its type. A mistyped declaration makes every
+        use disagree: the first is the error, the others only add their lines to it."""
+        if var is None:
+            self.error(message, pos, hint)
+            return
+        first = self._conflicts.get(var.qualname)
+        if first is None:
+            self._conflicts[var.qualname] = (message, pos, hint, [])
+        elif pos.line != first[1].line and pos.line not in first[3]:
+            first[3].append(pos.line)
+
+    def _emit_conflicts(self) -> None:
+        for message, pos, hint, lines in self._conflicts.values():
+            if lines:
+                lines = sorted(lines)
+                listed = (f"line {lines[0]}" if len(lines) == 1 else
+                          f"lines {', '.join(map(str, lines[:-1]))} and {lines[-1]}")
+                message += f" (the same conflict on {listed})"
+            self.error(message, pos, hint)
 
     def _emit_warnings(self) -> None:
         for message, pos, hint, others in self._warnings.values():
@@ -72,6 +102,7 @@ class Resolver(Names, Machines, Expressions, Systems):
         for inst in self.instances.values():
             self._build_machine(inst)
         systems = self._systems()
+        self._emit_conflicts()
         self._emit_warnings()
         self.diag.raise_if_errors()
         return systems
@@ -84,7 +115,7 @@ class Resolver(Names, Machines, Expressions, Systems):
             try:
                 self.consts[c.name] = self.const_int(c.value, dict(self.consts))
             except _Bail:
-                pass
+                self.refused_consts.add(c.name)
 
     def _named_types(self) -> None:
         for t in self.spec.types:

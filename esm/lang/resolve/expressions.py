@@ -7,6 +7,7 @@ from ...base.errors import Pos, did_you_mean
 from .. import model as M
 from .. import syntax as S
 from ..evaluate import EvalError, evaluate
+from ..limits import MAX_QUANTIFIED, MAX_VALUE_BITS
 from .common import INT, _Bail, _Instance, _Scope
 
 
@@ -16,9 +17,11 @@ class Expressions:
     def agree(self, want: M.Type, got: M.Type) -> bool:
         return want.same_as(got)
 
-    def type_mismatch(self, node: S.Node, want: M.Type, got: M.Type, where: str) -> None:
-        self.error(f"type mismatch in {where}: expected {_kind(want)}, got {_kind(got)}",
-                   getattr(node, "pos", Pos()))
+    def type_mismatch(self, node: S.Node, want: M.Type, got: M.Type, where: str,
+                      var: M.Variable | None = None) -> None:
+        """`node` has type `got` where `want` is needed (the type of `var`, when it is a variable's)."""
+        self.type_conflict(var, f"type mismatch in {where}: expected {_kind(want)}, got {_kind(got)}",
+                           getattr(node, "pos", Pos()), _declared_hint(var))
 
     def compile(self, node: S.Node, scope: _Scope, expected: M.Type | None) -> tuple[M.Expr, M.Type]:
         """Type-check and compile an expression to the IR; raises _Bail after recording an error."""
@@ -35,7 +38,7 @@ class Expressions:
                 return _fold(M.Unary("not", arg)), M.BOOL
             arg, t = self.compile(node.arg, scope, INT)
             self._want(node.arg, t, INT, "`-`")
-            return _fold(M.Unary("neg", arg)), INT
+            return self._folded_int(M.Unary("neg", arg), node), INT
         if isinstance(node, S.BinaryOp):
             return self._compile_binary(node, scope)
         if isinstance(node, S.InActivity):
@@ -68,9 +71,11 @@ class Expressions:
             # An enumeration value takes the type of the other side: compile that side first.
             if self._is_bare_value(node.left, scope) and not self._is_bare_value(node.right, scope):
                 right, rt = self.compile(node.right, scope, None)
+                self._comparable_value(node, node.left, node.right, rt, scope)
                 left, lt = self.compile(node.left, scope, rt)
             else:
                 left, lt = self.compile(node.left, scope, None)
+                self._comparable_value(node, node.right, node.left, lt, scope)
                 right, rt = self.compile(node.right, scope, lt)
             if not lt.same_as(rt):
                 self.error(f"cannot compare {_kind(lt)} with {_kind(rt)}", node.pos,
@@ -86,7 +91,66 @@ class Expressions:
         if op in ("/", "%") and isinstance(right, M.Const) and right.value == 0:
             self.error("division by zero", node.right.pos)
             raise _Bail
-        return _fold(M.Binary(op, left, right)), INT
+        return self._folded_int(M.Binary(op, left, right), node), INT
+
+    def _folded_int(self, expr: M.Expr, node: S.Node) -> M.Expr:
+        """`expr` folded; a folded constant must stay within the constants' limit, and the values
+        of the rest within MAX_VALUE_BITS (so that a run never builds integers of a million digits)."""
+        folded = _fold(expr)
+        if isinstance(folded, M.Const):
+            self.within_const_limit(folded.value, node)
+            return folded
+        bits = self._value_bits(folded)
+        self._bits[id(folded)] = (folded, bits)
+        if bits > MAX_VALUE_BITS:
+            self.error(f"the values of this expression may need {bits:,} bits; at most "
+                       f"{MAX_VALUE_BITS:,} are allowed", node.pos,
+                       "each `*` adds the sizes of its operands (a variable counts as 63 bits): "
+                       "multiply fewer variables")
+            raise _Bail
+        return folded
+
+    def _value_bits(self, e: M.Expr) -> int:
+        """An upper bound on the bit length of `e`'s values, every variable within ±2^62. The
+        arithmetic below `e` was bounded when it was built (`_bits`), so this looks one level down."""
+        known = self._bits.get(id(e))
+        if known is not None and known[0] is e:
+            return known[1]
+        if isinstance(e, M.Const):
+            return abs(e.value).bit_length()
+        if isinstance(e, M.Slot):
+            return 63
+        if isinstance(e, M.Count):
+            return len(e.args).bit_length()
+        if isinstance(e, M.Unary):
+            return 1 if e.op == "not" else self._value_bits(e.arg)
+        if isinstance(e, M.Binary) and e.op in ("+", "-", "*", "/", "%"):
+            left, right = self._value_bits(e.left), self._value_bits(e.right)
+            return {"+": max(left, right) + 1, "-": max(left, right) + 1, "*": left + right,
+                    "/": left, "%": min(left, right)}[e.op]
+        return 1  # comparisons and connectives are 0 or 1
+
+    def _comparable_value(self, node: S.BinaryOp, value: S.Node, known: S.Node, known_type: M.Type,
+                          scope: _Scope) -> None:
+        """Refuse `y = T_E` when `T_E` is an enumeration value and `y` is no enumeration: say so,
+        rather than call `T_E` an unknown variable."""
+        if isinstance(known_type, M.EnumType) or not self._is_bare_value(value, scope):
+            return
+        name = self.name_str(value.name, scope.env)  # type: ignore[union-attr]
+        holders = [t for t in self.enum_types.values() if name in t.values]
+        if not holders:
+            return
+        var = self._plain_variable(known, scope)
+        who = f"`{var.name}`, {_kind(known_type)}," if var else _kind(known_type)
+        self.type_conflict(var, f"cannot compare {who} with `{name}`, {_kind(holders[0])}", node.pos,
+                           _declared_hint(var))
+        raise _Bail
+
+    def _plain_variable(self, node: S.Node, scope: _Scope) -> M.Variable | None:
+        """The variable `node` names, when it is just a variable of the scope."""
+        if isinstance(node, S.Qualified) and node.machine is None and not node.name.indexes:
+            return scope.variables.get(node.name.ident)
+        return None
 
     def _is_bare_value(self, node: S.Node, scope: _Scope) -> bool:
         if not (isinstance(node, S.Qualified) and node.machine is None and not node.name.indexes):
@@ -104,6 +168,8 @@ class Expressions:
                 return M.Const(scope.env[ident]), INT
             if ident in self.consts:
                 return M.Const(self.consts[ident]), INT
+            if ident in self.refused_consts and ident not in scope.variables:
+                raise _Bail  # its declaration has the error
         try:
             name = self.name_str(node.name, scope.env)
         except _Bail:
@@ -128,6 +194,10 @@ class Expressions:
             self.error(f"`{name}` is not a value of the type {expected}", node.pos,
                        did_you_mean(name, expected.values) or f"the values are {expected}")
             raise _Bail
+        if isinstance(expected, (M.RangeType, M.BoolType)) and candidates:
+            self.type_conflict(scope.subject, f"`{name}` is a value of {candidates[0]}, not "
+                               f"{_kind(expected)}", node.pos, _declared_hint(scope.subject))
+            raise _Bail
         if len(candidates) == 1 and not isinstance(expected, (M.RangeType, M.BoolType)):
             t = candidates[0]
             return M.Const(t.encode(name)), t
@@ -142,16 +212,48 @@ class Expressions:
                 self.error(f"initial value `{name}` is not in the type {expected}", node.pos,
                            did_you_mean(name, expected.values) or f"the values are {expected}")
                 raise _Bail
+        owner = self._owner_elsewhere(name, scope)
+        if owner is not None and scope.incomplete:
+            raise _Bail  # a machine the system lost to an error: that error is the one to fix
+        if owner is not None and scope.machines is None and scope.where != "initial value":
+            self._foreign_variable(name, owner, node.pos, scope)
         what = "variable" if scope.where != "property" else "variable or machine"
         self.error(f"unknown {what} `{name}` in {scope.where}", node.pos, did_you_mean(name, known)
                    or ("a guard sees only its own machine's variables; the other machines' state comes by "
                        "messages" if scope.where == "guard" else None))
         raise _Bail
 
+    def _owner_elsewhere(self, name: str, scope: _Scope) -> str | None:
+        """The machine, other than the scope's own, that has a variable `name` (the first declared)."""
+        if self._owners is None:  # built on the first error that needs it: every name is declared by then
+            self._owners = {}
+            for inst in self.instances.values():
+                for vname in inst.variables:
+                    self._owners.setdefault(vname, []).append(inst)
+        return next((i.name for i in self._owners.get(name, []) if i.variables is not scope.variables),
+                    None)
+
+    def _foreign_variable(self, name: str, owner: str, pos: Pos, scope: _Scope) -> None:
+        reader = "a guard" if scope.where == "guard" else "an action"
+        self.error(f"`{name}` is a variable of machine `{owner}`; {reader} may read only its own "
+                   "machine's variables", pos,
+                   f"`{owner}` can send it in a message: `c!{name}` there, `c?v` into a data "
+                   "variable `v` here")
+        raise _Bail
+
     def _var_expr(self, var: M.Variable, scope: _Scope) -> M.Expr:
         if scope.slot_of is None:
-            return M.Slot(list(scope.variables.values()).index(var))
+            return M.Slot(self.local_slot(scope.variables, var))
         return M.Slot(scope.slot_of[id(var)])
+
+    def local_slot(self, variables: dict[str, M.Variable], var: M.Variable) -> int:
+        """The index of `var` among its machine's `variables` (the machine's own numbering). Kept
+        in a map per machine: a list search per use was quadratic in a machine of 10,000 variables."""
+        cached = self._local_slots.get(id(variables))
+        if cached is None or cached[0] is not variables or len(cached[1]) != len(variables):
+            cached = (variables, {id(v): i for i, v in enumerate(variables.values())})
+            self._local_slots[id(variables)] = cached
+        return cached[1][id(var)]
 
     def _machine(self, name: S.Name, scope: _Scope) -> _Instance:
         if scope.machines is None:
@@ -160,6 +262,8 @@ class Expressions:
             raise _Bail
         mname = self.name_str(name, scope.env)
         inst = scope.machines.get(mname)
+        if (inst is None or inst.machine is None) and scope.incomplete:
+            raise _Bail  # the system lost a machine to an error: that error is the one to fix
         if inst is None or inst.machine is None:
             hint = did_you_mean(mname, scope.machines)
             if mname in self.instances:
@@ -169,6 +273,11 @@ class Expressions:
         return inst
 
     def _compile_qualified_var(self, node: S.Qualified, scope: _Scope):
+        if scope.machines is None:  # a machine's own expression naming another machine's variable
+            owner = self.instances.get(self.name_str(node.machine, scope.env))  # type: ignore[arg-type]
+            vname = self.name_str(node.name, scope.env)
+            if owner is not None and vname in owner.variables:
+                self._foreign_variable(vname, owner.name, node.pos, scope)
         inst = self._machine(node.machine, scope)  # type: ignore[arg-type]
         vname = self.name_str(node.name, scope.env)
         var = inst.variables.get(vname)
@@ -187,9 +296,10 @@ class Expressions:
     def _compile_quantifier(self, node: S.Quantifier, scope: _Scope):
         self._fresh_bound_name(node.var, scope.env, node.pos)
         values = self.const_range(node.range, scope.env)
+        weight = self.reserve_quantified(len(values), scope.weight, node)
         parts = []
         for v in values:
-            inner = replace(scope, env={**scope.env, node.var: v})
+            inner = replace(scope, env={**scope.env, node.var: v}, weight=weight)
             expr, t = self.compile(node.body, inner, M.BOOL)
             self._want(node.body, t, M.BOOL, f"`{node.kind}`")
             parts.append(expr)
@@ -202,6 +312,27 @@ class Expressions:
             paired = [_fold(M.Binary(op, a, b)) for a, b in zip(level[::2], level[1::2])]
             level = paired + ([level[-1]] if len(level) % 2 else [])
         return _fold(level[0]) if isinstance(level[0], M.Binary) else level[0], M.BOOL
+
+    def reserve_quantified(self, members: int, weight: int, node: S.Quantifier) -> int:
+        """Account for a quantifier of `members` members expanded `weight` times (once per value
+        of its enclosing quantifiers); refuse beyond MAX_QUANTIFIED, before expanding anything.
+        Returns the weight of its body."""
+        total = weight * members
+        if total > MAX_QUANTIFIED:
+            self.error(f"nested quantifiers expand to {total:,} instances of this body; at most "
+                       f"{MAX_QUANTIFIED:,} can be expanded", node.pos,
+                       "nested quantifiers multiply: use smaller ranges, or fewer levels")
+            raise _Bail
+        if self._quantified > MAX_QUANTIFIED:
+            raise _Bail  # already refused, at the quantifier that crossed the limit
+        self._quantified += members
+        if self._quantified > MAX_QUANTIFIED:
+            self.error(f"the quantifiers of this file expand to more than {MAX_QUANTIFIED:,} "
+                       "instances of their bodies", node.pos,
+                       "every `forall`, `exists` and `count(i in …)` expands each member; use "
+                       "smaller ranges")
+            raise _Bail
+        return total
 
     def _compile_count_family(self, node: S.CountFamily, scope: _Scope):
         if scope.families is None:
@@ -228,6 +359,12 @@ def _kind(t: M.Type) -> str:
     if isinstance(t, M.RangeType):
         return "an integer"
     return f"a value of {t}"
+
+
+def _declared_hint(var: M.Variable | None) -> str | None:
+    if var is None:
+        return None
+    return f"`{var.name}` is declared `{var.type}` on line {var.pos.line}" if var.pos else None
 
 
 def _enum_hint(a: M.Type, b: M.Type) -> str | None:

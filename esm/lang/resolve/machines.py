@@ -2,13 +2,15 @@
 from __future__ import annotations
 
 import itertools
+from dataclasses import replace
 
 from ...base.errors import Pos, did_you_mean
 from .. import model as M
 from .. import syntax as S
 from ..evaluate import EvalError, compile_expr
+from ..limits import MAX_ACTIONS, MAX_FAMILY, MAX_MACHINES
 from ..unparse import as_written
-from .common import MAX_ACTIONS, _Bail, _Instance, _negative_index_hint, _Scope
+from .common import _Bail, _Instance, _negative_index_hint, _Scope
 from .expressions import _slots_in
 
 
@@ -23,7 +25,15 @@ class Machines:
             try:
                 members = self._family_members(decl)
             except _Bail:
+                self.refused_machines.add(decl.name)
                 continue
+            if len(self.instances) + len(members) > MAX_MACHINES:
+                self.error(f"more than {MAX_MACHINES:,} machines once families are expanded "
+                           f"(`{decl.name}` adds {len(members):,} to {len(self.instances):,})", decl.pos,
+                           "a product of so many machines cannot be explored; model fewer")
+                self.refused_machines.update(d.name for d in self.spec.machines[
+                    self.spec.machines.index(decl):])
+                return
             insts = []
             for env_extra, index in members:
                 name = decl.name if not decl.params else f"{decl.name}[{', '.join(map(str, index))}]"
@@ -36,11 +46,11 @@ class Machines:
     def _family_members(self, decl: S.EsmDecl) -> list[tuple[dict[str, int], tuple[int, ...]]]:
         if not decl.params:
             return [({}, ())]
-        ranges = [self.const_range(p.range, dict(self.consts), 1024) for p in decl.params]
+        ranges = [self.const_range(p.range, dict(self.consts), MAX_FAMILY) for p in decl.params]
         names = [p.name for p in decl.params]
-        combos = list(itertools.islice(itertools.product(*ranges), 1025))
-        if len(combos) > 1024:
-            self.error(f"family `{decl.name}` has more than 1024 members", decl.pos)
+        combos = list(itertools.islice(itertools.product(*ranges), MAX_FAMILY + 1))
+        if len(combos) > MAX_FAMILY:
+            self.error(f"family `{decl.name}` has more than {MAX_FAMILY} members", decl.pos)
             raise _Bail
         return [(dict(zip(names, c)), tuple(c)) for c in combos]
 
@@ -75,41 +85,71 @@ class Machines:
         decl = inst.decl
         if not decl.activities:
             return
+        given = self._tipo_types(decl)
         for vdecl in [decl.activities[0], *decl.data]:
             names: list[str] = []
             try:
                 names = ([vdecl.name] if isinstance(vdecl.name, str)
                          else self.expand_decl_names(vdecl.name, inst.env))
-                vtype, declared = self.type_of(vdecl.type, inst.env)
+                texpr = vdecl.type or given.get(_ident(vdecl))
+                if texpr is None:
+                    self._no_type(vdecl)
+                vtype, declared = self.type_of(texpr, inst.env)
             except _Bail:
                 for n in names:
                     inst.variables.pop(n, None)
                 continue
             if vdecl.kind == "activity" and not isinstance(vtype, M.EnumType):
                 self.error("an activity variable needs an enumeration type, its activities",
-                           vdecl.type.pos, "write `activity x : {A, B, C} = A`")
+                           texpr.pos, "write `activity x : {A, B, C} = A`")
                 continue
             for vname in names:
                 var = inst.variables.get(vname)
                 if var is None:
                     continue
                 var.type = vtype
-                var.init = self._initial_value(vdecl, vtype, declared, inst)
+                var.init = self._initial_value(vdecl, var, declared, inst)
 
-    def _initial_value(self, vdecl: S.VarDecl, vtype: M.Type, declared: list[str] | None,
+    def _tipo_types(self, decl: S.EsmDecl) -> dict[str, S.TypeExpr]:
+        """The types the paper's `tipo(x) = …` gives the variables of `decl` declared without one."""
+        variables = {_ident(v): v for v in [*decl.activities, *decl.data]}
+        given: dict[str, S.TypeExpr] = {}
+        for t in decl.var_types:
+            var = variables.get(t.var)
+            if var is None:
+                self.error(f"machine `{decl.name}` has no variable `{t.var}`", t.var_pos,
+                           did_you_mean(t.var, variables) or
+                           f"declare it first: `activity {t.var}` or `data {t.var}`")
+            elif var.type is not None:
+                self.error(f"`{t.var}` already has a type, given where it is declared", t.pos,
+                           f"remove this `tipo({t.var}) = …`, or the type after `{t.var} :`")
+            elif t.var in given:
+                self.error(f"`tipo({t.var})` is given twice", t.pos)
+            else:
+                given[t.var] = t.type
+        return given
+
+    def _no_type(self, vdecl: S.VarDecl) -> None:
+        name = _ident(vdecl)
+        self.error(f"variable `{name}` has no type", vdecl.pos,
+                   f"write `{vdecl.kind} {name} : {{A, B}}`, or the paper's `tipo({name}) = {{A, B}}`")
+        raise _Bail
+
+    def _initial_value(self, vdecl: S.VarDecl, var: M.Variable, declared: list[str] | None,
                        inst: _Instance) -> int:
+        vtype = var.type
         if vdecl.init is None:
             # Documented choice: an omitted initial value is the type's first value as written.
             if declared is not None:
                 return vtype.encode(declared[0])  # type: ignore[arg-type]
             return vtype.lo
-        scope = _Scope(dict(inst.env), {}, where="initial value")
+        scope = _Scope(dict(inst.env), {}, where="initial value", subject=var)
         try:
             expr, etype = self.compile(vdecl.init, scope, vtype)
         except _Bail:
             return vtype.lo
         if not self.agree(vtype, etype):
-            self.type_mismatch(vdecl.init, vtype, etype, "initial value")
+            self.type_mismatch(vdecl.init, vtype, etype, "initial value", var)
             return vtype.lo
         if not isinstance(expr, M.Const):
             self.error("an initial value must be a constant", vdecl.init.pos)
@@ -146,12 +186,14 @@ class Machines:
             try:
                 actions.append(self._action(inst, adecl, env, len(actions)))
             except _Bail:
-                pass
+                inst.broken = True
         data = [v for v in inst.variables.values() if v is not activity]
         inst.machine = M.Machine(inst.name, activity, data, list(inst.channels), list(inst.events),
                                  actions, decl.name if decl.params else None, inst.index, decl.pos)
+        variables = list(inst.variables.values())
+        initial = [v.init for v in variables]
         for a in actions:
-            self._warn_never_enabled(inst, a)
+            self._warn_never_enabled(inst, a, variables, initial)
 
     def _declare_names(self, inst: _Instance, names: list[S.Name], into: dict[str, Pos], what: str):
         for n in names:
@@ -164,7 +206,9 @@ class Machines:
                     self.error(f"{what} `{name}` is declared twice in `{inst.name}`", n.pos)
                 into[name] = n.pos
 
-    def _flatten_actions(self, items, env: dict[str, int]):
+    def _flatten_actions(self, items, env: dict[str, int], weight: int = 1):
+        """The basic actions of `items`, `for` loops expanded; `weight` is how many times the
+        enclosing loops repeat `items`, so that nested loops are refused before they run."""
         for item in items:
             if isinstance(item, S.ForActions):
                 try:
@@ -172,8 +216,14 @@ class Machines:
                     values = self.const_range(item.range, env)
                 except _Bail:
                     continue
+                if weight * len(values) > MAX_ACTIONS:
+                    self.error(f"nested `for` loops repeat this one {weight * len(values):,} times; "
+                               f"at most {MAX_ACTIONS:,} basic actions can be expanded", item.pos,
+                               "nested `for` loops multiply; use fewer or smaller ranges")
+                    continue
                 for v in values:
-                    yield from self._flatten_actions(item.body, {**env, item.var: v})
+                    yield from self._flatten_actions(item.body, {**env, item.var: v},
+                                                     weight * len(values))
             else:
                 yield item, env
 
@@ -214,7 +264,7 @@ class Machines:
                            "compare it: `[y = V]`")
         action = M.Action(inst.name, index, source, dest, guard, pos=a.pos)
         if op is not None:
-            self._operation(inst, op, env, scope, action)
+            self._operation(inst, op, env, replace(scope, where="action"), action)
         action.guard_text = self._as_written(guard_node, env) if guard_node is not None else ""
         action.op_text = self._as_written(op, env) if op is not None else ""
         activity = inst.variables[inst.decl.activities[0].name]  # type: ignore[index]
@@ -267,9 +317,9 @@ class Machines:
                 if tname in targets:
                     self.error(f"`{tname}` is assigned twice in one action", pos)
                 targets.add(tname)
-                expr, etype = self.compile(value, scope, var.type)
+                expr, etype = self.compile(value, replace(scope, subject=var), var.type)
                 if not self.agree(var.type, etype):
-                    self.type_mismatch(value, var.type, etype, f"assignment to `{tname}`")
+                    self.type_mismatch(value, var.type, etype, f"assignment to `{tname}`", var)
                 assignments.append((self._local_slot(inst, var), expr))
             action.assignments = tuple(assignments)
             return
@@ -297,7 +347,26 @@ class Machines:
                 raise _Bail
             action.target = self._local_slot(inst, var)
         else:
+            if tname not in inst.events:
+                self._received_value(inst, op, tname, env)
             action.event = self._event(inst, target, env)
+
+    def _received_value(self, inst: _Instance, op: S.Operation, name: str, env: dict[str, int]) -> None:
+        """`c?S_E`, `c?N`: a receive names a value, not a variable to store the message in."""
+        holders = [t for t in self.enum_types.values() if name in t.values]
+        if name in env or name in self.consts:
+            what, fits = "a constant", lambda t: isinstance(t, M.RangeType)
+        elif holders:
+            what, fits = f"a value of {holders[0]}", lambda t: t.same_as(holders[0])
+        else:
+            return
+        var = next((v for v in inst.variables.values() if v.kind == "data" and fits(v.type)), None)
+        channel = self.name_str(op.channel, env)  # type: ignore[arg-type]
+        example = (f"`{channel}?{var.name}`, then `[{var.name} = {name}]` in the next action's guard"
+                   if var else f"`{channel}?y` with `data y : …`, then `[y = {name}]` in a guard")
+        self.error(f"cannot receive into `{name}`: it is {what}, not a data variable", op.target.pos,  # type: ignore[union-attr]
+                   f"receive into a data variable and test it: {example}")
+        raise _Bail
 
     def _undeclared_event_like(self, inst: _Instance, msg: S.Qualified, env, scope) -> bool:
         """A bare name sent that is neither a variable, a constant nor an enumeration value is
@@ -324,18 +393,18 @@ class Machines:
         return name
 
     def _local_slot(self, inst: _Instance, var: M.Variable) -> int:
-        return list(inst.variables.values()).index(var)
+        return self.local_slot(inst.variables, var)
 
     # ---------------------------------------------------------------- warnings on actions
 
-    def _warn_never_enabled(self, inst: _Instance, action: M.Action) -> None:
+    def _warn_never_enabled(self, inst: _Instance, action: M.Action, variables: list[M.Variable],
+                            initial: list[int]) -> None:
         """Warn when no values of the machine's own variables make the guard true."""
         if isinstance(action.guard, M.Const):
             if not action.guard.value:
                 self.warning(f"action `{action.text}` can never be enabled: its guard is false",
                              action.pos)
             return
-        variables = list(inst.variables.values())
         used = sorted(_slots_in(action.guard))
         sizes = [1 if i == 0 else variables[i].type.size for i in used]
         total = 1
@@ -344,7 +413,7 @@ class Machines:
         if total > 4096:
             return  # too many valuations to enumerate; stay silent rather than guess
         fn = compile_expr(action.guard)
-        state = [v.init for v in variables]
+        state = list(initial)
         state[0] = action.source
         choices = [[action.source] if i == 0 else range(variables[i].type.lo, variables[i].type.hi + 1)
                    for i in used]
@@ -360,3 +429,6 @@ class Machines:
                      f"`{inst.name}`'s variables satisfy its guard", action.pos)
 
 
+def _ident(vdecl: S.VarDecl) -> str:
+    """The declared name of a variable, without its indexes."""
+    return vdecl.name if isinstance(vdecl.name, str) else vdecl.name.ident
