@@ -72,7 +72,7 @@ def test_greek_names_are_names():
     system = esm.loads(PAPER_BIPED).system()
     assert system.machine("P_E").events == ["α_E", "β_E"]
     texts = [a.text for a in system.machine("P_E").actions]
-    assert "S_E -> T_E : c_E?α_E" in texts
+    assert "S_E -> T_E : c_E? α_E" in texts  # the operation as the paper spells it
 
 
 def test_a_greek_name_in_an_error_keeps_its_column():
