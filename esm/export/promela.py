@@ -274,13 +274,14 @@ class _Translator:
             value, value_ok = self._value(a, r, m)
             tag = self.tag(r)
             ready = _all([safe_s, g_s])
-            sends = [(_all([ready, value_ok]), tag + self.STEP, value, go),
-                     (_not(safe_s), tag + self.SENDER_GUARD, "0", fail),
-                     (_all([ready, _not(value_ok)]) if value_ok else None, tag + self.VALUE, "0", fail),
-                     (ready if self.safe(r.guard, self._machine(r), r.source) else None,
-                      tag + self.RECEIVER_GUARD, "0", fail)]
-            for k, (when, code, payload, then) in enumerate(sends):
-                if k == 0 or when is not None:
+            receiver_guard_can_fail = self.safe(r.guard, self._machine(r), r.source) is not None
+            # (does this meeting exist, when the sender offers it (None: always), tag, value, then)
+            sends = [(True, _all([ready, value_ok]), tag + self.STEP, value, go),
+                     (safe_s is not None, _not(safe_s), tag + self.SENDER_GUARD, "0", fail),
+                     (value_ok is not None, _all([ready, _not(value_ok)]), tag + self.VALUE, "0", fail),
+                     (receiver_guard_can_fail, ready, tag + self.RECEIVER_GUARD, "0", fail)]
+            for exists, when, code, payload, then in sends:
+                if exists:
                     message = str(code) if when is None else f"({when} -> {code} : {NO_SEND})"
                     options.append(f"{self.chan(a)}!{message},{payload} -> {then}")
         return options or [f"false -> {go}  /* no receive matches it */"]
