@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 import re
+import reprlib
+import sys
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -31,6 +33,44 @@ LEG_KEYS = ("machine", "support", "transfer", "lift", "touchdown", "phase", "hip
             "chain", "base", "rest")
 LINK_KEYS = ("a", "alpha", "d")
 BINDING_KEYS = ("machine", "support", "transfer", "lift", "touchdown")
+MAX_NESTING = 32  # arrays and inline tables; a gait file needs 2 (`chain = [ { … } ]`)
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """The documented range of a gait number (docs/animation.md), shown as `[0.01, 3600]`."""
+
+    low: float
+    high: float
+    unit: str
+    open_low: bool = False
+    open_high: bool = False
+
+    def __contains__(self, value: object) -> bool:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return False
+        if isinstance(value, float) and not math.isfinite(value):
+            return False
+        # Python compares an int of any size with a float exactly, so a 400-digit integer is
+        # simply out of range (converting it to float first would overflow).
+        above = value > self.low if self.open_low else value >= self.low
+        below = value < self.high if self.open_high else value <= self.high
+        return above and below
+
+    def __str__(self) -> str:
+        return (f"{'(' if self.open_low else '['}{self.low:g}, {self.high:g}"
+                f"{')' if self.open_high else ']'}")
+
+
+PERIOD = Bounds(0.01, 3600.0, "seconds")
+SPEED = Bounds(0.0, 100.0, "metres per second", open_low=True)
+SIZE = Bounds(0.0, 100.0, "metres", open_low=True)  # stride, step height, body height and length
+PHASE = Bounds(0.0, 1.0, "a fraction of the period", open_high=True)
+SEGMENT = Bounds(0.0, 100.0, "metres")  # a segment's length `a`
+OFFSET = Bounds(-100.0, 100.0, "metres")  # hip, foot, a segment's `d`
+ANGLE = Bounds(-360.0, 360.0, "degrees")  # alpha, base, rest
+LINK_BOUNDS = {"a": SEGMENT, "alpha": ANGLE, "d": OFFSET}
+
 # A leg whose chain frame 0 has x pointing down and z sideways hangs straight down at θ = 0 and
 # swings in the side (x–y) plane: the planar leg of the seed's Fig. 5.3.
 DEFAULT_BASE = (0.0, 0.0, -90.0)
@@ -125,13 +165,7 @@ def load_gait(path: str) -> Gait:
 def parse_gait(text: str, filename: str = "<gait>") -> Gait:
     """Validate the text of a gait file; see docs/animation.md for the format."""
     diags = Diagnostics(filename, text)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        message, pos = _toml_error(exc)
-        diags.error(f"not valid TOML: {message}", pos, "see docs/animation.md for the gait format")
-        diags.raise_if_errors()
-        raise AssertionError("unreachable")
+    data = _parse_toml(text, diags)
     reader = _Reader(diags, text)
     gait = reader.gait(data, filename)
     diags.raise_if_errors()
@@ -139,6 +173,57 @@ def parse_gait(text: str, filename: str = "<gait>") -> Gait:
     _check_reach(gait, diags)
     diags.raise_if_errors()
     return gait
+
+
+def _parse_toml(text: str, diags: Diagnostics) -> dict:
+    """tomllib's data, or a positioned error for what tomllib rejects or cannot survive: nesting
+    deeper than MAX_NESTING (tomllib recurses once per level) and integers longer than Python
+    converts (a ValueError without a position)."""
+    deep = _too_deep(text) if text.count("[") + text.count("{") > MAX_NESTING else None
+    if deep is not None:
+        diags.error(f"arrays or inline tables nested more than {MAX_NESTING} deep", deep,
+                    "a gait file needs two levels: chain = [ { a = 0.4 }, … ]")
+    else:
+        try:
+            return tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            message, pos = _toml_error(exc)
+            diags.error(f"not valid TOML: {message}", pos, "see docs/animation.md for the gait format")
+        except RecursionError:  # not expected below MAX_NESTING, but never a traceback
+            diags.error("arrays or inline tables nested too deep", _too_deep(text, 0) or Pos())
+        except ValueError as exc:  # "Exceeds the limit (4300 digits) for integer string conversion"
+            digits = re.search(r"\d[\d_]{%d,}" % (sys.get_int_max_str_digits() or 4300), text)
+            pos = _offset_pos(text, digits.start(), digits.end()) if digits else Pos()
+            diags.error(f"a number too long to read: {exc}".split(";")[0], pos,
+                        "gait numbers are a few digits long (see docs/animation.md for their ranges)")
+    diags.raise_if_errors()
+    raise AssertionError("unreachable")
+
+
+# Strings and comments first, so that brackets inside them do not count.
+_TOML_TOKEN = re.compile(r'"""[\s\S]*?"""|\'\'\'[\s\S]*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*|[\[\]{}]')
+
+
+def _too_deep(text: str, limit: int = MAX_NESTING) -> Pos | None:
+    """The bracket that opens level `limit + 1` (with limit 0: the deepest one), or None."""
+    depth, deepest, where = 0, 0, None
+    for token in _TOML_TOKEN.finditer(text):
+        bracket = token.group()
+        if bracket in "[{":
+            depth += 1
+            if depth > deepest:
+                deepest, where = depth, token.start()
+                if limit and depth > limit:
+                    return _offset_pos(text, where, where + 1)
+        elif bracket in "]}":
+            depth = max(0, depth - 1)
+    return _offset_pos(text, where, where + 1) if where is not None and not limit else None
+
+
+def _offset_pos(text: str, start: int, end: int) -> Pos:
+    line = text.count("\n", 0, start) + 1
+    column = start - (text.rfind("\n", 0, start) + 1) + 1
+    return Pos(line, column, line, column + min(end - start, 40))
 
 
 def _toml_error(exc: Exception) -> tuple[str, Pos]:
@@ -172,39 +257,39 @@ class _Reader:
                         did_you_mean(key, allowed) or f"known keys: {', '.join(allowed)}")
                 self.err(f"unknown key `{key}` in {where}", table, key, hint)
 
-    def number(self, data: dict, key: str, table: tuple[str, ...], *, default: float | None = None,
-               positive: bool = False, low: float | None = None, high: float | None = None,
-               where: str | None = None) -> float | None:
+    def number(self, data: dict, key: str, table: tuple[str, ...], bounds: Bounds, *,
+               default: float | None = None, where: str | None = None,
+               at: str | None = None) -> float | None:
+        """The number at `key`, checked against `bounds`; errors are placed at key `at` if given
+        (a segment's keys are inside the `chain` line) and then name `where`."""
         where = where or (f"[{'.'.join(table)}]" if table else "the gait file")
+        prefix = f"{where}: " if at else ""
         if key not in data:
             if default is None:
                 self.err(f"missing `{key}` in {where}", table, None, f"add `{key} = …`")
             return default
         value = data[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            self.err(f"`{key}` must be a number, not {_show(value)}", table, key)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.err(f"{prefix}`{key}` must be a number, not {_show(value)}", table, at or key)
             return None
-        value = float(value)
-        if positive and value <= 0:
-            self.err(f"`{key}` must be positive, not {_num(value)}", table, key)
+        if value not in bounds:
+            self.err(f"{prefix}`{key}` = {_show(value)} is outside {bounds} ({bounds.unit})", table, at or key,
+                     "see docs/animation.md for the range of each gait number")
             return None
-        if low is not None and value < low or high is not None and value >= high:
-            self.err(f"`{key}` = {_num(value)} is outside [{_num(low)}, {_num(high)})", table, key)
-            return None
-        return value
+        return float(value)
 
-    def numbers(self, data: dict, key: str, table: tuple[str, ...], size: int | None,
+    def numbers(self, data: dict, key: str, table: tuple[str, ...], size: int | None, bounds: Bounds,
                 default: tuple[float, ...] | None = None) -> tuple[float, ...] | None:
         if key not in data:
             if default is None:
                 self.err(f"missing `{key}` in [{'.'.join(table)}]", table, None, f"add `{key} = [...]`")
             return default
         value = data[key]
-        ok = isinstance(value, list) and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+        ok = isinstance(value, list) and all(v in bounds for v in value)
         if not ok or (size is not None and len(value) != size):
             shape = f"a list of {size} numbers" if size is not None else "a list of numbers"
-            self.err(f"`{key}` must be {shape}, not {_show(value)}", table, key)
+            self.err(f"`{key}` must be {shape} in {bounds} ({bounds.unit}), not {_show(value)}",
+                     table, key)
             return None
         return tuple(float(v) for v in value)
 
@@ -225,10 +310,10 @@ class _Reader:
         if not isinstance(name, str):
             self.err("`name` must be a string", (), "name")
             name = filename
-        period = self.number(data, "period", (), positive=True)
-        velocity = self.number(data, "velocity", (), positive=True)
-        stride = self.number(data, "stride", (), positive=True)
-        step_height = self.number(data, "step_height", (), positive=True)
+        period = self.number(data, "period", (), PERIOD)
+        velocity = self.number(data, "velocity", (), SPEED)
+        stride = self.number(data, "stride", (), SIZE)
+        step_height = self.number(data, "step_height", (), SIZE)
         if None not in (period, velocity, stride):
             support = stride / velocity  # type: ignore[operator]
             if support >= period:  # type: ignore[operator]
@@ -239,8 +324,8 @@ class _Reader:
         body_height = body_length = None
         if body is not None:
             self.unknown_keys(body, BODY_KEYS, ("body",))
-            body_height = self.number(body, "height", ("body",), positive=True)
-            body_length = self.number(body, "length", ("body",), default=0.3, positive=True)
+            body_height = self.number(body, "height", ("body",), SIZE)
+            body_length = self.number(body, "length", ("body",), SIZE, default=0.3)
         defaults = self.table(data, "defaults", (), required=False) or {}
         self.unknown_keys(defaults, LEG_KEYS, ("defaults",))
         legs_data = self.table(data, "legs", ())
@@ -281,15 +366,15 @@ class _Reader:
             return table if key in own or key not in data else ("defaults",)
 
         names = {k: self.name(data, k, where(k)) for k in BINDING_KEYS}
-        phase = self.number(data, "phase", where("phase"), low=0.0, high=1.0, where=f"[legs.{name}]")
-        hip = self.numbers(data, "hip", where("hip"), 3)
-        foot = self.numbers(data, "foot", where("foot"), 2, default=(0.0, 0.0))
+        phase = self.number(data, "phase", where("phase"), PHASE, where=f"[legs.{name}]")
+        hip = self.numbers(data, "hip", where("hip"), 3, OFFSET)
+        foot = self.numbers(data, "foot", where("foot"), 2, OFFSET, default=(0.0, 0.0))
         links = self.links(data, where("chain"))
-        base = self.numbers(data, "base", where("base"), 3, default=DEFAULT_BASE)
+        base = self.numbers(data, "base", where("base"), 3, ANGLE, default=DEFAULT_BASE)
         rest = None
         if links is not None:
             default_rest = tuple(15.0 * (-1) ** i for i in range(len(links)))
-            rest = self.numbers(data, "rest", where("rest"), len(links), default=default_rest)
+            rest = self.numbers(data, "rest", where("rest"), len(links), ANGLE, default=default_rest)
         if len(self.diags.errors) > before:
             return None
         return LegSpec(machine=names["machine"], support=names["support"], transfer=names["transfer"],  # type: ignore[arg-type]
@@ -314,10 +399,8 @@ class _Reader:
                 if key not in LINK_KEYS:
                     self.err(f"unknown key `{key}` in segment {i} of `chain`", table, "chain",
                              did_you_mean(key, LINK_KEYS) or "a segment has a, alpha (degrees) and d")
-            values = [self.number(seg, k, table, default=None if k == "a" else 0.0,
-                                  where=f"segment {i} of `chain`") for k in LINK_KEYS]
-            if "a" in seg and values[0] is not None and values[0] < 0:
-                self.err(f"segment {i} of `chain`: length `a` must not be negative", table, "chain")
+            values = [self.number(seg, k, table, LINK_BOUNDS[k], default=None if k == "a" else 0.0,
+                                  where=f"segment {i} of `chain`", at="chain") for k in LINK_KEYS]
             if None in values:
                 return None
             links.append(Link(values[0], math.radians(values[1]), values[2]))  # type: ignore[arg-type]
@@ -384,12 +467,47 @@ def bind_gait(gait: Gait, system: Any) -> None:
             if value not in activities:
                 bad(leg, key, f"leg `{leg.name}`: machine `{leg.machine}` has no activity `{value}`",
                     did_you_mean(value, activities) or f"its activities: {', '.join(activities)}")
+        before = len(diags.errors)
         for key in ("lift", "touchdown"):
             value = getattr(leg, key)
             if value not in machine.events:
                 bad(leg, key, f"leg `{leg.name}`: machine `{leg.machine}` has no event `{value}`",
                     did_you_mean(value, machine.events) or f"its events: {', '.join(machine.events)}")
+        if len(diags.errors) == before and leg.support in activities and leg.transfer in activities:
+            wrong = _direction_error(leg, machine)
+            if wrong is not None:
+                bad(leg, *wrong)
     diags.raise_if_errors()
+
+
+def _direction_error(leg: LegSpec, machine: Any) -> tuple[str, str, str] | None:
+    """(key, message, hint) if the lift event labels no action of the leg's machine from support to
+    transfer, or the touchdown event none from transfer back to support: the timed run would
+    lift a leg with its touchdown and draw a foot in the air while the machine says it is down."""
+    show = machine.activity.show
+    moves: dict[str, set[tuple[str, str]]] = {}
+    for action in machine.actions:
+        if action.event is not None:
+            moves.setdefault(action.event, set()).add((show(action.source), show(action.dest)))
+    down, up = leg.support, leg.transfer
+    lifts, touchdowns = moves.get(leg.lift, set()), moves.get(leg.touchdown, set())
+    lift_ok, touchdown_ok = (down, up) in lifts, (up, down) in touchdowns
+    if lift_ok and touchdown_ok:
+        return None
+    if not lift_ok and not touchdown_ok and (up, down) in lifts and (down, up) in touchdowns:
+        return ("lift", f"leg `{leg.name}`: the lift event `{leg.lift}` labels {up} -> {down}, from "
+                        f"transfer `{up}` to support `{down}` (a touchdown), and the touchdown event "
+                        f"`{leg.touchdown}` labels {down} -> {up} (a lift)",
+                "swap the values of `lift` and `touchdown` (or of `support` and `transfer`)")
+    key, event, src, dst, labels = (("lift", leg.lift, down, up, lifts) if not lift_ok else
+                                    ("touchdown", leg.touchdown, up, down, touchdowns))
+    right = sorted(e for e, pairs in moves.items() if (src, dst) in pairs)
+    shown = ", ".join(f"{a} -> {b}" for a, b in sorted(labels)) or "no action"
+    hint = (f"the event from {src} to {dst} is `{right[0]}`" if len(right) == 1 else
+            f"events from {src} to {dst}: {', '.join(right)}" if right else
+            f"machine `{leg.machine}` has no action from {src} to {dst} with an event")
+    return (key, f"leg `{leg.name}`: the {key} event `{event}` labels no action from {src} to {dst} "
+                 f"(it labels {shown})", hint)
 
 
 # ---------------------------------------------------------------- positions of keys in the text
@@ -452,8 +570,15 @@ def _locate(source: str, table: tuple[str, ...], key: str | None) -> Pos:
     return Pos(1, 1) if lines else Pos()
 
 
+_SHORT = reprlib.Repr()
+_SHORT.maxlevel, _SHORT.maxlist, _SHORT.maxdict, _SHORT.maxlong = 2, 4, 3, 24
+
+
 def _show(value: Any) -> str:
-    text = repr(value) if not isinstance(value, str) else f'"{value}"'
+    """A value as the user might have written it, short even when it is deep or huge."""
+    if isinstance(value, float):
+        return _num(value)
+    text = _SHORT.repr(value) if not isinstance(value, str) else f'"{value}"'
     return text if len(text) <= 40 else text[:37] + "..."
 
 
