@@ -11,11 +11,7 @@ from esm.base.errors import InputError, SpecError
 from esm.cli import main
 from esm.motion.gaitfile import bind_gait, load_gait, parse_gait
 from test_gaitfile import errors_of as gait_errors, line_of
-from esm.motion.walk import plan_walk
-try:
-    from esm.motion.walk import frame_count
-except ImportError:
-    frame_count = None
+from esm.motion.walk import frame_count, plan_walk
 
 ROOT = Path(__file__).resolve().parent.parent
 BIPED_SPEC = str(ROOT / "specs/biped.esm")
@@ -109,8 +105,8 @@ def test_frame_count_in_range():
 
 @pytest.mark.parametrize("args, message", [
     (["--duration", "0.001"], "no frame"),
-    (["--fps", "1e9"], "frames; at most 100000"),
-    (["--duration", "1e300"], "frames; at most 100000"),
+    (["--fps", "1e9"], "3e+09 frames"),
+    (["--duration", "1e300"], "at most 100000"),
 ])
 def test_animate_refuses_zero_or_a_billion_frames_with_exit_2(tmp_path, capsys, args, message):
     assert animate(tmp_path, None, *args) == 2

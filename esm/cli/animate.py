@@ -75,9 +75,11 @@ def run(args: argparse.Namespace) -> int:
         write_footfall,
     )
     from ..motion.gaitfile import load_gait
-    from ..motion.walk import plan_walk
+    from ..motion.walk import frame_count, plan_walk
 
     kind = output_kind(args.output)
+    if args.duration is not None:  # refuse no frame or a billion before reading anything
+        frame_count(args.duration, args.fps)
     width, height = args.size
     if kind == "mp4" and (width % 2 or height % 2):
         raise InputError(f"--size {width}x{height}: MP4 (yuv420p) needs an even width and height; "

@@ -12,11 +12,13 @@ This is the API under `esm animate`:
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
 
+from ..base.errors import InputError
 from ..check.product import State
 from ..check.trace import Trace
 from ..check.verdicts import failing_invariants
@@ -27,11 +29,12 @@ from .scene import Bar, Scene
 from .timed import LegClock, TimedRun, Timing, schedule_trace, timed_run
 
 __all__ = ["FrameViolation", "Walk", "leg_clocks", "timing_of", "plan_walk", "frame_times",
-           "DEPTH", "project"]
+           "frame_count", "MAX_FRAMES", "DEPTH", "project"]
 
 # The side view is seen slightly from above and from the left: a point z metres towards the viewer
 # is drawn 0.3·z to the left and 0.25·z lower, so legs on the two sides of the body do not overlap.
 DEPTH = (-0.3, -0.25)
+MAX_FRAMES = 100_000  # an hour at 30 fps is 108,000: more is a mistake, and memory and hours to draw
 CAPTION_WIDTH = 58  # characters per caption line, so the activities of six legs fit at 640 px
 
 
@@ -85,9 +88,23 @@ def timing_of(gait: Gait) -> Timing:
     return Timing(gait.period, gait.support_time)
 
 
-def frame_times(duration: float, fps: float) -> np.ndarray:
-    """The instant of each frame: round(duration × fps) frames, the first at 0."""
-    return np.arange(int(round(duration * fps))) / fps
+def frame_count(duration: float, fps: float, origin: str = "--duration") -> int:
+    """round(duration × fps), refused with an InputError unless it is between 1 and MAX_FRAMES.
+    `origin` says where the duration came from, for the message."""
+    frames = duration * fps
+    if not math.isfinite(frames) or round(frames) > MAX_FRAMES:
+        raise InputError(f"the animation would have {frames:.3g} frames ({origin}: {duration:.4g} s "
+                         f"at {fps:g} fps); at most {MAX_FRAMES}: give a shorter --duration "
+                         "or a lower --fps")
+    if round(frames) < 1:
+        raise InputError(f"{origin}: {duration:.4g} s at {fps:g} fps gives no frame: give a --duration "
+                         f"of at least one frame ({1 / fps:.4g} s) or a higher --fps")
+    return int(round(frames))
+
+
+def frame_times(duration: float, fps: float, origin: str = "--duration") -> np.ndarray:
+    """The instant of each frame: round(duration × fps) frames, the first at 0 (see frame_count)."""
+    return np.arange(frame_count(duration, fps, origin)) / fps
 
 
 def plan_walk(system: System, gait: Gait, duration: float | None, fps: float,
@@ -105,12 +122,16 @@ def plan_walk(system: System, gait: Gait, duration: float | None, fps: float,
     bind_gait(gait, system)
     clocks, timing = leg_clocks(gait), timing_of(gait)
     if trace is None:
-        run = timed_run(system, clocks, timing, duration if duration is not None else 3 * gait.period,
-                        progress=progress)
+        origin = "--duration" if duration is not None else "three periods of the gait, the default --duration"
+        duration = duration if duration is not None else 3 * gait.period
+        frame_count(duration, fps, origin)  # before the run, which takes as long as the walk
+        run = timed_run(system, clocks, timing, duration, progress=progress)
     else:
+        origin = ("--duration" if duration is not None else
+                  "the trace's last step and a period, the default --duration")
         run = schedule_trace(trace, clocks, timing, duration)
     clock.lap("timed run")
-    times = frame_times(run.duration, fps)
+    times = frame_times(run.duration, fps, origin)
     states = [run.trace.states[k] for k in run.state_indices(times)]
     violated, violations = _check_frames(system, states, times)
     freeze = float(times[violations[0].frame]) if violations else None
