@@ -7,10 +7,14 @@ the product, so a trace that is not a path of the checked system is refused.
 from __future__ import annotations
 
 import json
+import math
+import re
+import reprlib
 from dataclasses import dataclass, field
 from typing import Any
 
 from ..base.errors import InputError
+from ..base.nesting import offset_pos, too_deep
 from ..lang.model import Action, System
 from .product import Product, State, Step
 
@@ -106,38 +110,201 @@ def _show_value(step: Step, system: System) -> Any:
     return system.variables[target].type.decode(step.value)
 
 
-def trace_from_dict(system: System, data: Any, source: str = "<trace>") -> Trace:
+def trace_from_dict(system: System, data: Any, source: str = "<trace>", text: str | None = None) -> Trace:
     """Rebuild a trace from its JSON form by replaying it through the product of `system`.
 
-    Each step is matched by its machines, actions and resulting state; a step that the product
-    does not allow is an InputError naming the step."""
+    Every field is checked first (docs/json.md): a step needs its `machines`, `actions` and
+    `state`, and `time`, where given, is a finite number of seconds that does not go back. Each
+    step is then matched by its machines, actions and resulting state; a bad field or a step that
+    the product does not allow is an InputError naming the step, and, with the file's `text`,
+    its line and column."""
+    try:
+        return _replay(system, data, source)
+    except _BadTrace as bad:
+        where = _place(text, bad.step, bad.field) if text is not None else None
+        prefix = f"{source}:{where[0]}:{where[1]}" if where else source
+        raise InputError(f"{prefix}: {bad}") from None
+
+
+class _BadTrace(Exception):
+    """A problem with step `step` (1-based; None: the whole trace) at its key `field`."""
+
+    def __init__(self, message: str, step: int | None = None, field: str | None = None):
+        super().__init__(f"step {step}: {message}" if step is not None else message)
+        self.step, self.field = step, field
+
+
+def _replay(system: System, data: Any, source: str) -> Trace:
     if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise InputError(f"{source}: not an esm trace (expected \"format\": \"{FORMAT}\")")
+        raise _BadTrace(f"not an esm trace (expected \"format\": \"{FORMAT}\")")
     if data.get("system") not in (None, system.name):
-        raise InputError(f"{source}: trace is of system `{data.get('system')}`, not `{system.name}`"
-                         " (choose it with --system)")
+        raise _BadTrace(f"trace is of system `{data.get('system')}`, not `{system.name}`"
+                        " (choose it with --system)", None, "system")
+    raw_steps = _check_top(data)
     product = Product(system)
     state = product.initial()
     if data.get("initial") is not None and data["initial"] != _jsonable(system.decode(state)):
-        raise InputError(f"{source}: the trace's initial state is not the system's initial state")
+        raise _BadTrace("the trace's initial state is not the system's initial state", None, "initial")
     steps: list[tuple[Step, State]] = []
-    times: list[float] = []
-    raw_steps = data.get("steps") or []
-    if not isinstance(raw_steps, list):
-        raise InputError(f"{source}: \"steps\" must be a list")
+    times = _check_times(raw_steps)
     for i, raw in enumerate(raw_steps, start=1):
-        if not isinstance(raw, dict):
-            raise InputError(f"{source}: step {i} is not an object")
+        _check_step(i, raw)
         match = _match_step(product, state, raw)
         if match is None:
-            raise InputError(f"{source}: step {i} (`{raw.get('label')}`) is not a step of system "
-                             f"`{system.name}` from the state before it")
+            raise _BadTrace(f"`{raw.get('label')}` is not a step of system `{system.name}` from the "
+                            "state before it", i, None)
         steps.append(match)
         state = match[1]
-        if "time" in raw:
-            times.append(float(raw["time"]))
-    return Trace(system, product.initial(), steps, times if len(times) == len(steps) and times else None,
-                 data.get("violation"), data.get("loop_start"))
+    return Trace(system, product.initial(), steps, times, data.get("violation"), data.get("loop_start"))
+
+
+def _check_top(data: dict) -> list:
+    """The trace's steps, after checking the types of the top-level fields."""
+    if "steps" not in data:
+        raise _BadTrace("missing \"steps\" (a list of steps, possibly empty)")
+    steps = data["steps"]
+    if not isinstance(steps, list):
+        raise _BadTrace("\"steps\" must be a list of steps", None, "steps")
+    loop = data.get("loop_start")
+    if loop is not None and (not _is_int(loop) or not 0 <= loop <= len(steps)):
+        raise _BadTrace(f"\"loop_start\" must be null or a state index from 0 to {len(steps)}, "
+                        f"not {_short(loop)}", None, "loop_start")
+    if data.get("violation") is not None and not isinstance(data["violation"], dict):
+        raise _BadTrace(f"\"violation\" must be null or an object, not {_short(data['violation'])}",
+                        None, "violation")
+    for key in ("initial",):
+        if data.get(key) is not None and not isinstance(data[key], dict):
+            raise _BadTrace(f"\"{key}\" must be an object", None, key)
+    return steps
+
+
+STEP_KINDS = ("local", "handshake")
+
+
+def _check_step(i: int, raw: Any) -> None:
+    """The fields a step is matched by are required; the others, where given, have their types."""
+    if not isinstance(raw, dict):
+        raise _BadTrace(f"must be an object, not {_short(raw)}", i)
+    for key in ("machines", "actions", "state"):
+        if key not in raw:
+            raise _BadTrace(f"missing `{key}`: a step is matched by its machines, actions and state",
+                            i, None)
+    machines, actions = raw["machines"], raw["actions"]
+    if not isinstance(machines, list) or not machines or not all(isinstance(m, str) for m in machines):
+        raise _BadTrace(f"`machines` must be a non-empty list of machine names, not {_short(machines)}",
+                        i, "machines")
+    if (not isinstance(actions, list) or not actions
+            or not all(isinstance(a, dict) and isinstance(a.get("text"), str) for a in actions)):
+        raise _BadTrace("`actions` must be a non-empty list of actions, each with its \"text\", "
+                        f"not {_short(actions)}", i, "actions")
+    if not isinstance(raw["state"], dict):
+        raise _BadTrace(f"`state` must be an object, not {_short(raw['state'])}", i, "state")
+    if "index" in raw and raw["index"] != i:
+        raise _BadTrace(f"`index` is {_short(raw['index'])}, not {i}: steps are numbered from 1 in "
+                        "order", i, "index")
+    if "kind" in raw and raw["kind"] not in STEP_KINDS:
+        raise _BadTrace(f"`kind` must be \"local\" or \"handshake\", not {_short(raw['kind'])}",
+                        i, "kind")
+    for key in ("label", "event", "channel"):
+        if raw.get(key) is not None and not isinstance(raw[key], str):
+            raise _BadTrace(f"`{key}` must be a string or null, not {_short(raw[key])}", i, key)
+
+
+def _check_times(raw_steps: list) -> list[float] | None:
+    """The steps' times if every step has one (none: None): finite, not negative, not going back."""
+    timed = [i for i, raw in enumerate(raw_steps, start=1) if isinstance(raw, dict) and "time" in raw]
+    if not timed:
+        return None
+    times: list[float] = []
+    for i, raw in enumerate(raw_steps, start=1):
+        if not isinstance(raw, dict) or "time" not in raw:
+            _check_step(i, raw)
+            raise _BadTrace(f"missing `time`: step {timed[0]} has one, so every step needs one", i)
+        value = raw["time"]
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise _BadTrace(f"`time` must be a number of seconds, not {_short(value)}", i, "time")
+        if not math.isfinite(value):
+            raise _BadTrace(f"`time` must be a finite number of seconds, not {_short(value)}", i, "time")
+        if value < 0:
+            raise _BadTrace(f"`time` must not be negative, not {_short(value)}", i, "time")
+        if times and value < times[-1]:
+            raise _BadTrace(f"`time` {_short(value)} s is before step {i - 1}'s {times[-1]:g} s: "
+                            "times must not go back", i, "time")
+        times.append(float(value))
+    return times
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+_SHORT = reprlib.Repr()
+_SHORT.maxlevel, _SHORT.maxlist, _SHORT.maxdict, _SHORT.maxstring, _SHORT.maxother = 2, 3, 2, 30, 30
+
+
+def _short(value: Any) -> str:
+    """A JSON value, briefly, as the user wrote it (null, true, "text")."""
+    if value is None or isinstance(value, (bool, float)):
+        return json.dumps(value)
+    return _SHORT.repr(value).replace("'", '"')
+
+
+def _place(text: str, step: int | None, field: str | None) -> tuple[int, int] | None:
+    """The line and column of key `field` of step `step` (or of the step, or of a top-level key)
+    in the trace's text: found by walking the already-parsed text again, only to report an error."""
+    try:
+        members = _members(text, _skip(text, 0))
+        if step is None:
+            return _line_col(text, members[field][0]) if field in members else None
+        _, steps_at = members["steps"]
+        elements = _elements(text, steps_at)
+        at = elements[step - 1]
+        if field is not None and text[at] == "{":
+            found = _members(text, at).get(field)
+            if found is not None:
+                at = found[0]
+        return _line_col(text, at)
+    except (KeyError, IndexError, ValueError, RecursionError):
+        return None
+
+
+_DECODER = json.JSONDecoder()
+_SPACE = re.compile(r"[ \t\n\r]*")
+
+
+def _skip(text: str, at: int) -> int:
+    return _SPACE.match(text, at).end()  # type: ignore[union-attr]
+
+
+def _members(text: str, at: int) -> dict[str, tuple[int, int]]:
+    """For the object at `at`: each key's offset and its value's offset."""
+    out: dict[str, tuple[int, int]] = {}
+    at = _skip(text, at + 1)
+    while text[at] != "}":
+        key, end = json.decoder.scanstring(text, at + 1)
+        value_at = _skip(text, _skip(text, end) + 1)
+        out.setdefault(key, (at, value_at))
+        _, end = _DECODER.raw_decode(text, value_at)
+        at = _skip(text, end)
+        at = _skip(text, at + 1) if text[at] == "," else at
+    return out
+
+
+def _elements(text: str, at: int) -> list[int]:
+    """For the array at `at`: each element's offset."""
+    out: list[int] = []
+    at = _skip(text, at + 1)
+    while text[at] != "]":
+        out.append(at)
+        _, end = _DECODER.raw_decode(text, at)
+        at = _skip(text, end)
+        at = _skip(text, at + 1) if text[at] == "," else at
+    return out
+
+
+def _line_col(text: str, at: int) -> tuple[int, int]:
+    pos = offset_pos(text, at)
+    return pos.line, pos.column
 
 
 def _jsonable(d: dict) -> dict:
@@ -159,6 +326,9 @@ def _match_step(product: Product, state: State, raw: dict) -> tuple[Step, State]
     return None
 
 
+MAX_DEPTH = 64  # arrays and objects; a trace needs 4
+
+
 def load_trace(path: str, system: System) -> Trace:
     """Read a trace file written by `--trace-out` (or a timed run) and replay it."""
     from ..base.files import read_text
@@ -168,4 +338,11 @@ def load_trace(path: str, system: System) -> Trace:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"{path}:{exc.lineno}:{exc.colno}: not valid JSON: {exc.msg}") from None
-    return trace_from_dict(system, data, path)
+    except RecursionError:  # json recurses once per level and does not say where
+        pos = too_deep(text, _JSON_TOKEN, MAX_DEPTH) or too_deep(text, _JSON_TOKEN, 0)
+        where = f"{path}:{pos.line}:{pos.column}" if pos else path
+        raise InputError(f"{where}: arrays or objects nested more than {MAX_DEPTH} deep (a trace needs 4)") from None
+    return trace_from_dict(system, data, path, text)
+
+
+_JSON_TOKEN = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]')

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..base.errors import Diagnostics, Pos, SpecError, did_you_mean
 from ..base.files import read_text
+from ..base.nesting import offset_pos, too_deep
 from .kinematics import Chain, Link, euler_xyz
 from .timed import LegClock
 
@@ -179,7 +180,7 @@ def _parse_toml(text: str, diags: Diagnostics) -> dict:
     """tomllib's data, or a positioned error for what tomllib rejects or cannot survive: nesting
     deeper than MAX_NESTING (tomllib recurses once per level) and integers longer than Python
     converts (a ValueError without a position)."""
-    deep = _too_deep(text) if text.count("[") + text.count("{") > MAX_NESTING else None
+    deep = too_deep(text, _TOML_TOKEN, MAX_NESTING) if text.count("[") + text.count("{") > MAX_NESTING else None
     if deep is not None:
         diags.error(f"arrays or inline tables nested more than {MAX_NESTING} deep", deep,
                     "a gait file needs two levels: chain = [ { a = 0.4 }, … ]")
@@ -190,10 +191,10 @@ def _parse_toml(text: str, diags: Diagnostics) -> dict:
             message, pos = _toml_error(exc)
             diags.error(f"not valid TOML: {message}", pos, "see docs/animation.md for the gait format")
         except RecursionError:  # not expected below MAX_NESTING, but never a traceback
-            diags.error("arrays or inline tables nested too deep", _too_deep(text, 0) or Pos())
+            diags.error("arrays or inline tables nested too deep", too_deep(text, _TOML_TOKEN, 0) or Pos())
         except ValueError as exc:  # "Exceeds the limit (4300 digits) for integer string conversion"
             digits = re.search(r"\d[\d_]{%d,}" % (sys.get_int_max_str_digits() or 4300), text)
-            pos = _offset_pos(text, digits.start(), digits.end()) if digits else Pos()
+            pos = offset_pos(text, digits.start(), digits.end()) if digits else Pos()
             diags.error(f"a number too long to read: {exc}".split(";")[0], pos,
                         "gait numbers are a few digits long (see docs/animation.md for their ranges)")
     diags.raise_if_errors()
@@ -202,28 +203,6 @@ def _parse_toml(text: str, diags: Diagnostics) -> dict:
 
 # Strings and comments first, so that brackets inside them do not count.
 _TOML_TOKEN = re.compile(r'"""[\s\S]*?"""|\'\'\'[\s\S]*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*|[\[\]{}]')
-
-
-def _too_deep(text: str, limit: int = MAX_NESTING) -> Pos | None:
-    """The bracket that opens level `limit + 1` (with limit 0: the deepest one), or None."""
-    depth, deepest, where = 0, 0, None
-    for token in _TOML_TOKEN.finditer(text):
-        bracket = token.group()
-        if bracket in "[{":
-            depth += 1
-            if depth > deepest:
-                deepest, where = depth, token.start()
-                if limit and depth > limit:
-                    return _offset_pos(text, where, where + 1)
-        elif bracket in "]}":
-            depth = max(0, depth - 1)
-    return _offset_pos(text, where, where + 1) if where is not None and not limit else None
-
-
-def _offset_pos(text: str, start: int, end: int) -> Pos:
-    line = text.count("\n", 0, start) + 1
-    column = start - (text.rfind("\n", 0, start) + 1) + 1
-    return Pos(line, column, line, column + min(end - start, 40))
 
 
 def _toml_error(exc: Exception) -> tuple[str, Pos]:
