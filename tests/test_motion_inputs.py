@@ -11,6 +11,7 @@ from esm.base.errors import InputError, SpecError
 from esm.cli import main
 from esm.motion.gaitfile import bind_gait, load_gait, parse_gait
 from test_gaitfile import errors_of as gait_errors, line_of
+from test_render import girard_walk  # noqa: F401 (a fixture)
 from esm.motion.walk import frame_count, plan_walk
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -211,11 +212,10 @@ def test_every_leg_of_every_frame_fits_in_the_frame(quadruped_scene, size):
         assert pts[:, 1].min() > bottom and pts[:, 1].max() < top, i
 
 
-def test_the_fallen_figure_stays_in_the_frame():
+def test_the_fallen_figure_stays_in_the_frame(girard_walk):
     from esm.drawing.render import FrameRenderer
 
-    system = esm.load(ROOT / "specs/biped-girard.esm").system()
-    scene = plan_walk(system, load_gait(BIPED_GAIT), 2.0, 10).scene
+    scene = girard_walk.scene
     assert scene.violated.any()
     renderer = FrameRenderer(scene, (640, 480))
     (left, right), (bottom, top) = renderer.ax.get_xlim(), renderer.ax.get_ylim()

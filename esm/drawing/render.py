@@ -48,15 +48,18 @@ def _figure(width: int, height: int):
     return fig, canvas
 
 
-def _view(scene: Scene, aspect: float) -> tuple[float, float, float]:
-    """The world window (half width, bottom, top) that holds the figure at every frame."""
-    tops = [scene.body[..., 1].max()] + [leg[..., 1].max() for leg in scene.legs]
-    tallest = float(max(tops))
-    # Room above the figure for the caption, below it for the near side of the ground.
-    top = tallest * 1.3 + 0.03
-    bottom = min(-0.12 * tallest, scene.depth[1] * scene.ground_half_width * 1.6)
-    half = (top - bottom) * aspect / 2
-    return half, bottom, top
+def _view(extent: tuple[float, float, float, float], width: float, height: float,
+          caption: float) -> tuple[float, float, float, float]:
+    """The world window (left, right, bottom, top) that shows `extent` (x0, x1, y0, y1) whole, at
+    one scale in both directions, in axes of `width` × `height` pixels whose top `caption` pixels
+    hold the caption: the figure is centred across, stands near the bottom, and the room the
+    frame's shape leaves over goes to the sky."""
+    x0, x1, y0, y1 = extent
+    pad = 0.04 * min(width, height)
+    room_w, room_h = max(width - 2 * pad, 1.0), max(height - caption - 2 * pad, 1.0)
+    scale = min(room_w / max(x1 - x0, 1e-6), room_h / max(y1 - y0, 1e-6))  # pixels per metre
+    centre, bottom = (x0 + x1) / 2, y0 - pad / scale
+    return centre - width / scale / 2, centre + width / scale / 2, bottom, bottom + height / scale
 
 
 class FrameRenderer:
@@ -71,29 +74,54 @@ class FrameRenderer:
         strip_share = 0.08 + 0.045 * len(scene.leg_names) if strip and scene.bars else 0.0
         strip_share = min(strip_share, 0.4)
         self.ax = self.fig.add_axes((0.0, strip_share, 1.0, 1.0 - strip_share))
-        aspect = self.width / (self.height * (1.0 - strip_share))
-        self.half, bottom, top = _view(scene, aspect)
+        self.angles, self.pivots = scene.fall_angles()
+        self.lifts = np.zeros(scene.frames)
+        self._rest_on_ground()
+        # The walked strip of ground, seen from above: its far and near edges pass through the
+        # outermost feet, so feet in support stand on the strip and the outermost on its edges.
+        self.ground_lines = (scene.depth[1] * scene.ground_half_width,
+                             -scene.depth[1] * scene.ground_half_width)
+        main_height = self.height * (1.0 - strip_share)
+        self.left, self.right, bottom, top = _view(
+            self._extent(), self.width, main_height, min(self._caption_height(), 0.45 * main_height))
         self._setup_main(bottom, top)
         self.strip_ax = None
         if strip_share:
             self.strip_ax = self.fig.add_axes((0.09, 0.035, 0.88, strip_share - 0.05))
             draw_footfall(self.strip_ax, scene, compact=True, scale=self.text_scale)
             self.cursor = self.strip_ax.axvline(0.0, color="#c00000", lw=1.5, animated=True)
-        self.angles, self.pivots = scene.fall_angles()
-        self.lifts = np.zeros(scene.frames)
-        self._rest_on_ground()
         self._backgrounds: dict[bool, object] = {}
+
+    def _extent(self) -> tuple[float, float, float, float]:
+        """(x0, x1, y0, y1) of everything drawn at any frame, as drawn (a fallen figure tipped
+        over), relative to the camera; with the walked strip and some ground below it."""
+        scene = self.scene
+        drawn = np.concatenate([scene.body] + list(scene.legs), axis=1)  # (frames, points, 2)
+        for i in np.flatnonzero(self.angles):
+            drawn[i] = self._tip(i, drawn[i])
+        drawn[..., 0] -= scene.body[:, :, 0].mean(axis=1)[:, None]  # the camera follows the body
+        x0, x1 = float(drawn[..., 0].min()), float(drawn[..., 0].max())
+        y1 = float(drawn[..., 1].max())
+        y0 = min(float(drawn[..., 1].min()), 1.6 * self.ground_lines[0] - 0.08 * max(y1, 0.05))
+        return x0, x1, y0, y1
+
+    def _caption_height(self) -> float:
+        """Pixels at the top of the main axes kept for the clock and the caption."""
+        lines = max(c.count("\n") for c in self.scene.captions) + 1 if self.scene.captions else 1
+        return (16 + 13 * lines) * self.text_scale
 
     def _setup_main(self, bottom: float, top: float) -> None:
         from matplotlib.lines import Line2D
 
         ax = self.ax
-        ax.set_xlim(-self.half, self.half)
+        ax.set_xlim(self.left, self.right)
         ax.set_ylim(bottom, top)
         ax.set_axis_off()
-        horizon = -self.scene.depth[1] * self.scene.ground_half_width
-        ax.axhspan(bottom, horizon, color=GROUND_COLOUR, zorder=0)
-        ax.axhline(horizon, color=FOOTPRINT_COLOUR, lw=1.2, zorder=1)
+        near, far = self.ground_lines
+        ax.axhspan(bottom, far, color=GROUND_COLOUR, zorder=0)
+        ax.axhline(far, color=FOOTPRINT_COLOUR, lw=1.2, zorder=1)
+        if far - near > 1e-9:
+            ax.axhline(near, color=FOOTPRINT_COLOUR, lw=0.8, zorder=1)
 
         def line(**kw) -> Line2D:
             artist = Line2D([], [], animated=True, **kw)
@@ -194,16 +222,15 @@ class FrameRenderer:
         from matplotlib.transforms import Bbox
 
         box = self.ax.bbox
-        lines = max(c.count("\n") for c in self.scene.captions) + 1 if self.scene.captions else 1
-        height = min(box.height, (16 + 13 * lines) * self.text_scale)
+        height = min(box.height, self._caption_height())
         return Bbox.from_extents(box.x0 + 0.19 * box.width, box.y1 - height, box.x1, box.y1)
 
     def _ground(self, camera: float, time: float) -> None:
         step = self.scene.ground_step
-        first = math.floor((camera - self.half) / step)
-        xs = np.arange(first, first + int(2 * self.half / step) + 2) * step - camera
+        first = math.floor((camera + self.left) / step)
+        xs = np.arange(first, first + int((self.right - self.left) / step) + 2) * step - camera
         # Each mark runs across the walked strip, from its far edge to its near edge.
-        (kx, ky), w = self.scene.depth, max(self.scene.ground_half_width, 0.05)
+        (kx, ky), w = self.scene.depth, max(self.scene.ground_half_width, 0.02)
         seg = np.full((len(xs), 3), np.nan)
         seg[:, 0] = xs - kx * w
         seg[:, 1] = xs + kx * w

@@ -256,4 +256,4 @@ def _scene(system: System, gait: Gait, run: TimedRun, motion: Motion, states: Se
                  leg_names=[leg.name for leg in gait.legs], footprints=prints,
                  captions=_captions(system, run, states, times), violated=violated,
                  violation_text=text, bars=bars, duration=run.duration, depth=DEPTH,
-                 ground_half_width=half_width + 0.04)
+                 ground_half_width=half_width)
