@@ -238,3 +238,12 @@ def test_support_feet_stand_on_the_ground(quadruped_scene):
         assert np.all(feet_y <= far + 1e-9) and np.all(feet_y >= near - 1e-9)
         assert np.allclose(np.minimum(abs(feet_y - near), abs(feet_y - far)), 0.0, atol=1e-6)
     assert near == pytest.approx(ky * 0.1) and far == pytest.approx(-ky * 0.1)
+
+
+def test_an_unreachable_foot_in_a_long_fast_walk_is_refused_at_once():
+    # 3 periods of 360 s at 5 fps are 5,400 frames, every one out of reach: the IK stops at the
+    # first (it used to solve them all, half a minute, before refusing the walk).
+    text = (BIPED.replace("period = 1.0", "period = 360").replace("velocity = 0.5", "velocity = 99.9")
+            .replace("height = 0.76", "height = 0.01"))
+    with pytest.raises(SpecError, match="out of reach"):
+        plan_walk(esm.load(BIPED_SPEC).system(), parse_gait(text, "g.toml"), None, 5)

@@ -117,11 +117,13 @@ def foot_track(leg: LegSpec, phases: Sequence[Phase], times: np.ndarray, gait: G
 
 
 def plan_motion(gait: Gait, phases: Sequence[Sequence[Phase]], times: np.ndarray,
-                freeze_after: float | None = None) -> Motion:
+                freeze_after: float | None = None, stop_unreachable: bool = False) -> Motion:
     """Body and leg motion at `times` for the legs' phases (one list per leg, in gait order).
 
     With `freeze_after`, time stops for the motion at that instant (the figure falls as a whole
-    after a violation; the renderer rotates it)."""
+    after a violation; the renderer rotates it). With `stop_unreachable`, a leg's IK stops at its
+    first unreachable target before `freeze_after` and holds that pose (the caller refuses the
+    walk; solving thousands of unreachable frames would only make it wait)."""
     times = np.asarray(times, dtype=float)
     t = times if freeze_after is None else np.minimum(times, freeze_after)
     body_x = gait.velocity * t
@@ -139,7 +141,9 @@ def plan_motion(gait: Gait, phases: Sequence[Sequence[Phase]], times: np.ndarray
     worst, unreachable = 0.0, None
     for group in _groups(gait.legs):
         local_chain = Chain(gait.legs[group[0]].links)
-        frames_q, residual, failure = _follow(gait, group, local_chain, feet_arr, body, t)
+        stop = freeze_after if freeze_after is not None else np.inf
+        frames_q, residual, failure = _follow(gait, group, local_chain, feet_arr, body, t,
+                                              stop if stop_unreachable else -np.inf)
         worst = max(worst, residual)
         if failure is not None and (unreachable is None or failure.time < unreachable.time):
             unreachable = failure
@@ -165,8 +169,9 @@ def _leg_frame(leg: LegSpec) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _follow(gait: Gait, group: list[int], chain: Chain, feet: np.ndarray, body: np.ndarray,
-            times: np.ndarray) -> tuple[np.ndarray, float, Unreachable | None]:
-    """Solve the IK of the legs in `group` frame by frame, each frame warm-started from the last."""
+            times: np.ndarray, stop_before: float = -np.inf) -> tuple[np.ndarray, float, Unreachable | None]:
+    """Solve the IK of the legs in `group` frame by frame, each frame warm-started from the last;
+    an unreachable target before `stop_before` ends the solving (later frames hold the pose)."""
     rots, hips = zip(*(_leg_frame(gait.legs[i]) for i in group))
     rot = np.array(rots)  # (legs, 3, 3)
     hip = np.array(hips)  # (legs, 3)
@@ -189,6 +194,9 @@ def _follow(gait: Gait, group: list[int], chain: Chain, feet: np.ndarray, body: 
             k = int(np.argmin(result.converged))
             failure = Unreachable(gait.legs[group[k]].name, float(times[f]),
                                   float(np.linalg.norm(targets[k, f])), chain.reach)
+            if times[f] < stop_before:
+                out[f + 1:] = q
+                break
     return out, worst, failure
 
 

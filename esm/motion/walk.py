@@ -136,7 +136,8 @@ def plan_walk(system: System, gait: Gait, duration: float | None, fps: float,
     violated, violations = _check_frames(system, states, times)
     freeze = float(times[violations[0].frame]) if violations else None
     clock.lap("frames checked")
-    motion = plan_motion(gait, [run.phases(i) for i in range(len(gait.legs))], times, freeze)
+    motion = plan_motion(gait, [run.phases(i) for i in range(len(gait.legs))], times, freeze,
+                         stop_unreachable=trace is None)
     clock.lap("motion and IK")
     failure = motion.unreachable
     warnings = []
