@@ -151,8 +151,8 @@ def _replay(system: System, data: Any, source: str) -> Trace:
         _check_step(i, raw)
         match = _match_step(product, state, raw)
         if match is None:
-            raise _BadTrace(f"`{raw.get('label')}` is not a step of system `{system.name}` from the "
-                            "state before it", i, None)
+            raise _BadTrace(f"`{str(raw.get('label'))[:60]}` is not a step of system `{system.name}` "
+                            "from the state before it", i, None)
         steps.append(match)
         state = match[1]
     return Trace(system, product.initial(), steps, times, data.get("violation"), data.get("loop_start"))
@@ -326,7 +326,7 @@ def _match_step(product: Product, state: State, raw: dict) -> tuple[Step, State]
     return None
 
 
-MAX_DEPTH = 64  # arrays and objects; a trace needs 4
+MAX_DEPTH = 64  # where a nesting error points: a trace needs 4 levels
 
 
 def load_trace(path: str, system: System) -> Trace:
@@ -341,7 +341,7 @@ def load_trace(path: str, system: System) -> Trace:
     except RecursionError:  # json recurses once per level and does not say where
         pos = too_deep(text, _JSON_TOKEN, MAX_DEPTH) or too_deep(text, _JSON_TOKEN, 0)
         where = f"{path}:{pos.line}:{pos.column}" if pos else path
-        raise InputError(f"{where}: arrays or objects nested more than {MAX_DEPTH} deep (a trace needs 4)") from None
+        raise InputError(f"{where}: arrays or objects nested too deep to read (a trace needs 4 levels; this is the first bracket past {MAX_DEPTH})") from None
     return trace_from_dict(system, data, path, text)
 
 
