@@ -341,7 +341,8 @@ def load_trace(path: str, system: System) -> Trace:
     except RecursionError:  # json recurses once per level and does not say where
         pos = too_deep(text, _JSON_TOKEN, MAX_DEPTH) or too_deep(text, _JSON_TOKEN, 0)
         where = f"{path}:{pos.line}:{pos.column}" if pos else path
-        raise InputError(f"{where}: arrays or objects nested too deep to read (a trace needs 4 levels; this is the first bracket past {MAX_DEPTH})") from None
+        raise InputError(f"{where}: arrays or objects nested too deep to read (a trace needs 4 "
+                         f"levels; this is the first bracket past {MAX_DEPTH})") from None
     return trace_from_dict(system, data, path, text)
 
 

@@ -180,7 +180,8 @@ def _parse_toml(text: str, diags: Diagnostics) -> dict:
     """tomllib's data, or a positioned error for what tomllib rejects or cannot survive: nesting
     deeper than MAX_NESTING (tomllib recurses once per level) and integers longer than Python
     converts (a ValueError without a position)."""
-    deep = too_deep(text, _TOML_TOKEN, MAX_NESTING) if text.count("[") + text.count("{") > MAX_NESTING else None
+    brackets = text.count("[") + text.count("{")
+    deep = too_deep(text, _TOML_TOKEN, MAX_NESTING) if brackets > MAX_NESTING else None
     if deep is not None:
         diags.error(f"arrays or inline tables nested more than {MAX_NESTING} deep", deep,
                     "a gait file needs two levels: chain = [ { a = 0.4 }, … ]")
@@ -193,7 +194,7 @@ def _parse_toml(text: str, diags: Diagnostics) -> dict:
         except RecursionError:  # not expected below MAX_NESTING, but never a traceback
             diags.error("arrays or inline tables nested too deep", too_deep(text, _TOML_TOKEN, 0) or Pos())
         except ValueError as exc:  # "Exceeds the limit (4300 digits) for integer string conversion"
-            digits = re.search(r"\d[\d_]{%d,}" % (sys.get_int_max_str_digits() or 4300), text)
+            digits = re.search(r"\d[\d_]{%d,}" % _INT_DIGITS, text)
             pos = offset_pos(text, digits.start(), digits.end()) if digits else Pos()
             diags.error(f"a number too long to read: {exc}".split(";")[0], pos,
                         "gait numbers are a few digits long (see docs/animation.md for their ranges)")
@@ -201,8 +202,11 @@ def _parse_toml(text: str, diags: Diagnostics) -> dict:
     raise AssertionError("unreachable")
 
 
+# How many digits Python converts to an int (3.10.7+ and 3.11 limit it; 0 means no limit).
+_INT_DIGITS = getattr(sys, "get_int_max_str_digits", lambda: 4300)() or 4300
 # Strings and comments first, so that brackets inside them do not count.
-_TOML_TOKEN = re.compile(r'"""[\s\S]*?"""|\'\'\'[\s\S]*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*|[\[\]{}]')
+_TOML_TOKEN = re.compile(r'"""[\s\S]*?"""' r"|'''[\s\S]*?'''" r'|"(?:[^"\\\n]|\\.)*"'
+                         r"|'[^'\n]*'|#[^\n]*|[\[\]{}]")
 
 
 def _toml_error(exc: Exception) -> tuple[str, Pos]:
@@ -252,8 +256,8 @@ class _Reader:
             self.err(f"{prefix}`{key}` must be a number, not {_show(value)}", table, at or key)
             return None
         if value not in bounds:
-            self.err(f"{prefix}`{key}` = {_show(value)} is outside {bounds} ({bounds.unit})", table, at or key,
-                     "see docs/animation.md for the range of each gait number")
+            self.err(f"{prefix}`{key}` = {_show(value)} is outside {bounds} ({bounds.unit})",
+                     table, at or key, "see docs/animation.md for the range of each gait number")
             return None
         return float(value)
 

@@ -122,7 +122,8 @@ def plan_walk(system: System, gait: Gait, duration: float | None, fps: float,
     bind_gait(gait, system)
     clocks, timing = leg_clocks(gait), timing_of(gait)
     if trace is None:
-        origin = "--duration" if duration is not None else "three periods of the gait, the default --duration"
+        origin = ("--duration" if duration is not None else
+                  "three periods of the gait, the default --duration")
         duration = duration if duration is not None else 3 * gait.period
         frame_count(duration, fps, origin)  # before the run, which takes as long as the walk
         run = timed_run(system, clocks, timing, duration, progress=progress)
