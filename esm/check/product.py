@@ -10,22 +10,29 @@ from typing import Iterator
 
 from ..lang.evaluate import EvalError, compile_expr
 from ..lang.model import Action, System, Variable
+from .moves import moves_of
 
 State = tuple[int, ...]
 
 
 @dataclass(frozen=True)
 class Step:
-    """A step of the product: one local action, or a handshake of a send and a receive.
-
-    `actions` holds one action (local) or two (send, receive). `value` is the code of the value
-    passed by a handshake into a data variable (None for a command label)."""
+    """A step of the product: the actions of the machines that move together (one local action,
+    a handshake's send and receive, every participant of a sync or a broadcast; none for a
+    lossy channel's drop). `values` are the codes of the message's values, `value` the first
+    (None for a command label)."""
 
     actions: tuple[Action, ...]
     value: int | None = None
+    move_kind: str = ""
+    move_channel: str | None = None
+    values: tuple[int, ...] = ()
+    place: int | None = None
 
     @property
     def kind(self) -> str:
+        if self.move_kind:
+            return self.move_kind
         return "handshake" if len(self.actions) == 2 else "local"
 
     @property
@@ -34,11 +41,13 @@ class Step:
 
     @property
     def event(self) -> str | None:
-        """The event label of the step: a local event, or the command passed by a handshake."""
-        return self.actions[0].event
+        """The event label of the step: a local or sync event, or the command a handshake passes."""
+        return self.actions[0].event if self.actions else None
 
     @property
     def channel(self) -> str | None:
+        if self.move_channel is not None:
+            return self.move_channel
         return self.actions[0].channel if self.kind == "handshake" else None
 
 
@@ -51,48 +60,40 @@ class RuntimeFault:
 
 
 class Product:
-    """Successor function of a checked `System`, with per-activity indexes of the actions."""
+    """Successor function of a checked `System`: its moves (esm.check.moves), indexed by the
+    first participant's activity so that a state looks only at those that can apply."""
 
     def __init__(self, system: System):
         self.system = system
         self.variables: list[Variable] = system.variables
-        self._guards = {}
-        self._local: list[list[list]] = []  # machine -> activity code -> [(action, guard, updates)]
-        self._sends: dict[int, list] = {}
-        for m in system.machines:
-            per_activity: list[list] = [[] for _ in range(m.activity.type.size)]
-            for a in m.actions:
-                if a.op in ("none", "event", "assign"):
-                    per_activity[a.source].append(self._compiled(a))
-            self._local.append(per_activity)
-        # Handshakes grouped by the sending machine and its source activity, so that a state only
-        # looks at those its machines' activities allow; within a group, system order is kept,
-        # so steps come in the order of `system.handshakes`.
+        self.moves = moves_of(system)
+        kinds = list(dict.fromkeys(m.kind for m in self.moves))
         index = {m.name: i for i, m in enumerate(system.machines)}
-        self._handshakes: list[dict[int, list[tuple]]] = [{} for _ in system.machines]
-        for h in system.handshakes:
-            group = self._handshakes[index[h.send.machine]]
-            group.setdefault(h.send.source, []).append(self._compiled_handshake(h))
+        slot_machine = {m.activity.slot: i for i, m in enumerate(system.machines)}
+        # Per kind of move (in order), per machine, per activity code of that machine: the moves
+        # whose first participant it is; a drop (no participant) is looked at in every state.
+        self._groups: list[tuple[list[dict[int, list]], list]] = []
+        for kind in kinds:
+            by_machine: list[dict[int, list]] = [{} for _ in system.machines]
+            free: list = []
+            for move in self.moves:
+                if move.kind != kind:
+                    continue
+                compiled = self._compiled(move)
+                if move.activities:
+                    slot, source, _ = move.activities[0]
+                    by_machine[slot_machine[slot]].setdefault(source, []).append(compiled)
+                else:
+                    free.append(compiled)
+            self._groups.append((by_machine, free))
         self._activity_slot = [m.activity.slot for m in system.machines]
+        del index
 
-    # -- compilation of actions into closures
-
-    def _guard(self, action: Action):
-        return compile_expr(action.guard)
-
-    def _compiled(self, a: Action):
-        guard = self._guard(a)
-        updates = tuple((slot, compile_expr(e), self.variables[slot]) for slot, e in a.assignments)
-        act_slot = self.system.machine(a.machine).activity.slot
-        return (a, guard, updates, act_slot)
-
-    def _compiled_handshake(self, h):
-        s, r = h.send, h.receive
-        s_slot = self.system.machine(s.machine).activity.slot
-        r_slot = self.system.machine(r.machine).activity.slot
-        term = compile_expr(s.term) if s.term is not None else None
-        target = self.variables[r.target] if r.target is not None else None
-        return (s, r, self._guard(s), self._guard(r), s_slot, r_slot, term, target)
+    def _compiled(self, move):
+        guards = tuple(compile_expr(g) for g in move.guards)
+        updates = tuple((slot, compile_expr(e), self.variables[slot]) for slot, e in move.updates)
+        values = tuple(compile_expr(v) for v in move.values)
+        return (move, move.activities[1:], guards, updates, values)
 
     # -- the successor function
 
@@ -100,53 +101,56 @@ class Product:
         return self.system.initial_state()
 
     def successors(self, state: State) -> Iterator[tuple[Step, State] | RuntimeFault]:
-        """Every step enabled in `state`, in a fixed order (machines, then actions; then handshakes),
-        each with its next state — or a RuntimeFault for an enabled step that cannot be taken."""
-        for mi, per_activity in enumerate(self._local):
-            for a, guard, updates, act_slot in per_activity[state[self._activity_slot[mi]]]:
-                try:
-                    if not guard(state):
-                        continue
-                    new = list(state)
-                    for slot, fn, var in updates:
-                        value = fn(state)
-                        if not var.type.lo <= value <= var.type.hi:
-                            yield RuntimeFault(Step((a,)), _range_message(var, value))
-                            break
-                        new[slot] = value
-                    else:
-                        new[act_slot] = a.dest
-                        yield Step((a,)), tuple(new)
-                except EvalError as exc:
-                    yield RuntimeFault(Step((a,)), f"{exc} in action `{a.text}`")
-        for mi, by_source in enumerate(self._handshakes):
-            yield from self._handshake_steps(state, by_source.get(state[self._activity_slot[mi]], ()))
+        """Every step enabled in `state`, in a fixed order (esm.check.moves: local actions by
+        machine, handshakes, sync steps, broadcasts, fifo sends and receives, drops), each with its
+        next state — or a RuntimeFault for an enabled step that cannot be taken."""
+        for by_machine, free in self._groups:
+            for mi, by_source in enumerate(by_machine):
+                for compiled in by_source.get(state[self._activity_slot[mi]], ()):
+                    yield from self._apply(state, compiled)
+            for compiled in free:
+                yield from self._apply(state, compiled)
 
-    def _handshake_steps(self, state: State, handshakes: list[tuple]
-                         ) -> Iterator[tuple[Step, State] | RuntimeFault]:
-        for s, r, s_guard, r_guard, s_slot, r_slot, term, target in handshakes:
-            if state[r_slot] != r.source:
-                continue
-            try:
-                if not (s_guard(state) and r_guard(state)):
-                    continue
-                new = list(state)
-                value = None
-                if target is not None:
-                    value = term(state)
-                    if not target.type.lo <= value <= target.type.hi:
-                        yield RuntimeFault(Step((s, r), value), _range_message(target, value))
-                        continue
-                    new[target.slot] = value
-                new[s_slot] = s.dest
-                new[r_slot] = r.dest
-                yield Step((s, r), value), tuple(new)
-            except EvalError as exc:
-                yield RuntimeFault(Step((s, r)), f"{exc} in handshake `{s.text}` / `{r.text}`")
+    def _apply(self, state: State, compiled) -> Iterator[tuple[Step, State] | RuntimeFault]:
+        move, others, guards, updates, values = compiled
+        for slot, source, _ in others:
+            if state[slot] != source:
+                return
+        step = Step(move.actions, move_kind=move.kind, move_channel=move.channel, place=move.place)
+        try:
+            for guard in guards:
+                if not guard(state):
+                    return
+            codes = tuple(v(state) for v in values)
+            step = Step(move.actions, codes[0] if codes else None, move.kind, move.channel, codes,
+                        move.place)
+            new = list(state)
+            for slot, fn, var in updates:
+                value = fn(state)
+                if not var.type.lo <= value <= var.type.hi:
+                    yield RuntimeFault(step, _range_message(var, value))
+                    return
+                new[slot] = value
+            for slot, _, dest in move.activities:
+                new[slot] = dest
+            yield step, tuple(new)
+        except EvalError as exc:
+            yield RuntimeFault(step, f"{exc} in {_described(move)}")
 
     def steps(self, state: State) -> list[tuple[Step, State]]:
         """The steps enabled in `state` that can be taken (run-time faults left out)."""
         return [x for x in self.successors(state) if not isinstance(x, RuntimeFault)]
+
+
+def _described(move) -> str:
+    texts = [f"`{a.text}`" for a in move.actions]
+    if move.kind == "local":
+        return f"action {texts[0]}"
+    if move.kind == "handshake":
+        return f"handshake {texts[0]} / {texts[1]}"
+    if move.kind == "drop":
+        return f"the loss of a message on `{move.channel}`"
+    return f"{move.kind} " + " / ".join(texts)
 
 
 def _range_message(var: Variable, value: int) -> str:

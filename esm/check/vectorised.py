@@ -15,7 +15,9 @@ from typing import Callable
 
 import numpy as np
 
+from ..lang.evaluate import evaluate
 from ..lang.model import Action, Expr, System, Variable
+from .moves import Move, moves_of
 from .product import Product, RuntimeFault, Step
 from .reference import (
     DEFAULT_MAX_MEMORY,
@@ -62,12 +64,13 @@ class NotPackable(Exception):
 
 @dataclass
 class _Move:
-    """A local action or a handshake, as arrays-friendly data."""
+    """A move of the product (esm.check.moves) with each update's variable, for the range check."""
 
     actions: tuple[Action, ...]
     activities: tuple[tuple[int, int, int], ...]  # (activity slot, source code, dest code)
     guards: tuple[Expr, ...]
-    updates: tuple[tuple[int, Expr, Variable], ...]  # (slot, value, variable) — for handshakes, the transfer
+    updates: tuple[tuple[int, Expr, Variable], ...]
+    move: Move
 
 
 class Packing:
@@ -126,22 +129,10 @@ def _member(sorted_keys: np.ndarray, keys: np.ndarray) -> np.ndarray:
 
 
 def _moves(system: System) -> list[_Move]:
-    """Local actions by machine and action order, then handshakes: the reference's order."""
-    moves = []
+    """The product's moves, in the reference's order."""
     variables = system.variables
-    for m in system.machines:
-        slot = m.activity.slot
-        for a in m.actions:
-            if a.op in ("none", "event", "assign"):
-                moves.append(_Move((a,), ((slot, a.source, a.dest),), (a.guard,),
-                                   tuple((s, e, variables[s]) for s, e in a.assignments)))
-    for h in system.handshakes:
-        s, r = h.send, h.receive
-        acts = ((system.machine(s.machine).activity.slot, s.source, s.dest),
-                (system.machine(r.machine).activity.slot, r.source, r.dest))
-        updates = ((r.target, s.term, variables[r.target]),) if r.target is not None else ()
-        moves.append(_Move((s, r), acts, (s.guard, r.guard), updates))  # type: ignore[arg-type]
-    return moves
+    return [_Move(m.actions, m.activities, m.guards, tuple((s, e, variables[s]) for s, e in m.updates), m)
+            for m in moves_of(system)]
 
 
 @dataclass
@@ -169,9 +160,8 @@ def _expand(frontier: np.ndarray, frontier_keys: np.ndarray, moves: list[_Move],
         return at[(slot, code)]
 
     for mi, move in enumerate(moves):
-        (slot0, src0, _), *rest = move.activities
-        mask = in_activity(slot0, src0)
-        for slot, src, _ in rest:
+        mask = np.ones(len(frontier), dtype=bool)
+        for slot, src, _ in move.activities:
             mask = mask & in_activity(slot, src)
         sel = np.flatnonzero(mask)
         if len(sel) == 0:
@@ -418,9 +408,10 @@ def _trace(system: System, packing: Packing, moves: list[_Move], store: _Store, 
     states = [tuple(int(v) for v in row) for row in rows]
     steps = []
     for k in range(1, len(path)):
-        move = moves[int(store.move[path[k]])]
-        value = states[k][move.updates[0][0]] if len(move.actions) == 2 and move.updates else None
-        steps.append((Step(move.actions, value), states[k]))
+        move = moves[int(store.move[path[k]])].move
+        codes = tuple(evaluate(v, states[k - 1]) for v in move.values)
+        steps.append((Step(move.actions, codes[0] if codes else None, move.kind, move.channel, codes,
+                           move.place), states[k]))
     return Trace(system, states[0], steps)
 
 

@@ -7,6 +7,7 @@ Expressions are a tiny IR (`Expr`) that a scalar interpreter and a vectorised on
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Union
 
@@ -134,6 +135,31 @@ class Count:
 
 Expr = Union[Const, Slot, Unary, Binary, Count]
 TRUE = Const(1)
+# Machine-local numbering of shared variable k, before the system lays out its state.
+SHARED_BASE = 1 << 40
+
+
+def map_slots(e: "Expr", replace_slot) -> "Expr":
+    """`e` with each `Slot(i)` replaced by `replace_slot(i)` where that is not None. Generic over
+    the node types (any frozen dataclass whose fields hold expressions)."""
+    if isinstance(e, Slot):
+        new = replace_slot(e.index)
+        return e if new is None else new
+    if not dataclasses.is_dataclass(e) or isinstance(e, Const):
+        return e
+    changes = {}
+    for f in dataclasses.fields(e):
+        value = getattr(e, f.name)
+        if isinstance(value, tuple):
+            new_value = tuple(map_slots(v, replace_slot) if dataclasses.is_dataclass(v) else v
+                              for v in value)
+        elif dataclasses.is_dataclass(value):
+            new_value = map_slots(value, replace_slot)
+        else:
+            continue
+        if new_value is not value:
+            changes[f.name] = new_value
+    return dataclasses.replace(e, **changes) if changes else e
 
 # ---------------------------------------------------------------- machines
 
@@ -152,7 +178,8 @@ class Variable:
 
     @property
     def qualname(self) -> str:
-        return f"{self.machine}.{self.name}"
+        """`M.v` for a machine's variable; a shared variable (or a queue's slot) by its own name."""
+        return f"{self.machine}.{self.name}" if self.machine else self.name
 
     def __repr__(self) -> str:
         return f"<Variable {self.qualname} : {self.type}>"
@@ -191,9 +218,39 @@ class Action:
     guard_text: str = ""  # the guard as written ("" when omitted)
     op_text: str = ""  # the operation as written ("" when none)
     pos: Pos = NOWHERE
+    fields: tuple["Field", ...] = ()  # every field of a send or receive (part two: several)
 
     def __repr__(self) -> str:
         return f"<Action {self.machine}: {self.text}>"
+
+
+@dataclass(frozen=True)
+class Field:
+    """One field of a message. In a send: a command `label`, or a `value` expression of `type`.
+    In a receive: a `label`, a `target` slot that takes the value, or a `match` expression that the
+    value must equal for the message to be taken (`ack?(S_E, n)`)."""
+
+    kind: str  # "label", "value", "target", "match"
+    label: str | None = None
+    expr: "Expr | None" = None
+    type: "Type | None" = None
+    target: int | None = None
+
+
+@dataclass
+class Channel:
+    """A declared channel of part two: `fifo` (a queue of `capacity` messages, maybe `lossy`) or
+    `broadcast`. `slots`: where the queue lives in the product state — its length, then each
+    place's fields — laid out by the system."""
+
+    name: str
+    kind: str  # "fifo" or "broadcast"
+    capacity: int = 0
+    lossy: bool = False
+    field_types: tuple["Type", ...] = ()
+    length_slot: int = -1
+    place_slots: tuple[tuple[int, ...], ...] = ()  # per place, its fields' slots
+    pos: Pos = NOWHERE
 
 
 def action_unit(action: Action) -> str:
@@ -285,10 +342,15 @@ class System:
     filename: str = "<input>"
     warnings: list = field(default_factory=list)
     fairness: dict[str, str] = field(default_factory=dict)  # machine -> "weak" | "strong"
+    shared: list[Variable] = field(default_factory=list)  # after the machines' variables
+    queues: list[Variable] = field(default_factory=list)  # fifo channels' slots, after the shared
+    channels: dict[str, Channel] = field(default_factory=dict)  # fifo and broadcast channels
+    syncs: list[str] = field(default_factory=list)  # the `sync` events
 
     @property
     def variables(self) -> list[Variable]:
-        return [v for m in self.machines for v in m.variables]
+        """Every slot of a product state, in order: machines' variables, shared, queues."""
+        return [v for m in self.machines for v in m.variables] + self.shared + self.queues
 
     def __repr__(self) -> str:
         return (f"<System {self.name}: {count(len(self.machines), 'machine')}, "

@@ -24,7 +24,8 @@ from .limits import MAX_CONST, MAX_CONST_BITS, MAX_NESTING, MAX_TOKENS
 _MAX_DIGITS = len(str(MAX_CONST))
 KEYWORDS = frozenset(
     "esm activity data channels events actions system property always eventually next until "
-    "never not and or true false type tipo init fair const for in forall exists count bool TRUE FALSE"
+    "never not and or true false type tipo init fair const for in forall exists count bool TRUE FALSE "
+    "shared sync broadcast channel fifo lossy"
     .split()
 )
 
@@ -38,6 +39,7 @@ class _ActionLines:
     def process(self, stream: Iterator[Token]) -> Iterator[Token]:
         stack: list[str] = []
         previous = ""
+        pending_for = False  # a `for` was met in an actions block: its `{` opens more actions
         for tok in stream:
             if tok.value == "," and stack and stack[-1] == "actions":
                 # The paper separates its actions by commas: `[(…)] , [(…)]`.
@@ -51,9 +53,14 @@ class _ActionLines:
                     yield tok  # a stray `;` is a syntax error, reported where it stands
                 continue
             value = tok.value
+            if value == "for" and stack and stack[-1] == "actions":
+                pending_for = True
             if value == "{":
-                inside_actions = bool(stack) and stack[-1] == "actions"
-                stack.append("actions" if previous == "actions" or inside_actions else "brace")
+                # `actions {` and a `for`'s body hold actions; an update block `{ y := e }` is
+                # layout, so it may span lines.
+                opens_actions = previous == "actions" or pending_for
+                pending_for = False
+                stack.append("actions" if opens_actions else "brace")
             elif value in ("(", "["):
                 stack.append("paren")
             elif value in ("}", ")", "]") and stack:
@@ -130,6 +137,7 @@ def _slice(lines: tuple[str, ...], pos: Pos) -> str:
 
 
 _FAIR_ACTIONS = object()  # marks `fair KIND actions …` in the transformer's children
+_LOSSY = object()  # marks `lossy` in a channel declaration
 
 
 class _Keyword(Exception):
@@ -288,21 +296,39 @@ class _ToSyntax(Transformer_NonRecursive):
         return S.Operation("assign", label=label, assignments=assignments, pos=_pos(meta))
 
     def send_op(self, meta, children):
-        return S.Operation("send", channel=children[0], message=children[1], pos=_pos(meta))
+        return S.Operation("send", channel=children[0], message=children[1], fields=children[1:],
+                           pos=_pos(meta))
+
+    def send_fields(self, meta, children):
+        return S.Operation("send", channel=children[0], fields=children[1:], pos=_pos(meta))
 
     def receive_op(self, meta, children):
-        return S.Operation("receive", channel=children[0], target=children[1], pos=_pos(meta))
+        field = children[1]
+        target = field.name if isinstance(field, S.Qualified) and field.machine is None else None
+        return S.Operation("receive", channel=children[0], target=target, fields=[field], pos=_pos(meta))
+
+    def receive_fields(self, meta, children):
+        return S.Operation("receive", channel=children[0], fields=children[1:], pos=_pos(meta))
+
+    def update(self, meta, children):
+        target, value = children
+        return (target, value, target.pos)
+
+    def update_block(self, meta, children):
+        return ("updates", list(children))
 
     def guard(self, meta, children):
         return children[0]
 
     def arrow_action(self, meta, children):
         source, dest, *rest = children
+        updates = next((c[1] for c in rest if isinstance(c, tuple) and c[0] == "updates"), [])
+        rest = [c for c in rest if not (isinstance(c, tuple) and c[0] == "updates")]
         guard = next((c for c in rest if not isinstance(c, S.Operation)), None)
         operation = next((c for c in rest if isinstance(c, S.Operation)), None)
         return S.ActionDecl(source, dest, guard, operation, "arrow", self.text(meta),
                             _slice(self.lines, _node_pos(guard)),
-                            _slice(self.lines, _node_pos(operation)), pos=_pos(meta))
+                            _slice(self.lines, _node_pos(operation)), pos=_pos(meta), updates=updates)
 
     def quad_action(self, meta, children):
         source, guard, op, dest = children
@@ -398,10 +424,39 @@ class _ToSyntax(Transformer_NonRecursive):
         parts = [c for c in rest if c is not _FAIR_ACTIONS]
         return S.FairDecl(str(kind), parts, _pos(kind), _pos(meta), actions=_FAIR_ACTIONS in rest)
 
+    # -- part two's top-level declarations
+
+    def shared_decl(self, meta, children):
+        names = [c for c in children if isinstance(c, S.Name)]
+        vtype, init = _type_and_init(children[len(names):])
+        return ("shared", [S.VarDecl("shared", n, vtype, init, _pos(meta) if i == 0 else n.pos)
+                           for i, n in enumerate(names)])
+
+    def sync_decl(self, meta, children):
+        return ("syncs", children[0])
+
+    def broadcast_decl(self, meta, children):
+        return ("broadcasts", children[0])
+
+    def lossy(self, meta, children):
+        return _LOSSY
+
+    def channel_of(self, meta, children):
+        return ("of", list(children))
+
+    def channel_decl(self, meta, children):
+        names, capacity, *rest = children
+        types = next((c[1] for c in rest if isinstance(c, tuple)), [])
+        return S.ChannelDecl(names, capacity, _LOSSY in rest, types, _pos(meta))
+
     def start(self, meta, children):
         spec = S.SpecFile("", "")
         for item in children:
-            if isinstance(item, S.EsmDecl):
+            if isinstance(item, tuple) and item[0] in ("shared", "syncs", "broadcasts"):
+                getattr(spec, item[0]).extend(item[1])
+            elif isinstance(item, S.ChannelDecl):
+                spec.channels.append(item)
+            elif isinstance(item, S.EsmDecl):
                 spec.machines.append(item)
             elif isinstance(item, S.ConstDecl):
                 spec.consts.append(item)

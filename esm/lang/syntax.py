@@ -152,6 +152,7 @@ class Operation:
     channel: Optional[Name] = None
     message: Optional[Node] = None
     target: Optional[Name] = None
+    fields: list[Node] = field(default_factory=list)  # every field of a send or a receive, in order
     pos: Pos = NOWHERE
 
 
@@ -172,6 +173,7 @@ class ActionDecl:
     op_text: str = ""
     guard_slot_op: Optional[Operation] = None
     pos: Pos = NOWHERE
+    updates: list[tuple[Name, Node, Pos]] = field(default_factory=list)  # `{ y := e, … }`
 
 
 @dataclass
@@ -275,6 +277,17 @@ class FairDecl:
 
 
 @dataclass
+class ChannelDecl:
+    """`channel k, l[0..2] : fifo CAPACITY [lossy] [of (T1, T2)]` (section 12)."""
+
+    names: list[Name]
+    capacity: Node
+    lossy: bool
+    field_types: list["TypeExpr"]
+    pos: Pos = NOWHERE
+
+
+@dataclass
 class SpecFile:
     filename: str
     source: str
@@ -284,3 +297,7 @@ class SpecFile:
     systems: list[SystemDecl] = field(default_factory=list)
     properties: list[PropertyDecl] = field(default_factory=list)
     fairness: list[FairDecl] = field(default_factory=list)
+    shared: list[VarDecl] = field(default_factory=list)  # kind "shared"
+    syncs: list[Name] = field(default_factory=list)
+    broadcasts: list[Name] = field(default_factory=list)
+    channels: list[ChannelDecl] = field(default_factory=list)
