@@ -25,7 +25,7 @@ _MAX_DIGITS = len(str(MAX_CONST))
 KEYWORDS = frozenset(
     "esm activity data channels events actions system property always eventually next until "
     "never not and or true false type tipo init fair const for in forall exists count bool TRUE FALSE "
-    "shared sync broadcast channel fifo lossy"
+    "shared sync broadcast channel fifo lossy len empty full"
     .split()
 )
 
@@ -238,6 +238,9 @@ class _ToSyntax(Transformer_NonRecursive):
 
     def count_where(self, meta, children):
         return S.Quantifier("count", str(children[0]), children[1], children[2], _pos(meta))
+
+    def queue_query(self, meta, children):
+        return S.QueueQuery(str(children[0]), children[1], _pos(meta))
 
     def count_family(self, meta, children):
         return S.CountFamily(str(children[0]), children[1], _pos(meta))

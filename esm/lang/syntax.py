@@ -91,6 +91,15 @@ class CountFamily:
 
 
 @dataclass
+class QueueQuery:
+    """`len(k)`, `empty(k)`, `full(k)` of a fifo channel `k` (section 12)."""
+
+    kind: str  # "len", "empty", "full"
+    channel: Name
+    pos: Pos = NOWHERE
+
+
+@dataclass
 class Temporal:
     """`always P`, `never P`, `eventually P`, `next P`, `P until Q` (args has one or two formulas)."""
 

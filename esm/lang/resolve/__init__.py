@@ -15,13 +15,14 @@ from .common import _Bail, _Instance
 from .expressions import Expressions
 from .machines import Machines
 from .names import Names
+from .shared import Shared
 from .systems import Systems
 
 __all__ = ["Resolver", "resolve", "resolve_with_warnings", "MAX_ACTIONS", "MAX_EXPANSION", "MAX_INT",
            "MAX_NAMES"]
 
 
-class Resolver(Names, Machines, Expressions, Systems):
+class Resolver(Names, Shared, Machines, Expressions, Systems):
     """Turns a parsed `SpecFile` into checked `System`s, collecting every diagnostic."""
 
     def __init__(self, spec: S.SpecFile):
@@ -94,6 +95,7 @@ class Resolver(Names, Machines, Expressions, Systems):
     def resolve(self) -> dict[str, M.System]:
         self._constants()
         self._named_types()
+        self._part_two()
         self._expand_machines()
         for inst in self.instances.values():
             self._declare_variables(inst)

@@ -47,6 +47,8 @@ class Expressions:
             return self._compile_quantifier(node, scope)
         if isinstance(node, S.CountFamily):
             return self._compile_count_family(node, scope)
+        if isinstance(node, S.QueueQuery):
+            return self._compile_queue_query(node, scope)
         if isinstance(node, S.Temporal):
             self.error(f"`{node.op}` is a temporal operator; it cannot appear inside a state formula",
                        node.pos, "temporal operators apply to whole formulas: `always P`")
@@ -174,7 +176,7 @@ class Expressions:
             name = self.name_str(node.name, scope.env)
         except _Bail:
             raise
-        var = scope.variables.get(name)
+        var = scope.variables.get(name) or self.shared_variable(name)
         if var is not None:
             return self._var_expr(var, scope), var.type
         if name in scope.ambiguous:
@@ -235,16 +237,28 @@ class Expressions:
 
     def _foreign_variable(self, name: str, owner: str, pos: Pos, scope: _Scope) -> None:
         reader = "a guard" if scope.where == "guard" else "an action"
-        self.error(f"`{name}` is a variable of machine `{owner}`; {reader} may read only its own "
-                   "machine's variables", pos,
-                   f"`{owner}` can send it in a message: `c!{name}` there, `c?v` into a data "
-                   "variable `v` here")
+        self.error(f"`{name}` belongs to `{owner}`; {reader} may read only its own machine's "
+                   "variables and shared ones", pos,
+                   f"share it (`shared {name} : …` at top level, instead of `{owner}`'s `data`), or "
+                   f"send it on a channel: `c!{name}` in `{owner}`, `c?v` into a data variable `v` here")
         raise _Bail
 
     def _var_expr(self, var: M.Variable, scope: _Scope) -> M.Expr:
         if scope.slot_of is None:
+            if var.kind == "shared":
+                return M.Slot(self.shared_slot(var))
             return M.Slot(self.local_slot(scope.variables, var))
         return M.Slot(scope.slot_of[id(var)])
+
+    def _compile_queue_query(self, node: S.QueueQuery, scope: _Scope):
+        length, fifo = self.queue_length(node.channel, scope.env)
+        if scope.slot_of is not None:  # a property: the system's own slot for the length
+            length = M.Slot(scope.slot_of[("queue", fifo.name)])  # type: ignore[index]
+        if node.kind == "len":
+            return length, M.RangeType(0, fifo.capacity)
+        if node.kind == "empty":
+            return M.Binary("=", length, M.Const(0)), M.BOOL
+        return M.Binary("=", length, M.Const(fifo.capacity)), M.BOOL
 
     def local_slot(self, variables: dict[str, M.Variable], var: M.Variable) -> int:
         """The index of `var` among its machine's `variables` (the machine's own numbering). Kept

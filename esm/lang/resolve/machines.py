@@ -265,6 +265,12 @@ class Machines:
         action = M.Action(inst.name, index, source, dest, guard, pos=a.pos)
         if op is not None:
             self._operation(inst, op, env, replace(scope, where="action"), action)
+        if a.updates:
+            assigned = {self.name_str(t, env) for t, _, _ in (op.assignments if op is not None else [])}
+            action.assignments = action.assignments + self._updates(
+                inst, a.updates, env, replace(scope, where="update"), assigned)
+            if action.op == "none":
+                action.op = "assign"  # a local step that writes variables
         action.guard_text = self._as_written(guard_node, env) if guard_node is not None else ""
         action.op_text = self._as_written(op, env) if op is not None else ""
         activity = inst.variables[inst.decl.activities[0].name]  # type: ignore[index]
@@ -302,54 +308,84 @@ class Machines:
         action.op = op.kind
         if op.kind in ("event", "assign"):
             action.event = self._event(inst, op.label, env)  # type: ignore[arg-type]
-            assignments = []
-            targets: set[str] = set()
-            for target_name, value, pos in op.assignments:
-                tname = self.name_str(target_name, env)
-                var = inst.variables.get(tname)
-                if var is None or var.kind != "data":
-                    self.error(f"`{tname}` is not a data variable of `{inst.name}`", pos,
-                               did_you_mean(tname, [v.name for v in inst.variables.values()
-                                                    if v.kind == "data"])
-                               or ("the activity changes by the action's destination, not by assignment"
-                                   if var is not None else None))
-                    continue
-                if tname in targets:
-                    self.error(f"`{tname}` is assigned twice in one action", pos)
-                targets.add(tname)
-                expr, etype = self.compile(value, replace(scope, subject=var), var.type)
-                if not self.agree(var.type, etype):
-                    self.type_mismatch(value, var.type, etype, f"assignment to `{tname}`", var)
-                assignments.append((self._local_slot(inst, var), expr))
-            action.assignments = tuple(assignments)
+            action.assignments = self._updates(inst, op.assignments, env, scope)
             return
         action.channel = self._channel(inst, op.channel, env)  # type: ignore[arg-type]
-        if op.kind == "send":
-            msg = op.message
-            if (isinstance(msg, S.Qualified) and msg.machine is None
-                    and self.name_str(msg.name, env) not in inst.variables
-                    and self.name_str(msg.name, env) in inst.events):
-                action.event = self.name_str(msg.name, env)
-            elif isinstance(msg, S.Qualified) and msg.machine is None and self._undeclared_event_like(
-                    inst, msg, env, scope):
-                action.event = self._event(inst, msg.name, env)
-            else:
-                action.term, action.term_type = self.compile(msg, scope, None)
-            return
-        target = op.target
-        assert target is not None
-        tname = self.name_str(target, env)
-        var = inst.variables.get(tname)
-        if var is not None:
-            if var.kind != "data":
-                self.error(f"cannot receive into the activity variable `{tname}`", target.pos,
-                           "receive into a data variable, or an event label")
-                raise _Bail
-            action.target = self._local_slot(inst, var)
-        else:
-            if tname not in inst.events:
-                self._received_value(inst, op, tname, env)
-            action.event = self._event(inst, target, env)
+        fields = [self._send_field(inst, node, env, scope) if op.kind == "send"
+                  else self._receive_field(inst, op, node, env, scope) for node in op.fields]
+        action.fields = tuple(fields)
+        if len(fields) == 1:  # the single-field attributes of part one
+            f = fields[0]
+            action.event = f.label
+            if op.kind == "send" and f.kind == "value":
+                action.term, action.term_type = f.expr, f.type
+            if f.kind == "target":
+                action.target = f.target
+
+    def _updates(self, inst: _Instance, items, env: dict[str, int], scope: _Scope,
+                 assigned: set[str] | None = None) -> tuple[tuple[int, M.Expr], ...]:
+        """Assignments `y := e` (or the paper's `alpha[y : e]`) to data or shared variables; a
+        variable assigned twice in one action is an error (section 10)."""
+        out = []
+        targets: set[str] = set() if assigned is None else assigned
+        for target_name, value, pos in items:
+            tname = self.name_str(target_name, env)
+            var = inst.variables.get(tname) or self.shared_variable(tname)
+            if var is None or var.kind not in ("data", "shared"):
+                self.error(f"`{tname}` is not a data variable of `{inst.name}` nor a shared variable", pos,
+                           did_you_mean(tname, [v.name for v in inst.variables.values() if v.kind == "data"]
+                                        + list(self.part2.shared))
+                           or ("the activity changes by the action's destination, not by assignment"
+                               if var is not None else None))
+                continue
+            if tname in targets:
+                self.error(f"`{tname}` is assigned twice in one action", pos,
+                           "the updates of a step are made together: assign each variable once")
+            targets.add(tname)
+            expr, etype = self.compile(value, replace(scope, subject=var), var.type)
+            if not self.agree(var.type, etype):
+                self.type_mismatch(value, var.type, etype, f"assignment to `{tname}`", var)
+            out.append((self._slot_of_target(inst, var), expr))
+        return tuple(out)
+
+    def _slot_of_target(self, inst: _Instance, var: M.Variable) -> int:
+        return self.shared_slot(var) if var.kind == "shared" else self._local_slot(inst, var)
+
+    def _send_field(self, inst: _Instance, msg: S.Node, env: dict[str, int], scope: _Scope) -> M.Field:
+        if isinstance(msg, S.Qualified) and msg.machine is None:
+            name = self.name_str(msg.name, env)
+            is_var = name in inst.variables or self.shared_variable(name) is not None
+            if not is_var and (name in inst.events or name in self.part2.syncs):
+                return M.Field("label", label=name)
+            if not is_var and self._undeclared_event_like(inst, msg, env, scope):
+                return M.Field("label", label=self._event(inst, msg.name, env))
+        expr, etype = self.compile(msg, scope, None)
+        return M.Field("value", expr=expr, type=etype)
+
+    def _receive_field(self, inst: _Instance, op: S.Operation, node: S.Node, env: dict[str, int],
+                       scope: _Scope) -> M.Field:
+        """A variable takes the value; an event label is a command; any other constant (a number,
+        an enumeration value, a constant expression) must equal the value received."""
+        if isinstance(node, S.Qualified) and node.machine is None:
+            name = self.name_str(node.name, env)
+            var = inst.variables.get(name) or self.shared_variable(name)
+            if var is not None:
+                if var.kind not in ("data", "shared"):
+                    self.error(f"cannot receive into the activity variable `{name}`", node.pos,
+                               "receive into a data variable, or an event label")
+                    raise _Bail
+                return M.Field("target", type=var.type, target=self._slot_of_target(inst, var))
+            if name in inst.events or name in self.part2.syncs:
+                return M.Field("label", label=name)
+            if self._undeclared_event_like(inst, node, env, scope):
+                return M.Field("label", label=self._event(inst, node.name, env))
+        expr, etype = self.compile(node, replace(scope, where="receive field"), None)
+        if not isinstance(expr, M.Const):
+            self.error("a receive field is a variable that takes the value, or a constant the "
+                       "value must equal", node.pos,
+                       "receive into a data variable and test it in the next action's guard")
+            raise _Bail
+        return M.Field("match", expr=expr, type=etype)
 
     def _received_value(self, inst: _Instance, op: S.Operation, name: str, env: dict[str, int]) -> None:
         """`c?S_E`, `c?N`: a receive names a value, not a variable to store the message in."""
@@ -376,9 +412,15 @@ class Machines:
                 and not any(name in t.values for t in self.enum_types.values()))
 
     def _event(self, inst: _Instance, label: S.Name, env: dict[str, int]) -> str:
+        name = self.name_str(label, env)
+        if name in self.part2.syncs:  # declared at top level with `sync`
+            return name
         return self._declared(inst, label, env, inst.events, "event", "events")
 
     def _channel(self, inst: _Instance, channel: S.Name, env: dict[str, int]) -> str:
+        name = self.name_str(channel, env)
+        if self.top_level_channel(name):  # a `channel … : fifo` or `broadcast` declaration
+            return name
         return self._declared(inst, channel, env, inst.channels, "channel", "channels")
 
     def _declared(self, inst: _Instance, name_node: S.Name, env: dict[str, int], declared: dict,
@@ -406,6 +448,8 @@ class Machines:
                              action.pos)
             return
         used = sorted(_slots_in(action.guard))
+        if any(i >= M.SHARED_BASE for i in used):
+            return  # shared variables and queues can hold anything the system makes of them
         sizes = [1 if i == 0 else variables[i].type.size for i in used]
         total = 1
         for s in sizes:

@@ -7,6 +7,7 @@ from ...base.errors import Pos, did_you_mean
 from .. import model as M
 from .. import syntax as S
 from .common import _Bail, _Instance, _Scope
+from .shared import QUEUE_BASE
 from .expressions import _fold, _kind
 
 
@@ -76,19 +77,130 @@ class Systems:
         parts = [p for p in parts if p.machine is not None]
         machines: list[M.Machine] = []
         slot = 0
-        slot_of: dict[int, int] = {}
+        slot_of: dict = {}
+        # The state: every machine's variables, then the shared variables, then the queues.
+        end = sum(len(inst.machine.variables) for inst in parts)  # type: ignore[union-attr]
+        shared = [replace(v, slot=end + k) for k, v in enumerate(self.part2.shared.values())]
+        for v_orig, v in zip(self.part2.shared.values(), shared):
+            slot_of[id(v_orig)] = v.slot
+        channels, queues = self._channels(parts, end + len(shared))
+        lengths = {f.index: channels[f.name].length_slot for f in self.part2.fifos.values()
+                   if f.name in channels}
+        for name, ch in channels.items():
+            if ch.kind == "fifo":
+                slot_of[("queue", name)] = ch.length_slot
         for inst in parts:
-            m = _relocated(inst.machine, slot)  # type: ignore[arg-type]
+            m = _relocated(inst.machine, _layout(slot, end, lengths))  # type: ignore[arg-type]
             for v_orig, v in zip(inst.variables.values(), m.variables):
                 slot_of[id(v_orig)] = v.slot
             slot += len(m.variables)
             machines.append(m)
-        system = M.System(name, machines, [], filename=self.spec.filename)
+        system = M.System(name, machines, [], filename=self.spec.filename, shared=shared,
+                          queues=queues, channels=channels, syncs=list(self.part2.syncs))
         self._channel_rules(system, parts)
+        self._sync_rules(system)
         system.handshakes = self._handshakes(system, quiet)
         system.properties = self._properties(system, parts, slot_of, lost)
         system.fairness = self._fairness(system)
         return system
+
+    def _channels(self, parts: list[_Instance], start: int) -> tuple[dict[str, M.Channel], list[M.Variable]]:
+        """The system's fifo and broadcast channels; each fifo's queue laid out from `start`: its
+        length, then each place's fields (their types declared with `of`, or the messages')."""
+        channels: dict[str, M.Channel] = {}
+        queues: list[M.Variable] = []
+        for name, pos in self.part2.broadcasts.items():
+            channels[name] = M.Channel(name, "broadcast", pos=pos)
+        for fifo in self.part2.fifos.values():
+            types = fifo.field_types or self._message_types(parts, fifo.name)
+            if types is None:
+                continue  # no machine of this system uses it
+            length = M.Variable("", f"len({fifo.name})", M.RangeType(0, fifo.capacity), 0, "queue",
+                                slot=start + len(queues), pos=fifo.pos)
+            queues.append(length)
+            places = []
+            for place in range(fifo.capacity):
+                slots = []
+                for k, t in enumerate(types):
+                    label = f"{fifo.name}[{place}]" + (f".{k + 1}" if len(types) > 1 else "")
+                    queues.append(M.Variable("", label, t, t.lo, "queue", slot=start + len(queues),
+                                             pos=fifo.pos))
+                    slots.append(queues[-1].slot)
+                places.append(tuple(slots))
+            channels[fifo.name] = M.Channel(fifo.name, "fifo", fifo.capacity, fifo.lossy, tuple(types),
+                                            length.slot, tuple(places), fifo.pos)
+        return channels, queues
+
+    def _message_types(self, parts: list[_Instance], channel: str) -> list[M.Type] | None:
+        """A fifo channel's field types from the first send or receive on it: values by their
+        type, labels as the enumeration of the labels its actions use in that field."""
+        actions = [a for inst in parts for a in inst.machine.actions  # type: ignore[union-attr]
+                   if a.channel == channel and a.op in ("send", "receive")]
+        if not actions:
+            return None
+        first = actions[0]
+        types: list[M.Type] = []
+        for k, f in enumerate(first.fields):
+            if f.kind == "label":
+                labels = [a.fields[k].label for a in actions if len(a.fields) > k
+                          and a.fields[k].kind == "label"]
+                types.append(M.EnumType(tuple(dict.fromkeys(labels))))  # type: ignore[arg-type]
+            else:
+                t = f.type or M.RangeType(0, 1)
+                if not isinstance(t, (M.EnumType, M.BoolType)):
+                    t = _range_of(actions, k, t)
+                types.append(t)
+        return types
+
+    def _messages_agree(self, system: M.System) -> None:
+        """On a fifo channel every send and receive has the channel's fields (arity and types)."""
+        for name, ch in system.channels.items():
+            if ch.kind != "fifo":
+                continue
+            for m in system.machines:
+                for a in m.actions:
+                    if a.channel != name:
+                        continue
+                    if len(a.fields) != len(ch.field_types):
+                        self.error(f"`{a.op_text}` has {len(a.fields)} field(s); messages on fifo channel "
+                                   f"`{name}` have {len(ch.field_types)}", a.pos,
+                                   "every send and receive on a fifo channel has the same fields")
+                        continue
+                    for f, t in zip(a.fields, ch.field_types):
+                        if f.kind == "label":
+                            ok = isinstance(t, M.EnumType) and f.label in t.values
+                        else:
+                            ok = f.type is not None and t.same_as(f.type)
+                        if not ok:
+                            self.error(f"a field of `{a.op_text}` is {_kind(f.type) if f.type else 'a label'}, "
+                                       f"but messages on `{name}` carry {_kind(t)} there", a.pos,
+                                       "declare the message's types: `channel k : fifo N of (T1, T2)`")
+
+    def _sync_rules(self, system: M.System) -> None:
+        """A sync event that only one machine of the system has is its local event: a warning. The
+        updates of the actions that step together may not assign one variable twice."""
+        for event in system.syncs:
+            having = [m for m in system.machines if any(a.event == event for a in m.actions)]
+            if len(having) == 1:
+                a = next(a for a in having[0].actions if a.event == event)
+                self.warning(f"sync event `{event}` is used only by `{having[0].name}`: it is a local "
+                             "event of that machine", a.pos, "a sync event steps every machine that has it")
+            for i, m in enumerate(having):
+                for other in having[i + 1:]:
+                    self._no_double_assignment(
+                        [a for a in m.actions if a.event == event],
+                        [a for a in other.actions if a.event == event], system)
+
+    def _no_double_assignment(self, left: list[M.Action], right: list[M.Action], system: M.System):
+        for a in left:
+            slots = {s for s, _ in a.assignments}
+            for b in right:
+                twice = slots & {s for s, _ in b.assignments}
+                if twice:
+                    var = system.variables[min(twice)]
+                    self.error(f"`{var.qualname}` is assigned twice in one step: by `{a.text}` in "
+                               f"`{a.machine}` and by `{b.text}` in `{b.machine}`", b.pos,
+                               "the updates of a step are made together: let one action assign it")
 
     def _channel_rules(self, system: M.System, parts: list[_Instance]) -> None:
         senders: dict[str, list[M.Action]] = {}
@@ -100,15 +212,19 @@ class Systems:
                 elif a.op == "receive":
                     receivers.setdefault(a.channel, []).append(a)  # type: ignore[arg-type]
         for channel in sorted(set(senders) | set(receivers)):
+            if channel in self.part2.broadcasts:
+                continue  # any machine may send on a broadcast channel, any may receive
             s_machines = _owners(senders.get(channel, []))
             r_machines = _owners(receivers.get(channel, []))
             for group, what in ((senders.get(channel, []), "sends"), (receivers.get(channel, []), "receives")):
                 owners = _owners(group)
                 if len(owners) > 1:
                     second = next(a for a in group if a.machine == owners[1])
-                    self.error(f"channel `{channel}` has {what} in two machines, `{owners[0]}` and "
+                    kind = "fifo channel" if channel in self.part2.fifos else "channel"
+                    self.error(f"{kind} `{channel}` has {what} in two machines, `{owners[0]}` and "
                                f"`{owners[1]}`", second.pos,
-                               "a channel connects exactly two machines, in one direction")
+                               "a channel connects exactly two machines, in one direction"
+                               + ("; declare it `broadcast` for many" if kind == "channel" else ""))
             both = set(s_machines) & set(r_machines)
             for mname in both:
                 a = next(x for x in receivers[channel] if x.machine == mname)
@@ -116,8 +232,11 @@ class Systems:
                            "there is no internal communication: use another channel, to another machine")
 
     def _handshakes(self, system: M.System, quiet: bool = False) -> list[M.Handshake]:
-        sends = [a for m in system.machines for a in m.actions if a.op == "send"]
-        receives = [a for m in system.machines for a in m.actions if a.op == "receive"]
+        rendezvous = [a for m in system.machines for a in m.actions if a.op in ("send", "receive")
+                      and a.channel not in system.channels]
+        self._messages_agree(system)
+        sends = [a for a in rendezvous if a.op == "send"]
+        receives = [a for a in rendezvous if a.op == "receive"]
         by_channel: dict[str, list[M.Action]] = {}
         for r in receives:
             by_channel.setdefault(r.channel, []).append(r)  # type: ignore[arg-type]
@@ -289,29 +408,46 @@ def _balanced(op: str, parts: list[M.LtlFormula]) -> M.LtlFormula:
     return M.Temporal(op, (_balanced(op, parts[:mid]), _balanced(op, parts[mid:])))
 
 
-def _shift(e: M.Expr, offset: int) -> M.Expr:
-    if isinstance(e, M.Slot):
-        return M.Slot(e.index + offset)
-    if isinstance(e, M.Unary):
-        return M.Unary(e.op, _shift(e.arg, offset))
-    if isinstance(e, M.Binary):
-        return M.Binary(e.op, _shift(e.left, offset), _shift(e.right, offset))
-    if isinstance(e, M.Count):
-        return M.Count(tuple(_shift(a, offset) for a in e.args))
-    return e
+def _layout(offset: int, end: int, lengths: dict[int, int]):
+    """Machine-local slot numbers → the system's: the machine's own variables from `offset`,
+    shared variable k at `end + k`, the length of the file's fifo channel j where it lies."""
+    def slot(i: int) -> int:
+        if i < M.SHARED_BASE:
+            return i + offset
+        if i < QUEUE_BASE:
+            return end + i - M.SHARED_BASE
+        return lengths[i - QUEUE_BASE]
+    return slot
 
 
-def _relocated(m: M.Machine, offset: int) -> M.Machine:
-    """A copy of machine `m` whose variables occupy slots offset, offset+1, … of a product state."""
-    variables = [replace(v, slot=offset + i) for i, v in enumerate(m.variables)]
+def _shift(e: M.Expr, slot) -> M.Expr:
+    return M.map_slots(e, lambda i: M.Slot(slot(i)))
+
+
+def _relocated(m: M.Machine, slot) -> M.Machine:
+    """A copy of machine `m` laid out in a product state by `slot` (see `_layout`)."""
+    variables = [replace(v, slot=slot(i)) for i, v in enumerate(m.variables)]
     actions = []
     for a in m.actions:
+        fields = tuple(replace(f, expr=_shift(f.expr, slot) if f.expr is not None else None,
+                               target=slot(f.target) if f.target is not None else None)
+                       for f in a.fields)
         actions.append(replace(
-            a, guard=_shift(a.guard, offset),
-            assignments=tuple((s + offset, _shift(e, offset)) for s, e in a.assignments),
-            term=_shift(a.term, offset) if a.term is not None else None,
-            target=a.target + offset if a.target is not None else None))
+            a, guard=_shift(a.guard, slot), fields=fields,
+            assignments=tuple((slot(s), _shift(e, slot)) for s, e in a.assignments),
+            term=_shift(a.term, slot) if a.term is not None else None,
+            target=slot(a.target) if a.target is not None else None))
     return replace(m, activity=variables[0], data=variables[1:], actions=actions)
+
+
+def _range_of(actions: list[M.Action], k: int, t: M.Type) -> M.Type:
+    """An integer field's type: the widest receiving variable's (values outside it are run-time
+    errors of the send), else the send's."""
+    targets = [a.fields[k].type for a in actions if a.op == "receive" and len(a.fields) > k
+               and a.fields[k].kind == "target" and isinstance(a.fields[k].type, M.RangeType)]
+    if targets:
+        return M.RangeType(min(x.lo for x in targets), max(x.hi for x in targets))  # type: ignore[union-attr]
+    return t if isinstance(t, M.RangeType) and t.size <= 1 << 16 else M.RangeType(0, 255)
 
 
 def _owners(actions: list[M.Action]) -> list[str]:
@@ -323,10 +459,17 @@ def _owners(actions: list[M.Action]) -> list[str]:
 
 
 def _matches(send: M.Action, receive: M.Action, variables: list[M.Variable]) -> bool:
-    if send.event is not None or receive.event is not None:
-        return send.event is not None and send.event == receive.event
-    target_type = variables[receive.target].type  # type: ignore[index]
-    return send.term_type is not None and target_type.same_as(send.term_type)
+    """A send meets a receive when their fields agree one by one: the same label, or a value of
+    the receiving variable's type, or of the constant's (which must then equal it)."""
+    if len(send.fields) != len(receive.fields):
+        return False
+    for sf, rf in zip(send.fields, receive.fields):
+        if sf.kind == "label" or rf.kind == "label":
+            if not (sf.kind == rf.kind == "label" and sf.label == rf.label):
+                return False
+        elif sf.type is None or rf.type is None or not rf.type.same_as(sf.type):
+            return False
+    return True
 
 
 def _unmatched_message(a: M.Action, system: M.System) -> str:
