@@ -129,9 +129,9 @@ def test_the_command_writes_the_model(tmp_path, capsys):
 
 
 def test_names_spin_reserves_are_renamed(tmp_path):
-    system = esm.loads("esm run { activity do : {od, skip} = od\n data len : 0..1\n events goto\n"
-                       " actions { od -> skip : goto[len : 1]\n skip -> od } }\n"
-                       "property chan : always run.len <= 1\n").system()
+    system = esm.loads("esm run { activity do : {od, skip} = od\n data nfull : 0..1\n events goto\n"
+                       " actions { od -> skip : goto[nfull : 1]\n skip -> od } }\n"
+                       "property chan : always run.nfull <= 1\n").system()
     pml = to_promela(system)
-    assert "active proctype e_run()" in pml and "e_len = 1" in pml and "ltl e_chan" in pml
+    assert "active proctype e_run()" in pml and "e_nfull = 1" in pml and "ltl e_chan" in pml
     Pan(pml, tmp_path)  # SPIN accepts it

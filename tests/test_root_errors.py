@@ -58,28 +58,22 @@ def test_a_guard_reading_another_machines_variable_says_so(guard, name):
     src = BIPED.replace("T_E -> S_E : beta_E", f"T_E -> S_E : [{guard}] beta_E")
     (d,) = [d for d in diagnostics(src) if d.severity == "error"]
     assert (d.pos.line, d.pos.column) == at(src, name)
-    assert d.message == "`x_D` is a variable of machine `P_D`; a guard may read only its own machine's variables"
-    assert "message" in d.hint
+    assert d.message == ("`x_D` belongs to `P_D`; a guard may read only its own machine's variables "
+                         "and shared ones")
+    assert "share it" in d.hint and "send it on a channel" in d.hint
 
 
 def test_an_assignment_reading_another_machines_variable_says_so():
     src = BIPED.replace("L2 -> L1 : [y_E = T_E]", "L2 -> L1 : alpha_E[y_E : x_E]")
     (d,) = [d for d in diagnostics(src) if d.severity == "error"]
     assert (d.pos.line, d.pos.column) == at(src, "x_E]")
-    assert d.message == "`x_E` is a variable of machine `P_E`; an action may read only its own machine's variables"
+    assert d.message == ("`x_E` belongs to `P_E`; an action may read only its own machine's variables "
+                         "and shared ones")
 
 
-@pytest.mark.parametrize("target, what", [("S_E", "a value of {S_E, T_E}"), ("N", "a constant")])
-def test_receiving_into_a_constant_gets_the_right_hint(target, what):
-    src = "const N = 2\n" + BIPED.replace("L1 -> L2 : m_E?y_E", f"L1 -> L2 : m_E?{target}")
-    (d,) = [d for d in diagnostics(src) if d.severity == "error"]
-    line, column = at(src, f"m_E?{target}")
-    assert (d.pos.line, d.pos.column) == (line, column + len("m_E?"))
-    assert d.message == f"cannot receive into `{target}`: it is {what}, not a data variable"
-    assert "receive into a data variable" in d.hint
-
-
-def test_receiving_a_value_names_the_variable_to_receive_into():
+def test_receiving_a_constant_takes_only_that_value():
+    """Part two (section 18): `m_E?S_E` is a receive that happens only when the value sent is S_E."""
     src = BIPED.replace("L1 -> L2 : m_E?y_E", "L1 -> L2 : m_E?S_E")
-    (d,) = [d for d in diagnostics(src) if d.severity == "error"]
-    assert "`m_E?y_E`" in d.hint and "`[y_E = S_E]`" in d.hint
+    system = esm.loads(src).system()
+    receive = next(a for a in system.machine("CONTROLADOR").actions if a.op == "receive")
+    assert [f.kind for f in receive.fields] == ["match"]

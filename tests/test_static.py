@@ -429,8 +429,8 @@ def test_quantifier_as_an_operand_needs_parentheses():
 
 def test_guard_sees_only_its_own_machine():
     src = TWO.replace("actions { S -> T : e }", "actions { S -> T : [w = 0] e }")
-    the_error(src, "w = 0", message="`w` is a variable of machine `B`; a guard may read only its own "
-              "machine's variables", hint="send it in a message")
+    the_error(src, "w = 0", message="`w` belongs to `B`; a guard may read only its own "
+              "machine's variables and shared ones", hint="send it on a channel")
 
 
 # ---------------------------------------------------------------- families
