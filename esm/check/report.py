@@ -9,7 +9,7 @@ from typing import Any, TextIO
 
 from ..base.text import count
 from .reference import Violation, format_bytes
-from .trace import Trace, step_label
+from .trace import Trace, queue_text, step_label, step_values
 from .verdicts import CheckResult
 
 SCHEMA_VERSION = 1
@@ -112,18 +112,19 @@ def format_trace(trace: Trace) -> str:
     """A trace as a table: step, machine(s) that moved, the action, the variables that changed."""
     system = trace.system
     rows = [("step", "machines", "action", "changed")]
-    initial = " ".join(f"{k}={_show(v)}" for k, v in system.decode(trace.initial).items())
+    initial = " ".join(f"{k}={v}" for k, v in _view(system, trace.initial).items())
     rows.append(("0", "(initial)", "", initial))
     if trace.loop_start == 0:
         rows.append(("cycle:", "", "", ""))
     previous = trace.initial
     for i, (step, state) in enumerate(trace.steps, start=1):
         label = step_label(step, system)
-        if step.value is not None:
-            label += f"  (value {_show(system.variables[step.actions[1].target].type.decode(step.value))})"
-        changed = " ".join(
-            f"{v.qualname}: {v.show(previous[v.slot])}→{v.show(state[v.slot])}"
-            for v in system.variables if state[v.slot] != previous[v.slot])
+        values = step_values(step, system)
+        if values:
+            shown = ", ".join(_show(v) for v in values)
+            label += f"  (value{'s' if len(values) > 1 else ''} {shown})"
+        before, after = _view(system, previous), _view(system, state)
+        changed = " ".join(f"{k}: {before[k]}→{after[k]}" for k in after if after[k] != before[k])
         rows.append((str(i), ", ".join(step.machines), f"{label}   ({_moves(step, system)})",
                      changed or "—"))
         previous = state
@@ -142,6 +143,15 @@ def format_trace(trace: Trace) -> str:
     for r in rows:
         out.append("  " + "  ".join(r[c].ljust(widths[c]) if c < 3 else r[c] for c in range(4)).rstrip())
     return "\n".join(out)
+
+
+def _view(system, state) -> dict[str, str]:
+    """A state as the trace table shows it: each variable, and each fifo channel as its queue."""
+    shown = {v.qualname: v.show(state[v.slot]) for v in system.variables if v.kind != "queue"}
+    for name, ch in system.channels.items():
+        if ch.kind == "fifo":
+            shown[name] = queue_text(system, ch, state)
+    return shown
 
 
 def _moves(step, system) -> str:

@@ -16,18 +16,43 @@ from typing import Any
 from ..base.errors import InputError
 from ..base.nesting import offset_pos, too_deep
 from ..lang.model import Action, System
+from .moves import fields_of
 from .product import Product, State, Step
 
 FORMAT = "esm-trace/1"
 
 
 def step_label(step: Step, system: System) -> str:
-    """A short label: `c_D!alpha_D / c_D?alpha_D`, `beta_E`, `alpha[y : e]` or `τ` for an internal step."""
-    if step.kind == "handshake":
-        s, r = step.actions
-        return f"{s.op_text} / {r.op_text}"
-    a = step.actions[0]
-    return a.op_text or "τ"
+    """A short label: `c_D!alpha_D / c_D?alpha_D`, `beta_E`, `alpha[y : e]`, `τ` for an internal
+    step; every participant's operation for a sync or a broadcast; a fifo's lost message."""
+    if step.kind == "drop":
+        return f"`{step.channel}` loses its message {(step.place or 0) + 1}"
+    if not step.actions:
+        return "τ"
+    if len(step.actions) > 1:
+        return " / ".join(a.op_text or "τ" for a in step.actions)
+    return step.actions[0].op_text or "τ"
+
+
+def queue_text(system: System, channel, state: State) -> str:
+    """A fifo channel's contents, head first: `[]`, `[0, 1]`, `[(S_E, 2)]`."""
+    messages = []
+    for place in channel.place_slots[: state[channel.length_slot]]:
+        shown = [system.variables[s].show(state[s]) for s in place]
+        messages.append(shown[0] if len(shown) == 1 else "(" + ", ".join(shown) + ")")
+    return "[" + ", ".join(messages) + "]"
+
+
+def step_values(step: Step, system: System) -> list[Any]:
+    """The values a step's message carried, decoded by their types (empty without a message)."""
+    if not step.values:
+        return []
+    channel = system.channels.get(step.channel) if step.channel else None
+    if channel is not None and channel.kind == "fifo":
+        types = list(channel.field_types)
+    else:
+        types = [f.type for f in fields_of(step.actions[0]) if f.kind == "value"]
+    return [t.decode(v) if t is not None else v for t, v in zip(types, step.values)]
 
 
 @dataclass
@@ -108,10 +133,11 @@ def _action_dict(a: Action, system: System) -> dict[str, Any]:
 
 
 def _show_value(step: Step, system: System) -> Any:
-    if step.value is None:
+    """One value as itself, several as a list, none as null."""
+    values = step_values(step, system)
+    if not values:
         return None
-    target = step.actions[1].target
-    return system.variables[target].type.decode(step.value)
+    return values[0] if len(values) == 1 else values
 
 
 def trace_from_dict(system: System, data: Any, source: str = "<trace>", text: str | None = None) -> Trace:
@@ -182,7 +208,7 @@ def _check_top(data: dict) -> list:
     return steps
 
 
-STEP_KINDS = ("local", "handshake")
+STEP_KINDS = ("local", "handshake", "sync", "broadcast", "send", "receive", "drop")
 
 
 def _check_step(i: int, raw: Any) -> None:
@@ -194,10 +220,13 @@ def _check_step(i: int, raw: Any) -> None:
             raise _BadTrace(f"missing `{key}`: a step is matched by its machines, actions and state",
                             i, None)
     machines, actions = raw["machines"], raw["actions"]
-    if not isinstance(machines, list) or not machines or not all(isinstance(m, str) for m in machines):
+    # Only a lossy channel's drop moves no machine; it names its channel instead.
+    no_machine = raw.get("kind") == "drop" and isinstance(raw.get("channel"), str)
+    if (not isinstance(machines, list) or not (machines or no_machine)
+            or not all(isinstance(m, str) for m in machines)):
         raise _BadTrace(f"`machines` must be a non-empty list of machine names, not {_short(machines)}",
                         i, "machines")
-    if (not isinstance(actions, list) or not actions
+    if (not isinstance(actions, list) or not (actions or no_machine)
             or not all(isinstance(a, dict) and isinstance(a.get("text"), str) for a in actions)):
         raise _BadTrace("`actions` must be a non-empty list of actions, each with its \"text\", "
                         f"not {_short(actions)}", i, "actions")
@@ -207,7 +236,7 @@ def _check_step(i: int, raw: Any) -> None:
         raise _BadTrace(f"`index` is {_short(raw['index'])}, not {i}: steps are numbered from 1 in "
                         "order", i, "index")
     if "kind" in raw and raw["kind"] not in STEP_KINDS:
-        raise _BadTrace(f"`kind` must be \"local\" or \"handshake\", not {_short(raw['kind'])}",
+        raise _BadTrace(f"`kind` must be one of {', '.join(STEP_KINDS)}, not {_short(raw['kind'])}",
                         i, "kind")
     for key in ("label", "event", "channel"):
         if raw.get(key) is not None and not isinstance(raw[key], str):

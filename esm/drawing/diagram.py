@@ -28,7 +28,7 @@ from ..base.progress import Progress
 from ..base.text import count
 from ..check.product import State, Step
 from ..check.reference import DEFAULT_MAX_STATES, StateGraph, explore
-from ..check.trace import Trace, step_label
+from ..check.trace import Trace, queue_text, step_label
 from ..check.verdicts import failing_invariants
 from ..lang.model import Action, Machine, System
 
@@ -68,8 +68,10 @@ def _product_step_label(step: Step, system: System) -> str:
     """The event or handshake of a step; an internal step shows its guard, since `τ` alone
     would not tell apart a machine's several internal steps."""
     label = step_label(step, system)
+    if step.kind != "local":
+        return label
     action = step.actions[0]
-    if step.kind == "local" and not action.op_text and action.guard_text:
+    if not action.op_text and action.guard_text:
         return f"τ [{action.guard_text}]"
     return label
 
@@ -95,7 +97,7 @@ def _action_key(action: Action) -> tuple[str, int]:
 def _step_key(step: Step) -> tuple:
     # Actions are mutable dataclasses (unhashable), so a step is identified by its actions'
     # (machine, index) pairs and the value it passes.
-    return (tuple(_action_key(a) for a in step.actions), step.value)
+    return (tuple(_action_key(a) for a in step.actions), step.values, step.channel, step.place)
 
 
 # ---------------------------------------------------------------- the machines view
@@ -425,11 +427,15 @@ def _state_lines(system: System, graph: StateGraph, key: Hashable, node: _Node,
 
 
 def _data_line(system: System, state: State) -> str:
-    """`y_E=S_E y_D=S_D`; a data variable is qualified only when its name is not unique."""
+    """`y_E=S_E y_D=S_D turn=1 k=[S_E, T_E]`: data variables (qualified only when a name is not
+    unique), shared variables, and each fifo channel's queue, head first."""
     data = [v for m in system.machines for v in m.data]
     names = [v.name for v in data]
-    return " ".join(f"{v.name if names.count(v.name) == 1 else v.qualname}={v.show(state[v.slot])}"
-                    for v in data)
+    parts = [f"{v.name if names.count(v.name) == 1 else v.qualname}={v.show(state[v.slot])}"
+             for v in data + system.shared]
+    parts += [f"{name}={queue_text(system, ch, state)}" for name, ch in system.channels.items()
+              if ch.kind == "fifo"]
+    return " ".join(parts)
 
 
 def _tooltip(node: _Node) -> str:

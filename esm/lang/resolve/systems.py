@@ -86,9 +86,9 @@ class Systems:
         channels, queues = self._channels(parts, end + len(shared))
         lengths = {f.index: channels[f.name].length_slot for f in self.part2.fifos.values()
                    if f.name in channels}
-        for name, ch in channels.items():
+        for cname, ch in channels.items():
             if ch.kind == "fifo":
-                slot_of[("queue", name)] = ch.length_slot
+                slot_of[("queue", cname)] = ch.length_slot
         for inst in parts:
             m = _relocated(inst.machine, _layout(slot, end, lengths))  # type: ignore[arg-type]
             for v_orig, v in zip(inst.variables.values(), m.variables):
