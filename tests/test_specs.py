@@ -38,6 +38,13 @@ EXPECTED = {
                                             "right_lands": 5, "left_lifts_if_legs_land": None,
                                             "alternate": None}, None),
     "philosophers-live.esm": ("Dinner", 27, 54, 7, {"lefty_eats": None, "everyone_eats": None}, None),
+    # Part two of the language: shared variables, update blocks, sync events, fifo channels.
+    "peterson.esm": ("Peterson", 20, 34, 6, {"mutex": None}, None),
+    "peterson-broken.esm": ("Broken", 16, 28, 6, {"mutex": 6}, None),
+    "abp.esm": ("ABP", 149, 382, 25, {"delivered_once": None, "in_order": None}, None),
+    "hexapod-tripod-sync.esm": ("Hexapod", 100, 212, 26,
+                                {"no_neighbours": None, "three_down": None, "one_tripod": None}, None),
+    "bounded-buffer.esm": ("Buffer", 48, 84, 18, {"in_order": None, "bounded": None}, None),
 }
 
 # The broken controller never polls the right leg, so its reports on m_D go nowhere.

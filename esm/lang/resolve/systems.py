@@ -114,7 +114,7 @@ class Systems:
         for fifo in self.part2.fifos.values():
             types = fifo.field_types or self._message_types(parts, fifo.name)
             if types is None:
-                continue  # no machine of this system uses it
+                types = []  # no machine of this system uses it: it stays empty
             length = M.Variable("", f"len({fifo.name})", M.RangeType(0, fifo.capacity), 0, "queue",
                                 slot=start + len(queues), pos=fifo.pos)
             queues.append(length)
