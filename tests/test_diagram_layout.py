@@ -12,7 +12,12 @@ import pytest
 
 import esm
 from esm.cli import main
-from esm.drawing.diagram import SLOW_LAYOUT_NODES, layout_size, machines_graph, product_graph
+from esm.drawing.diagram import (
+    SLOW_LAYOUT_NODES,
+    layout_size,
+    machines_graph,
+    product_graph,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, reject, settings
 from hypothesis import strategies as st
+from test_vexplore import summary
 
 import esm
 from esm.base.errors import SpecError
@@ -16,8 +17,6 @@ from esm.check.vectorised import NotPackable, explore_vectorised
 from esm.cli.main import main
 from esm.lang import model as M
 from esm.lang.evaluate import EvalError, evaluate
-
-from test_vexplore import summary
 
 
 def toggles(guard: str, *, n_init: str = "1048576", n_hi: str = "1048576", k: int = 3,

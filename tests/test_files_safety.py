@@ -274,9 +274,9 @@ def test_same_device_may_be_every_output(tmp_path, capsys):
 def test_gif_frames_are_written_as_they_come(tmp_path):
     """Each frame reaches the file before the next one is drawn (one frame behind, to merge
     repeats), so memory holds one frame however long the animation."""
-    from esm.drawing.render import _gif_palette, _palette_indices, write_animation
-
     import imageio.v3 as iio
+
+    from esm.drawing.render import _gif_palette, _palette_indices, write_animation
 
     noise = np.random.default_rng(7).integers(0, 256, (40, 96, 96, 4), dtype=np.uint8)
     written = []

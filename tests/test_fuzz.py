@@ -10,10 +10,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import esm
-from esm.lang import syntax as S
 from esm.base.errors import SpecError
 from esm.check.product import Product, RuntimeFault
 from esm.check.reference import explore
+from esm.lang import syntax as S
 from esm.lang.evaluate import EvalError, compile_expr
 from esm.lang.parse import parse
 

@@ -12,8 +12,8 @@ import esm
 from esm.check import reference, vectorised
 from esm.check.reference import explore
 from esm.check.vectorised import explore_vectorised
-from esm.cli.main import main
 from esm.cli.check import _size
+from esm.cli.main import main
 
 MIB = 1 << 20
 

@@ -5,13 +5,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_gaitfile import errors_of as gait_errors
+from test_gaitfile import line_of
+from test_render import girard_walk  # noqa: F401 (a fixture)
 
 import esm
 from esm.base.errors import InputError, SpecError
 from esm.cli import main
 from esm.motion.gaitfile import bind_gait, load_gait, parse_gait
-from test_gaitfile import errors_of as gait_errors, line_of
-from test_render import girard_walk  # noqa: F401 (a fixture)
 from esm.motion.walk import frame_count, plan_walk
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 from frontend_helpers import BIPED, at, dedent, one_error, where
 
-from esm.lang import syntax as S
 from esm.base.errors import SpecError
+from esm.lang import syntax as S
 from esm.lang.parse import parse
 
 

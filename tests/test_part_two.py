@@ -43,7 +43,7 @@ def peterson_by_hand() -> set[tuple]:
     start = ("Idle", "Idle", False, False, 0)
     seen, queue = {start}, deque([start])
     while queue:
-        pc0, pc1, f0, f1, turn = s = queue.popleft()
+        pc0, pc1, f0, f1, turn = queue.popleft()
         pcs, flags = [pc0, pc1], [f0, f1]
         for i in (0, 1):
             p, f, t = list(pcs), list(flags), turn

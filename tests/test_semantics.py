@@ -7,10 +7,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import esm
-from esm.lang import model as M
 from esm.check.product import Product, RuntimeFault
 from esm.check.reference import explore
 from esm.check.vector_eval import evaluate_many
+from esm.lang import model as M
 from esm.lang.evaluate import EvalError, evaluate
 
 

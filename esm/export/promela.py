@@ -109,6 +109,7 @@ class _Translator:
             self.by_receive.setdefault(id(h.receive), []).append(h)
         self.temps: list[tuple[str, str]] = []  # hidden temporaries (name, type)
         self.scopes: dict[str, _Names] = {}
+        self.global_names: list[str] | None = None  # the product form: every slot a global
 
     # -- names
 
@@ -138,6 +139,8 @@ class _Translator:
             # SPIN re-reads its own print of an ltl formula, where `x < -3` comes out as `x<-(3)`.
             return str(e.value) if e.value >= 0 else f"(0 - {-e.value})"
         if isinstance(e, Slot):
+            if self.global_names is not None:
+                return self.global_names[e.index]
             v = self.variables[e.index]
             m = self.owner[e.index]
             if v.kind == "activity":
@@ -154,7 +157,7 @@ class _Translator:
             # C's comparisons give 0 or 1; no conditional expression, which `ltl` cannot parse.
             return "(" + " + ".join(self._truth(a, here, at) for a in e.args) + ")"
         if isinstance(e, Binary):
-            activity = self._activity_test(e, here)
+            activity = self._activity_test(e, here) if self.global_names is None else None
             if activity is not None:
                 return activity
             left, right = self.expr(e.left, here, at), self.expr(e.right, here, at)
@@ -440,8 +443,20 @@ def _comment(text: str) -> str:
     return text.replace("*/", "* /")
 
 
+def uses_part_two(system: System) -> bool:
+    """Whether `system` needs the product form: shared variables, declared channels, sync
+    events, several or constant message fields, or updates on a send or receive."""
+    if system.shared or system.channels or system.syncs:
+        return True
+    return any(a.op in ("send", "receive") and (a.assignments or len(a.fields) > 1
+                                               or any(f.kind == "match" for f in a.fields))
+               for m in system.machines for a in m.actions)
+
+
 def to_promela(system: System, source: str = "") -> str:
     """The Promela model of `system` (see the module's docstring for the correspondence)."""
+    if uses_part_two(system):
+        return _product_promela(system, source)
     t = _Translator(system)
     body: list[str] = []
     for m in system.machines:
@@ -467,6 +482,89 @@ def to_promela(system: System, source: str = "") -> str:
              " value, receiver's guard)" for code, r in sorted(t.tags.values(), key=lambda cr: cr[0])]
     tags[-1] += " */"
     return "\n".join(head + tags + decls + [""] + body + claims) + "\n"
+
+
+def _product_promela(system: System, source: str) -> str:
+    """Part two's constructs (a step of several machines, a queue that loses any message) have no
+    Promela statement of their own: the product is written as one process whose every option is
+    one of esm's moves (esm.check.moves) as a `d_step` over global variables, one per slot of
+    esm's state. SPIN then explores exactly esm's product: the same states, steps, deadlocks and
+    run-time errors (as failed assertions)."""
+    from ..check.moves import moves_of
+
+    t = _Translator(system)
+    t.global_names = [t.names.get("global", v.qualname.replace(".", "_")) for v in system.variables]
+    decls = [f"{_c_type(v.type)} {name} = {v.init};  /* {v.qualname} : {v.type} */"
+             for v, name in zip(system.variables, t.global_names)]
+    options = []
+    for move in moves_of(system):
+        options += _move_options(t, system, move)
+    body = ["active proctype product() {", "  do"] + [f"  :: {o}" for o in options] + ["  od", "}"]
+    if not options:
+        body = ["active proctype product() {", "  false  /* no step at all */", "}"]
+    claims = [f"ltl {t.names.get('property', p.name)} {{ "
+              f"{'[] ' + t.state_formula(p.formula) if p.kind == 'invariant' else t.ltl(p.ltl)} }}"
+              f"  /* {_comment(p.text)} */" for p in system.properties]
+    head = [f"/* esm export of system {system.name}" + (f" ({source})" if source else "") + ".",
+            " *",
+            " * The system uses part two of the language (shared variables, update blocks on messages,",
+            " * sync events, broadcast or fifo channels), so it is written in the product form: one",
+            " * process, one global variable per slot of esm's state, one d_step per kind of step.",
+            " * SPIN's \"states, stored\" is esm's number of reachable states:",
+            " *   spin -o1 -o2 -o3 -a FILE.pml && gcc -DNOREDUCE -DNOCLAIM -o pan pan.c && ./pan -E",
+            " * Weak fairness of machines has no counterpart here (there is one process).",
+            " */", ""]
+    hidden = [f"hidden {kind} {name};" for name, kind in t.temps]
+    return "\n".join(head + decls + hidden + [""] + body + [""] + claims) + "\n"
+
+
+def _move_options(t: "_Translator", system: System, move) -> list[str]:
+    """A move as the option that takes it, and the option that fails an assertion where esm's
+    product has a run-time error (a guard, a value or an update that cannot be computed, or a
+    value outside its type)."""
+    at = _all([f"({t.global_names[slot]} == {src})" for slot, src, _ in move.activities])
+    reached, fault_parts, ok_parts = at, [], [at]
+    for guard in move.guards:
+        safe, shown = t.safe(guard, None, None), t.expr(guard, None, None)
+        if safe is not None:
+            fault_parts.append(_all([_all(ok_parts), _not(safe)]))
+        ok_parts += [safe, shown]
+    for slot, value in move.updates:
+        valid = _all([t.safe(value, None, None), _in_type_global(t, value, system.variables[slot].type)])
+        if valid is not None:
+            fault_parts.append(_all([_all(ok_parts), _not(valid)]))
+        ok_parts.append(valid)
+    ok = _all(ok_parts) or "true"
+    what = _comment(" / ".join(a.text for a in move.actions) or f"{move.channel} loses message {move.place + 1}")
+    assignments = _simultaneous(t, move.updates, move.activities)
+    options = [f"d_step {{ {ok}; {assignments} }}  /* {move.kind}: {what} */"]
+    fault = _any(fault_parts)
+    if fault is not None:
+        options.append(f"{fault} -> assert(false)  /* a run-time error of: {what} */")
+    del reached
+    return options
+
+
+def _in_type_global(t: "_Translator", e: Expr, typ) -> str | None:
+    lo, hi = _bounds(e, t.variables)
+    if typ.lo <= lo and hi <= typ.hi:
+        return None
+    shown = t.expr(e, None, None)
+    return f"({typ.lo} <= {shown} && {shown} <= {typ.hi})"
+
+
+def _simultaneous(t: "_Translator", updates, activities) -> str:
+    """Every right side read before any is written (through hidden temporaries when needed)."""
+    writes = [(slot, t.expr(value, None, None)) for slot, value in updates]
+    writes += [(slot, str(dest)) for slot, _, dest in activities]
+    targets = {slot for slot, _ in updates}
+    if len(updates) <= 1 or not any(_reads(v, targets) for _, v in updates):
+        parts = [f"{t.global_names[slot]} = {value}" for slot, value in writes]
+        return "; ".join(parts) if parts else "skip"
+    temps = [t._temp(i) for i in range(len(writes))]
+    first = [f"{tmp} = {value}" for tmp, (_, value) in zip(temps, writes)]
+    then = [f"{t.global_names[slot]} = {tmp}" for tmp, (slot, _) in zip(temps, writes)]
+    return "; ".join(first + then)
 
 
 def _fairness_note(system: System) -> list[str]:

@@ -7,8 +7,8 @@ from ...base.errors import Pos, did_you_mean
 from .. import model as M
 from .. import syntax as S
 from .common import _Bail, _Instance, _Scope
-from .shared import QUEUE_BASE
 from .expressions import _fold, _kind
+from .shared import QUEUE_BASE
 
 
 class Systems:
