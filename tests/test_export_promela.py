@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from test_fuzz import valid_specs
+from test_part_two import part_two_specs
 
 import esm
 from esm.check.reference import explore
@@ -117,6 +118,20 @@ def test_spin_agrees_on_random_specs(tmp_path_factory, src):
     """Guards, simultaneous updates, handshakes with values, divisions by zero and values
     outside their types (esm's run-time errors, SPIN's failed assertions)."""
     _agree(esm.loads(src, "random.esm").system(), tmp_path_factory.mktemp("random"))
+
+
+@settings(max_examples=100 if HEAVY else 8, deadline=None,
+          phases=list(Phase) if HEAVY else [Phase.explicit, Phase.reuse, Phase.generate],
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(part_two_specs())
+def test_spin_agrees_on_random_part_two_specs(tmp_path_factory, src):
+    """Shared variables, update blocks, a sync event and a (lossy) fifo channel, through the
+    product form of the export."""
+    try:
+        system = esm.loads(src, "random.esm").system()
+    except esm.SpecError:
+        return  # a static error (a variable assigned twice in one sync step): nothing to export
+    _agree(system, tmp_path_factory.mktemp("random2"))
 
 
 def test_the_command_writes_the_model(tmp_path, capsys):
