@@ -345,3 +345,13 @@ def test_both_engines_agree_on_random_part_two_specs(text):
             for step, state in v.violation.trace.steps:
                 assert state in [nxt for _, nxt in product.steps(replayed)]
                 replayed = state
+
+
+@pytest.mark.parametrize("text", [
+    "esm P { activity x : {S, T} = S\n events b\n actions {\n T -> S : b within [35, 45]\n } }\n",
+    "esm P { activity x : {S, T} = S\n events b\n actions { T -> S : b }}\n"
+    "property p : always (P@T -> eventually within 50 P@S)\n"])
+def test_time_bounds_are_not_supported_yet(text):
+    d = one_error(text)
+    assert d.message == "`within`: time bounds are not supported yet"
+    assert "section 16" in d.hint

@@ -545,6 +545,12 @@ def _syntax_error(exc: UnexpectedInput, source: str, filename: str) -> Diagnosti
     assert isinstance(exc, UnexpectedToken)
     tok = exc.token
     before = (getattr(exc, "token_history", None) or [None])[-1]
+    for timed in (tok, before):
+        if isinstance(timed, Token) and timed.type == "NAME" and timed.value in ("within", "timeunit"):
+            # Section 16 (Ostroff's timed transitions) is a separate step of the language.
+            return Diagnostic("error", f"`{timed.value}`: time bounds are not supported yet",
+                              _pos(timed), "timed transitions (section 16 of the language) come "
+                              "with a later version; check the untimed model for now", filename)
     if isinstance(before, Token) and before.type == "NAME" and before.value in KEYWORDS:
         # The contextual lexer read a keyword as a name because the keyword cannot stand here.
         word = before.value
