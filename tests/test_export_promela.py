@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from test_fuzz import valid_specs
+from test_part_two import part_two_specs
 
 import esm
 from esm.check.reference import explore
@@ -119,6 +120,20 @@ def test_spin_agrees_on_random_specs(tmp_path_factory, src):
     _agree(esm.loads(src, "random.esm").system(), tmp_path_factory.mktemp("random"))
 
 
+@settings(max_examples=100 if HEAVY else 8, deadline=None,
+          phases=list(Phase) if HEAVY else [Phase.explicit, Phase.reuse, Phase.generate],
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(part_two_specs())
+def test_spin_agrees_on_random_part_two_specs(tmp_path_factory, src):
+    """Shared variables, update blocks, a sync event and a (lossy) fifo channel, through the
+    product form of the export."""
+    try:
+        system = esm.loads(src, "random.esm").system()
+    except esm.SpecError:
+        return  # a static error (a variable assigned twice in one sync step): nothing to export
+    _agree(system, tmp_path_factory.mktemp("random2"))
+
+
 def test_the_command_writes_the_model(tmp_path, capsys):
     out = tmp_path / "biped.pml"
     assert main(["export", str(ROOT / "specs" / "biped.esm"), "--promela", "-o", str(out)]) == 0
@@ -129,9 +144,9 @@ def test_the_command_writes_the_model(tmp_path, capsys):
 
 
 def test_names_spin_reserves_are_renamed(tmp_path):
-    system = esm.loads("esm run { activity do : {od, skip} = od\n data len : 0..1\n events goto\n"
-                       " actions { od -> skip : goto[len : 1]\n skip -> od } }\n"
-                       "property chan : always run.len <= 1\n").system()
+    system = esm.loads("esm run { activity do : {od, skip} = od\n data nfull : 0..1\n events goto\n"
+                       " actions { od -> skip : goto[nfull : 1]\n skip -> od } }\n"
+                       "property chan : always run.nfull <= 1\n").system()
     pml = to_promela(system)
-    assert "active proctype e_run()" in pml and "e_len = 1" in pml and "ltl e_chan" in pml
+    assert "active proctype e_run()" in pml and "e_nfull = 1" in pml and "ltl e_chan" in pml
     Pan(pml, tmp_path)  # SPIN accepts it
