@@ -4,6 +4,7 @@ the product (counts, traces that replay, shortest traces)."""
 from __future__ import annotations
 
 from collections import deque
+from pathlib import Path
 
 from frontend_helpers import BIPED
 from hypothesis import HealthCheck, given, settings
@@ -54,7 +55,9 @@ TOKENS = ["esm", "activity", "data", "channels", "events", "actions", "system", 
           "TRUE", "false", "eventually", "next", "until", "[]", "<>", "{", "}", "(", ")", "[", "]", ",",
           ":", ";", "=", "==", "!=", "<", "<=", ">", ">=", "+", "-", "*", "/", "%", "->", "..", ".", "@",
           "!", "?", "||", "&&", "∅", "\n", " ", "#c\n", "//c\n", "A", "B", "S", "T", "x", "y", "c", "e",
-          "0", "1", "3", "99999999999999999999", "Leg", "i", "j"]
+          "0", "1", "3", "99999999999999999999", "Leg", "i", "j",
+          # part two of the language
+          "shared", "sync", "broadcast", "channel", "fifo", "lossy", "of", ":=", "len", "empty", "full"]
 
 
 @FUZZ
@@ -65,12 +68,16 @@ def test_random_token_soup_never_crashes(tokens):
         loads_or_spec_error(text)
 
 
+PART_TWO_SPECS = [(Path(__file__).resolve().parent.parent / "specs" / f).read_text()
+                  for f in ("abp.esm", "peterson.esm", "hexapod-tripod-sync.esm")]
+
+
 @FUZZ
 @given(st.data())
 def test_mutated_biped_never_crashes(data):
-    """Delete, duplicate or insert a few spans of a real spec: parse and resolve give a result or
-    a SpecError; a spec that loads also checks."""
-    text = BIPED
+    """Delete, duplicate or insert a few spans of a real spec (the biped, or one of part two's):
+    parse and resolve give a result or a SpecError; a spec that loads also checks."""
+    text = data.draw(st.sampled_from([BIPED, *PART_TWO_SPECS]))
     for _ in range(data.draw(st.integers(1, 4))):
         i = data.draw(st.integers(0, len(text)))
         j = data.draw(st.integers(i, min(len(text), i + 40)))
