@@ -352,3 +352,14 @@ def test_family_times_indexed_declarations_is_capped():
     exc = spec_error(src)
     assert time.monotonic() - t < 30
     assert "more than 500,000 indexed names" in exc.render()
+
+
+def test_thousands_of_errors_print_the_first_fifty_and_a_count(tmp_path, capsys):
+    """One mistake repeated (here 120 unknown activities) is shown once, not as a flood."""
+    spec = tmp_path / "many.esm"
+    spec.write_text("esm M { activity a : {S} = S\n actions {\n"
+                    + "\n".join(f" S -> X{i}" for i in range(120)) + "\n} }\n")
+    assert main(["check", str(spec)]) == EXIT_INPUT
+    err = capsys.readouterr().err
+    assert err.count(": error: ") == 50
+    assert err.rstrip().endswith("… and 70 more (the first 50 are shown; fix these first)")

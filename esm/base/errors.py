@@ -89,6 +89,9 @@ class EsmError(Exception):
     exit_code = 2
 
 
+MAX_SHOWN = 50  # diagnostics printed by `render`; `str()` and the JSON keep them all
+
+
 class SpecError(EsmError):
     """A spec (or gait, or trace) file has one or more errors; carries every diagnostic found."""
 
@@ -99,9 +102,14 @@ class SpecError(EsmError):
         first = errors[0] if errors else (self.diagnostics[0] if self.diagnostics else None)
         super().__init__(first.message if first else "invalid input")
 
-    def render(self) -> str:
-        """Every diagnostic with its position, the line and a caret, and its hint."""
-        return "\n".join(d.render(self.source) for d in self.diagnostics)
+    def render(self, limit: int = MAX_SHOWN) -> str:
+        """The diagnostics with their positions, lines, carets and hints: the first `limit`, then
+        how many more (a file of thousands of identical errors is one mistake, seen at once)."""
+        shown = [d.render(self.source) for d in self.diagnostics[:limit]]
+        more = len(self.diagnostics) - limit
+        if more > 0:
+            shown.append(f"… and {more} more (the first {limit} are shown; fix these first)")
+        return "\n".join(shown)
 
     def __str__(self) -> str:
         """Every diagnostic as `file:line:col: severity: message` (with its hint), not just the first."""

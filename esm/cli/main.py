@@ -4,7 +4,7 @@ Exit codes (documented in README.md):
   0  every property holds, no deadlock (or the command succeeded)
   1  a property is violated, a deadlock or a run-time error was found
   2  input error: unreadable file, a spec/gait/trace with errors, bad options
-  3  a limit was reached (--max-states) before anything was violated
+  3  a limit was reached (--max-states, --max-memory, out of memory) before anything was violated
   130 interrupted (Ctrl-C, SIGTERM or SIGHUP); the statistics so far are printed first
   70  internal error (a bug in esm): one line on stderr; ESM_DEBUG=1 shows the traceback
 """
