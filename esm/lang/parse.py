@@ -136,6 +136,9 @@ def _slice(lines: tuple[str, ...], pos: Pos) -> str:
     return " ".join(text.split())
 
 
+# Where each kind of top-level declaration goes in a SpecFile (properties are the rest).
+_ITEM_LISTS = ((S.ChannelDecl, "channels"), (S.EsmDecl, "machines"), (S.ConstDecl, "consts"),
+               (S.TypeDecl, "types"), (S.SystemDecl, "systems"), (S.FairDecl, "fairness"))
 _FAIR_ACTIONS = object()  # marks `fair KIND actions …` in the transformer's children
 _LOSSY = object()  # marks `lossy` in a channel declaration
 
@@ -455,22 +458,11 @@ class _ToSyntax(Transformer_NonRecursive):
     def start(self, meta, children):
         spec = S.SpecFile("", "")
         for item in children:
-            if isinstance(item, tuple) and item[0] in ("shared", "syncs", "broadcasts"):
+            if isinstance(item, tuple):  # ("shared" | "syncs" | "broadcasts", [names…])
                 getattr(spec, item[0]).extend(item[1])
-            elif isinstance(item, S.ChannelDecl):
-                spec.channels.append(item)
-            elif isinstance(item, S.EsmDecl):
-                spec.machines.append(item)
-            elif isinstance(item, S.ConstDecl):
-                spec.consts.append(item)
-            elif isinstance(item, S.TypeDecl):
-                spec.types.append(item)
-            elif isinstance(item, S.SystemDecl):
-                spec.systems.append(item)
-            elif isinstance(item, S.FairDecl):
-                spec.fairness.append(item)
-            else:
-                spec.properties.append(item)
+                continue
+            where = next((attr for kind, attr in _ITEM_LISTS if isinstance(item, kind)), "properties")
+            getattr(spec, where).append(item)
         return spec
 
 
