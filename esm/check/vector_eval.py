@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from ..lang.model import Const, Count, Expr, Slot, Unary
+from ..lang.model import Cond, Const, Count, Expr, Select, Slot, Unary
 
 INT64_MAX = 2**63 - 1  # int64 arrays hold values within ±INT64_MAX: abs() and negation stay exact
 Interval = tuple[int, int]
@@ -25,7 +25,9 @@ def evaluate_many(expr: Expr, states, bounds: Bounds | None = None):
 
 
 _NUMPY_BINARY = {"=": "equal", "!=": "not_equal", "<": "less", "<=": "less_equal", ">": "greater",
-                 ">=": "greater_equal", "+": "add", "-": "subtract", "*": "multiply"}
+                 ">=": "greater_equal", "+": "add", "-": "subtract", "*": "multiply",
+                 "min": "minimum", "max": "maximum"}
+_ARITHMETIC = ("+", "-", "*", "min", "max")
 _BOOLEAN = (0, 1)
 
 
@@ -36,8 +38,12 @@ def fits(interval: Interval) -> bool:
 
 def interval_of(op: str, a: Interval, b: Interval) -> Interval:
     """The values a binary operator can give on operands within `a` and `b` (a superset)."""
-    if op in _NUMPY_BINARY and op not in ("+", "-", "*"):
+    if op in _NUMPY_BINARY and op not in _ARITHMETIC:
         return _BOOLEAN
+    if op == "min":
+        return min(a[0], b[0]), min(a[1], b[1])
+    if op == "max":
+        return max(a[0], b[0]), max(a[1], b[1])
     if op in ("and", "or", "implies"):
         return _BOOLEAN
     if op == "+":
@@ -52,6 +58,20 @@ def interval_of(op: str, a: Interval, b: Interval) -> Interval:
     if op == "%":
         m = min(m, max(abs(b[0]), abs(b[1])))
     return -m, m
+
+
+def abs_interval(a: Interval) -> Interval:
+    """The values of `abs(x)` for x within `a`."""
+    if a[0] >= 0:
+        return a
+    if a[1] <= 0:
+        return -a[1], -a[0]
+    return 0, max(-a[0], a[1])
+
+
+def hull(a: Interval, b: Interval) -> Interval:
+    """The least interval holding both."""
+    return min(a[0], b[0]), max(a[1], b[1])
 
 
 def evaluate_many_checked(expr: Expr, states, bounds: Bounds | None = None):
@@ -92,6 +112,8 @@ def evaluate_many_checked(expr: Expr, states, bounds: Bounds | None = None):
             a, err, iv = walk(e.arg)
             if e.op == "not":
                 return (a == 0).astype(np.int64), err, _BOOLEAN
+            if e.op == "abs":
+                return np.abs(a), err, abs_interval(iv)  # exact for int64: the bound is symmetric
             neg = (-iv[1], -iv[0])
             return -a, err, neg  # ±INT64_MAX is closed under negation: an int64 `a` stays exact
         if isinstance(e, Count):
@@ -108,6 +130,10 @@ def evaluate_many_checked(expr: Expr, states, bounds: Bounds | None = None):
                 err = _either(err, ea)
             value, iv = settle(total, (lo, hi))
             return value, err, iv
+        if isinstance(e, Cond):
+            return cond(e)
+        if isinstance(e, Select):
+            return select(e)
         a, ea, ia = walk(e.left)
         b, eb, ib = walk(e.right)
         op = e.op
@@ -136,6 +162,31 @@ def evaluate_many_checked(expr: Expr, states, bounds: Bounds | None = None):
             return value, _either(err, zero if zero.any() else None), iv
         value, iv = settle(getattr(np, _NUMPY_BINARY[op])(a, b), iv)
         return value, err, iv
+
+    def cond(e: Cond):
+        c, ec, _ = walk(e.cond)
+        a, ea, ia = walk(e.then)
+        b, eb, ib = walk(e.other)
+        chosen = c != 0
+        # A branch's run-time error counts only in the rows that choose it, as in the reference.
+        err = _either(ec, _either(None if ea is None else ea & chosen & _ok(ec),
+                                  None if eb is None else eb & ~chosen & _ok(ec)))
+        iv = hull(ia, ib)
+        if a.dtype == object or b.dtype == object:
+            a, b = exact(a), exact(b)
+        value, iv = settle(np.where(chosen, a, b), iv)
+        return value, err, iv
+
+    def select(e: Select):
+        k, ek, _ = walk(e.index)
+        bad = np.asarray((k < e.lo) | (k > e.hi), dtype=bool)
+        offset = np.where(bad, 0, k - e.lo).astype(np.int64)
+        columns = np.asarray(e.slots, dtype=np.int64)[offset]
+        iv = slot_interval(e.slots[0])
+        for s in e.slots[1:]:
+            iv = hull(iv, slot_interval(s))
+        value, iv = settle(states[np.arange(rows), columns] if rows else np.zeros(0, np.int64), iv)
+        return value, _either(ek, bad if bad.any() else None), iv
 
     value, err, _ = walk(expr)  # every node above settled its value: int64 where it fits
     if err is None:

@@ -29,6 +29,7 @@ from ..lang.model import (
     Atom,
     Binary,
     BoolType,
+    Cond,
     Const,
     Count,
     EnumType,
@@ -36,11 +37,13 @@ from ..lang.model import (
     Handshake,
     LtlFormula,
     Machine,
+    Select,
     Slot,
     System,
     Type,
     Unary,
     Variable,
+    slots_read,
 )
 
 __all__ = ["PROMELA_KEYWORDS", "to_promela"]
@@ -109,6 +112,7 @@ class _Translator:
             self.by_receive.setdefault(id(h.receive), []).append(h)
         self.temps: list[tuple[str, str]] = []  # hidden temporaries (name, type)
         self.scopes: dict[str, _Names] = {}
+        self._strict = False  # a property being written computes both branches of its `if`s
 
     # -- names
 
@@ -147,7 +151,19 @@ class _Translator:
             return self.var(v, remote=here is None or m.name != here.name)
         if isinstance(e, Unary):
             inner = self.expr(e.arg, here, at)
+            if e.op == "abs":
+                # In a property (an `ltl` formula) there is no conditional expression: arithmetic.
+                return (f"({inner} * (1 - 2 * ({inner} < 0)))" if here is None
+                        else f"({inner} < 0 -> (0 - {inner}) : {inner})")
             return f"(!{inner})" if e.op == "not" else f"(0 - {inner})"
+        if isinstance(e, Cond):
+            cond, then, other = (self.expr(x, here, at) for x in (e.cond, e.then, e.other))
+            if here is None:
+                truth = self._truth(e.cond, here, at)
+                return f"({truth} * {then} + (1 - {truth}) * {other})"
+            return f"({cond} -> {then} : {other})"
+        if isinstance(e, Select):
+            return self._select(e, here, at)
         if isinstance(e, Count):
             if not e.args:
                 return "0"
@@ -158,11 +174,32 @@ class _Translator:
             if activity is not None:
                 return activity
             left, right = self.expr(e.left, here, at), self.expr(e.right, here, at)
+            if e.op in ("min", "max"):
+                first = "<=" if e.op == "min" else ">="
+                if here is None:
+                    return f"({left} * ({left} {first} {right}) + {right} * (!({left} {first} {right})))"
+                return f"({left} {first} {right} -> {left} : {right})"
+            if e.op in ("/", "%") and here is None and self._strict:
+                # Both branches of an `if` are computed in a property: a zero divisor in the
+                # branch not chosen must not stop pan (the value is then not used).
+                right = f"({right} + ({right} == 0))"
             op = {"and": "&&", "or": "||", "=": "==", "implies": None}.get(e.op, e.op)
             if op is None:
                 return f"(!{left} || {right})"
             return f"({left} {op} {right})"
         raise TypeError(f"not an expression: {e!r}")
+
+    def _select(self, e: Select, here: Machine | None, at: int | None) -> str:
+        """`y[k]`: in a process a chain of conditional expressions, in a property a sum of
+        each member times (k = its index). An index out of range is refused by `safe`."""
+        k = self.expr(e.index, here, at)
+        members = [self.expr(Slot(s), here, at) for s in e.slots]
+        if here is None:
+            return "(" + " + ".join(f"({k} == {e.lo + i}) * {m}" for i, m in enumerate(members)) + ")"
+        text = members[-1]
+        for i in range(len(members) - 2, -1, -1):
+            text = f"({k} == {e.lo + i} -> {members[i]} : {text})"
+        return text
 
     def _activity_test(self, e: Binary, here: Machine | None) -> str | None:
         """`M@A` (an activity slot compared with a constant) as a remote label reference."""
@@ -200,6 +237,13 @@ class _Translator:
             return self.safe(e.arg, here, at)
         if isinstance(e, Count):
             return _all([self.safe(a, here, at) for a in e.args])
+        if isinstance(e, Select):
+            return _all([self.safe(e.index, here, at), self.index_ok(e, here, at)])
+        if isinstance(e, Cond):
+            cond = self.expr(e.cond, here, at)
+            then, other = self.safe(e.then, here, at), self.safe(e.other, here, at)
+            return _all([self.safe(e.cond, here, at), None if then is None else f"(!{cond} || {then})",
+                         None if other is None else f"({cond} || {other})"])
         left, right = self.safe(e.left, here, at), self.safe(e.right, here, at)
         if e.op in ("and", "implies", "or") and right is not None:
             shown = self.expr(e.left, here, at)
@@ -208,6 +252,14 @@ class _Translator:
         if e.op in ("/", "%"):
             right = _all([right, f"({self.expr(e.right, here, at)} != 0)"])
         return _all([left, right])
+
+    def index_ok(self, e: Select, here: Machine | None, at: int | None) -> str | None:
+        """A condition that the run-time index of `e` lies in its array's range (None: always)."""
+        lo, hi = _bounds(e.index, self.variables)
+        if e.lo <= lo and hi <= e.hi:
+            return None
+        k = self.expr(e.index, here, at)
+        return f"({e.lo} <= {k} && {k} <= {e.hi})"
 
     def in_type(self, e: Expr, t: Type, here: Machine, at: int) -> str | None:
         """A condition that the value of `e` lies in `t` (None when its bounds say it always does)."""
@@ -361,6 +413,7 @@ class _Translator:
 
     def state_formula(self, e: Expr) -> str:
         """A state formula of a property: false where it cannot be computed, as esm counts it."""
+        self._strict = _branches(e)
         return _all([self.safe(e, None, None), self.expr(e, None, None)]) or "true"
 
     def ltl(self, f: LtlFormula) -> str:
@@ -406,10 +459,19 @@ def _bounds(e: Expr, variables: list[Variable]) -> tuple[int, int]:
         return 0, len(e.args)
     if isinstance(e, Unary):
         lo, hi = _bounds(e.arg, variables)
+        if e.op == "abs":
+            return (lo, hi) if lo >= 0 else (-hi, -lo) if hi <= 0 else (0, max(-lo, hi))
         return (0, 1) if e.op == "not" else (-hi, -lo)
-    if e.op not in ("+", "-", "*", "/", "%"):
+    if isinstance(e, (Cond, Select)):
+        parts = [_bounds(x, variables) for x in (e.then, e.other)] if isinstance(e, Cond) else [
+            (variables[s].type.lo, variables[s].type.hi) for s in e.slots]
+        return min(p[0] for p in parts), max(p[1] for p in parts)
+    if e.op not in ("+", "-", "*", "/", "%", "min", "max"):
         return 0, 1
     (a, b), (c, d) = _bounds(e.left, variables), _bounds(e.right, variables)
+    if e.op in ("min", "max"):
+        pick = min if e.op == "min" else max
+        return pick(a, c), pick(b, d)
     if e.op == "+":
         return a + c, b + d
     if e.op == "-":
@@ -425,14 +487,20 @@ def _bounds(e: Expr, variables: list[Variable]) -> tuple[int, int]:
 
 
 def _reads(e: Expr, slots: set[int]) -> bool:
-    if isinstance(e, Slot):
-        return e.index in slots
+    return bool(slots_read(e) & slots)
+
+
+def _branches(e: Expr) -> bool:
+    """Whether `e` has an `if`, `min`, `max`, `abs` or run-time index (whose arithmetic form in a
+    property computes what the reference leaves out)."""
+    if isinstance(e, (Cond, Select)) or (isinstance(e, (Unary, Binary)) and e.op in ("abs", "min", "max")):
+        return True
     if isinstance(e, Unary):
-        return _reads(e.arg, slots)
+        return _branches(e.arg)
     if isinstance(e, Binary):
-        return _reads(e.left, slots) or _reads(e.right, slots)
+        return _branches(e.left) or _branches(e.right)
     if isinstance(e, Count):
-        return any(_reads(a, slots) for a in e.args)
+        return any(_branches(a) for a in e.args)
     return False
 
 

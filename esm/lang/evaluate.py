@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from typing import Callable, Sequence
 
-from .model import Binary, Const, Count, Expr, Slot, Unary
+from .model import Binary, Cond, Const, Count, Expr, Select, Slot, Unary
 
 State = Sequence[int]
 
 
 class EvalError(Exception):
-    """A run-time error while evaluating an expression (division by zero)."""
+    """A run-time error while evaluating an expression (division by zero, an index out of range)."""
 
 
 def _div(a: int, b: int) -> int:
@@ -38,7 +38,27 @@ _BINARY: dict[str, Callable[[int, int], int]] = {
     "*": lambda a, b: a * b,
     "/": _div,
     "%": _mod,
+    "min": min,
+    "max": max,
 }
+
+
+def index_error(select: Select, value: int) -> str:
+    """The message of a run-time index outside its array's range."""
+    return f"index {value} is outside the range {select.lo}..{select.hi} of `{select.name}`"
+
+
+def compile_select_slot(select: Select) -> Callable[[State], int]:
+    """The slot that `select` names in a state; raises EvalError when its index is out of range."""
+    index, slots, lo = compile_expr(select.index), select.slots, select.lo
+
+    def slot(s: State) -> int:
+        k = index(s) - lo
+        if not 0 <= k < len(slots):
+            raise EvalError(index_error(select, k + lo))
+        return slots[k]
+
+    return slot
 
 
 def compile_expr(expr: Expr) -> Callable[[State], int]:
@@ -53,7 +73,15 @@ def compile_expr(expr: Expr) -> Callable[[State], int]:
         arg = compile_expr(expr.arg)
         if expr.op == "not":
             return lambda s: 0 if arg(s) else 1
+        if expr.op == "abs":
+            return lambda s: abs(arg(s))
         return lambda s: -arg(s)
+    if isinstance(expr, Cond):
+        cond, then, other = compile_expr(expr.cond), compile_expr(expr.then), compile_expr(expr.other)
+        return lambda s: then(s) if cond(s) else other(s)
+    if isinstance(expr, Select):
+        slot = compile_select_slot(expr)
+        return lambda s: s[slot(s)]
     if isinstance(expr, Count):
         parts = [compile_expr(a) for a in expr.args]
         return lambda s: sum(p(s) for p in parts)

@@ -114,15 +114,40 @@ class Slot:
 
 @dataclass(frozen=True)
 class Unary:
-    op: str  # "not", "neg"
+    op: str  # "not", "neg", "abs"
     arg: "Expr"
 
 
 @dataclass(frozen=True)
 class Binary:
-    op: str  # "and" "or" "implies" "=" "!=" "<" "<=" ">" ">=" "+" "-" "*" "/" "%"
+    op: str  # "and" "or" "implies" "=" "!=" "<" "<=" ">" ">=" "+" "-" "*" "/" "%" "min" "max"
     left: "Expr"
     right: "Expr"
+
+
+@dataclass(frozen=True)
+class Cond:
+    """`if cond then then else other`: only the branch chosen is evaluated."""
+
+    cond: "Expr"
+    then: "Expr"
+    other: "Expr"
+
+
+@dataclass(frozen=True)
+class Select:
+    """`y[k]` with an index known only at run time: the value of `slots[index - lo]`, the slots
+    of the array's members `name[lo]`, `name[lo+1]`, …; an index outside is a run-time error.
+    As an assignment target it names the slot written."""
+
+    slots: tuple[int, ...]
+    lo: int
+    index: "Expr"
+    name: str
+
+    @property
+    def hi(self) -> int:
+        return self.lo + len(self.slots) - 1
 
 
 @dataclass(frozen=True)
@@ -132,8 +157,47 @@ class Count:
     args: tuple["Expr", ...]
 
 
-Expr = Union[Const, Slot, Unary, Binary, Count]
+Expr = Union[Const, Slot, Unary, Binary, Count, Cond, Select]
 TRUE = Const(1)
+Target = Union[int, Select]  # what an assignment writes: a slot, or an array member chosen at run time
+
+
+def map_slots(e: "Expr", fn) -> "Expr":
+    """`e` with every slot index `i` it reads replaced by `fn(i)` (relocating a machine's
+    expressions into the product state)."""
+    if isinstance(e, Slot):
+        return Slot(fn(e.index))
+    if isinstance(e, Unary):
+        return Unary(e.op, map_slots(e.arg, fn))
+    if isinstance(e, Binary):
+        return Binary(e.op, map_slots(e.left, fn), map_slots(e.right, fn))
+    if isinstance(e, Count):
+        return Count(tuple(map_slots(a, fn) for a in e.args))
+    if isinstance(e, Cond):
+        return Cond(map_slots(e.cond, fn), map_slots(e.then, fn), map_slots(e.other, fn))
+    if isinstance(e, Select):
+        return Select(tuple(fn(s) for s in e.slots), e.lo, map_slots(e.index, fn), e.name)
+    return e
+
+
+def map_target(t: Target, fn) -> Target:
+    """An assignment target relocated as `map_slots` does."""
+    return fn(t) if isinstance(t, int) else map_slots(t, fn)
+
+
+def slots_read(e: "Expr") -> set[int]:
+    """Every slot `e` may read (all the members of a run-time indexed array)."""
+    if isinstance(e, Slot):
+        return {e.index}
+    if isinstance(e, Select):
+        return set(e.slots) | slots_read(e.index)
+    children = {Unary: ("arg",), Binary: ("left", "right"), Cond: ("cond", "then", "other")}
+    if isinstance(e, Count):
+        return set().union(*(slots_read(a) for a in e.args)) if e.args else set()
+    for kind, names in children.items():
+        if isinstance(e, kind):
+            return set().union(*(slots_read(getattr(e, n)) for n in names))
+    return set()
 
 # ---------------------------------------------------------------- machines
 
@@ -182,7 +246,7 @@ class Action:
     guard: Expr = TRUE
     op: str = "none"
     event: str | None = None
-    assignments: tuple[tuple[int, Expr], ...] = ()
+    assignments: tuple[tuple[Target, Expr], ...] = ()  # a target is a slot, or a Select
     channel: str | None = None
     term: Expr | None = None
     term_type: "Type | None" = None

@@ -26,7 +26,7 @@ KEYWORDS = frozenset(
     "esm activity data channels events actions system property always eventually next until "
     "never not and or true false type tipo init fair const for in forall exists count bool TRUE FALSE"
     .split()
-)
+) | frozenset("if then else min max abs reachable".split())  # part two, section 13 and 14
 
 
 class _ActionLines:
@@ -231,6 +231,18 @@ class _ToSyntax(Transformer_NonRecursive):
     def count_where(self, meta, children):
         return S.Quantifier("count", str(children[0]), children[1], children[2], _pos(meta))
 
+    def cond(self, meta, children):
+        return S.IfThenElse(children[0], children[1], children[2], _pos(meta))
+
+    def min_(self, meta, children):
+        return S.Call("min", list(children), _pos(meta))
+
+    def max_(self, meta, children):
+        return S.Call("max", list(children), _pos(meta))
+
+    def abs_(self, meta, children):
+        return S.Call("abs", list(children), _pos(meta))
+
     def count_family(self, meta, children):
         return S.CountFamily(str(children[0]), children[1], _pos(meta))
 
@@ -247,6 +259,9 @@ class _ToSyntax(Transformer_NonRecursive):
 
     def next(self, meta, children):
         return S.Temporal("next", [children[-1]], _pos(meta))
+
+    def reachable(self, meta, children):
+        return S.Temporal("reachable", [children[-1]], _pos(meta))
 
     def until(self, meta, children):
         return S.Temporal("until", [children[0], children[1]], _pos(meta))
@@ -492,7 +507,7 @@ def _syntax_error(exc: UnexpectedInput, source: str, filename: str) -> Diagnosti
         word = before.value
         if word in ("forall", "exists"):
             hint = f"a quantifier inside `and`, `or` or `not` needs parentheses: `… and ({word} i in 0..N : …)`"
-        elif word in ("always", "never", "eventually", "next", "until"):
+        elif word in ("always", "never", "eventually", "next", "until", "reachable"):
             hint = "temporal operators apply to whole formulas (`always P`), not inside an expression"
         else:
             hint = "it is a reserved word; choose another name"

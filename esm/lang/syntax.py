@@ -55,6 +55,25 @@ class BinaryOp:
 
 
 @dataclass
+class IfThenElse:
+    """`if cond then then else other`."""
+
+    cond: "Node"
+    then: "Node"
+    other: "Node"
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class Call:
+    """`min(a, b)`, `max(a, b)`, `abs(a)`."""
+
+    function: str
+    args: list["Node"]
+    pos: Pos = NOWHERE
+
+
+@dataclass
 class InActivity:
     """`M@A`: machine M is in activity A."""
 
@@ -92,7 +111,8 @@ class CountFamily:
 
 @dataclass
 class Temporal:
-    """`always P`, `never P`, `eventually P`, `next P`, `P until Q` (args has one or two formulas)."""
+    """`always P`, `never P`, `eventually P`, `next P`, `reachable P`, `P until Q` (args has one
+    or two formulas)."""
 
     op: str
     args: list["Node"]
@@ -100,7 +120,7 @@ class Temporal:
 
 
 Node = Union[Name, Qualified, IntLit, BoolLit, UnaryOp, BinaryOp, InActivity, Quantifier,
-             CountFamily, Temporal, Range]
+             CountFamily, Temporal, Range, IfThenElse, Call]
 
 # ---------------------------------------------------------------- types
 

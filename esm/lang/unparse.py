@@ -105,6 +105,12 @@ def _show(node, env: dict[str, int], outer: int) -> str:
         return f"({text})" if outer else text
     if isinstance(node, S.CountFamily):
         return f"count({node.family}, {_name(node.activity, env)})"
+    if isinstance(node, S.Call):
+        return f"{node.function}({', '.join(_show(a, env, 0) for a in node.args)})"
+    if isinstance(node, S.IfThenElse):
+        text = (f"if {_show(node.cond, env, 0)} then {_show(node.then, env, 0)} "
+                f"else {_show(node.other, env, 0)}")
+        return f"({text})" if outer else text
     if isinstance(node, S.Temporal):
         if node.op == "until":
             return f"{_show(node.args[0], env, 1)} until {_show(node.args[1], env, 0)}"
@@ -122,7 +128,7 @@ def _operation(op: S.Operation, env: dict[str, int]) -> str:
         return f"{_name(op.label, env)}[{parts}]"  # type: ignore[arg-type]
     if op.kind == "send":
         message = _show(op.message, env, 0)
-        if isinstance(op.message, (S.UnaryOp, S.BinaryOp, S.Quantifier)):
+        if isinstance(op.message, (S.UnaryOp, S.BinaryOp, S.Quantifier, S.IfThenElse)):
             message = f"({message})"  # `k!(2 * n + b)`: the message reads as one value
         return f"{_name(op.channel, env)}!{message}"  # type: ignore[arg-type]
     return f"{_name(op.channel, env)}?{_name(op.target, env)}"  # type: ignore[arg-type]

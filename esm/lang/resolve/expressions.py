@@ -47,12 +47,49 @@ class Expressions:
             return self._compile_quantifier(node, scope)
         if isinstance(node, S.CountFamily):
             return self._compile_count_family(node, scope)
+        if isinstance(node, S.IfThenElse):
+            return self._compile_if(node, scope, expected)
+        if isinstance(node, S.Call):
+            return self._compile_call(node, scope)
         if isinstance(node, S.Temporal):
             self.error(f"`{node.op}` is a temporal operator; it cannot appear inside a state formula",
                        node.pos, "temporal operators apply to whole formulas: `always P`")
             raise _Bail
         self.error("expected an expression", getattr(node, "pos", Pos()))
         raise _Bail
+
+    def _compile_if(self, node: S.IfThenElse, scope: _Scope, expected: M.Type | None
+                    ) -> tuple[M.Expr, M.Type]:
+        """`if C then A else B`: both branches of one type (an enumeration value takes the other
+        branch's type, or the type expected of the whole)."""
+        cond, ct = self.compile(node.cond, scope, M.BOOL)
+        self._want(node.cond, ct, M.BOOL, "the condition of `if`")
+        if self._is_bare_value(node.then, scope) and not self._is_bare_value(node.other, scope):
+            other, ot = self.compile(node.other, scope, expected)
+            then, tt = self.compile(node.then, scope, expected or ot)
+        else:
+            then, tt = self.compile(node.then, scope, expected)
+            other, ot = self.compile(node.other, scope, expected or tt)
+        if not tt.same_as(ot):
+            self.error(f"the branches of `if` have different types: {_kind(tt)} after `then`, "
+                       f"{_kind(ot)} after `else`", node.pos,
+                       "both branches of `if … then … else …` must have one type")
+            raise _Bail
+        expr = _fold(M.Cond(cond, then, other))
+        if isinstance(tt, M.RangeType):
+            return self._folded_int(expr, node), INT
+        return expr, tt
+
+    def _compile_call(self, node: S.Call, scope: _Scope) -> tuple[M.Expr, M.Type]:
+        """`min(a, b)`, `max(a, b)`, `abs(a)`: integers."""
+        args = []
+        for arg in node.args:
+            expr, t = self.compile(arg, scope, INT)
+            self._want(arg, t, INT, f"`{node.function}`")
+            args.append(expr)
+        if node.function == "abs":
+            return self._folded_int(M.Unary("abs", args[0]), node), INT
+        return self._folded_int(M.Binary(node.function, args[0], args[1]), node), INT
 
     def _want(self, node: S.Node, got: M.Type, want: M.Type, what: str) -> None:
         if not want.same_as(got):
@@ -122,12 +159,17 @@ class Expressions:
             return 63
         if isinstance(e, M.Count):
             return len(e.args).bit_length()
+        if isinstance(e, M.Select):
+            return 63
+        if isinstance(e, M.Cond):
+            return max(self._value_bits(e.then), self._value_bits(e.other))
         if isinstance(e, M.Unary):
             return 1 if e.op == "not" else self._value_bits(e.arg)
-        if isinstance(e, M.Binary) and e.op in ("+", "-", "*", "/", "%"):
+        if isinstance(e, M.Binary) and e.op in ("+", "-", "*", "/", "%", "min", "max"):
             left, right = self._value_bits(e.left), self._value_bits(e.right)
             return {"+": max(left, right) + 1, "-": max(left, right) + 1, "*": left + right,
-                    "/": left, "%": min(left, right)}[e.op]
+                    "/": left, "%": min(left, right), "min": max(left, right),
+                    "max": max(left, right)}[e.op]
         return 1  # comparisons and connectives are 0 or 1
 
     def _comparable_value(self, node: S.BinaryOp, value: S.Node, known: S.Node, known_type: M.Type,
@@ -377,6 +419,8 @@ def _fold(e: M.Expr) -> M.Expr:
     """Constant folding, so that guards like `[TRUE]` and expanded quantifiers stay small."""
     if isinstance(e, M.Unary) and isinstance(e.arg, M.Const):
         return M.Const(evaluate(e, ()))
+    if isinstance(e, M.Cond) and isinstance(e.cond, M.Const):
+        return e.then if e.cond.value else e.other
     if isinstance(e, M.Binary):
         l, r = e.left, e.right
         if isinstance(l, M.Const) and isinstance(r, M.Const):
@@ -398,12 +442,4 @@ def _fold(e: M.Expr) -> M.Expr:
 
 
 def _slots_in(e: M.Expr) -> set[int]:
-    if isinstance(e, M.Slot):
-        return {e.index}
-    if isinstance(e, M.Unary):
-        return _slots_in(e.arg)
-    if isinstance(e, M.Binary):
-        return _slots_in(e.left) | _slots_in(e.right)
-    if isinstance(e, M.Count):
-        return set().union(*(_slots_in(a) for a in e.args)) if e.args else set()
-    return set()
+    return M.slots_read(e)
