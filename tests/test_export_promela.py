@@ -87,7 +87,9 @@ def _agree(system, workdir: Path) -> None:
     result = check(system, fairness="none", engine="reference")
     for p in system.properties:
         claim = re.search(rf"^ltl (\w+) \{{.*/\* {re.escape(p.text[:40])}", pml, re.M).group(1)
-        assert pan.claim_fails(claim) == (result.verdict(p.name).holds is False), (p.name, pml)
+        # A `reachable P` is exported as the claim `[] !P`: its violation is P's witness.
+        fails = result.verdict(p.name).holds is (True if p.kind == "reachable" else False)
+        assert pan.claim_fails(claim) == fails, (p.name, pml)
 
 
 @pytest.mark.parametrize("path", SPECS, ids=[p.stem for p in SPECS])

@@ -74,9 +74,10 @@ def reference_budget(system: System, max_memory: int, keep_graph: bool = False) 
 
 @dataclass
 class Violation:
-    """Something found wrong: a property violated, a deadlock or a run-time fault, with its trace."""
+    """Something found wrong: a property violated, a deadlock or a run-time fault, with its trace;
+    or (kind "witness") the shortest trace to a state that a `reachable` property asks for."""
 
-    kind: str  # "invariant", "deadlock", "runtime"
+    kind: str  # "invariant", "deadlock", "runtime", "ltl", "witness"
     name: str  # the property's name, "deadlock", or "runtime"
     message: str
     trace: Trace
@@ -95,6 +96,7 @@ class Exploration:
     depth: int = 0
     seconds: float = 0.0
     violations: dict[str, Violation] = field(default_factory=dict)
+    witnesses: dict[str, Violation] = field(default_factory=dict)  # `reachable` properties that hold
     deadlock: Violation | None = None
     runtime_error: Violation | None = None
     limit_reached: bool = False
@@ -163,17 +165,20 @@ def explore(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: b
             properties: list[str] | None = None, stop_early: bool = True, keep_graph: bool = False,
             on_progress: Callable[[Exploration], None] | None = None,
             max_memory: int = DEFAULT_MAX_MEMORY) -> Exploration:
-    """Breadth-first exploration of `system`'s product, checking invariants, deadlocks and run-time
+    """Breadth-first exploration of `system`'s product, checking invariants, `reachable`
+    properties (the first state found satisfying one has a shortest witness), deadlocks and run-time
     faults. At most `max_states` states are stored: meeting a state beyond them stops the search
     with `limit_reached` (a product of exactly `max_states` states is explored completely).
     Likewise for `max_memory` bytes, estimated from the states (and edges) stored; a real
     MemoryError ends the search the same way, with the statistics so far.
-    With `stop_early` the search ends once every check has a verdict (all violated).
+    With `stop_early` the search ends once every check has a verdict (all violated, every
+    `reachable` witnessed).
     KeyboardInterrupt ends the search with `interrupted` set and the statistics so far."""
     product = Product(system)
     props = [p for p in system.properties if (properties is None or p.name in properties)
-             and p.kind == "invariant"]  # linear-time properties are checked on the graph (liveness.py)
-    checks = [(p, compile_expr(p.formula)) for p in props]
+             and p.kind in STATE_KINDS]  # linear-time properties are checked on the graph (liveness.py)
+    checks = [(p, compile_expr(p.formula)) for p in props if p.kind == "invariant"]
+    targets = [(p, compile_expr(p.formula)) for p in props if p.kind == "reachable"]
     result = Exploration(system, max_memory=max_memory)
     search = _Search(product)
     edges: list[tuple[int, Step, int]] = []
@@ -195,11 +200,15 @@ def explore(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: b
                 result.violations[p.name] = Violation(
                     "invariant", p.name, f"property `{p.name}` is violated{note}", _with_violation(
                         search.trace_to(i), {"kind": "invariant", "property": p.name}))
+        for p, fn in targets:
+            if p.name not in result.witnesses and satisfies(fn, search.states[i]):
+                result.witnesses[p.name] = witness(p.name, search.trace_to(i))
 
     def all_found() -> bool:
-        if not checks and not deadlock:
+        if not checks and not targets and not deadlock:
             return False  # nothing to check: explore everything, for the statistics
-        return len(result.violations) == len(checks) and (not deadlock or result.deadlock is not None)
+        return (len(result.violations) == len(checks) and len(result.witnesses) == len(targets)
+                and (not deadlock or result.deadlock is not None))
 
     search.add(product.initial(), -1, None)
     verdict(0)
@@ -258,6 +267,24 @@ def explore(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: b
     if keep_graph:
         result.graph = StateGraph(search.states, edges)
     return result
+
+
+STATE_KINDS = ("invariant", "reachable")  # the properties decided state by state, during the search
+
+
+def satisfies(fn: Callable[[State], int], state: State) -> bool:
+    """Whether a `reachable` property's formula holds in `state`; a state where it cannot be
+    computed (a division by zero, an index out of range) does not satisfy it."""
+    try:
+        return bool(fn(state))
+    except EvalError:
+        return False
+
+
+def witness(name: str, trace: Trace) -> Violation:
+    """The witness of `reachable` property `name`: the shortest trace to a state satisfying it."""
+    return Violation("witness", name, f"property `{name}` holds: a reachable state satisfies it",
+                     _with_violation(trace, {"kind": "witness", "property": name}))
 
 
 def _with_violation(trace: Trace, violation: dict) -> Trace:

@@ -93,6 +93,14 @@ def format_text(result: CheckResult, stream: TextIO | None = None) -> str:
         else:
             lines.append(style.bad(f"{v.message}") + f" — shortest trace, {_steps(len(v.trace))}:")
         lines.append(format_trace(v.trace))
+    for w in result.witnesses:
+        lines.append("")
+        lines.append(style.good(w.message) + f" — witness, shortest trace, {_steps(len(w.trace))}:")
+        lines.append(format_trace(w.trace))
+    for p in result.properties:
+        if p.holds is False and p.violation is None:
+            lines.append("")
+            lines.append(style.bad(f"property `{p.name}` fails: no reachable state satisfies it"))
     return "\n".join(lines)
 
 
@@ -218,8 +226,11 @@ def to_json_dict(result: CheckResult, spec_file: str | None = None) -> dict[str,
 
 def _property_json(p, result: CheckResult) -> dict[str, Any]:
     kind = next((q.kind for q in result.system.properties if q.name == p.name), "invariant")
+    shown = p.violation or p.witness
     out: dict[str, Any] = {"holds": p.holds, "formula": p.text, "kind": kind,
-                           "trace": _violation_json(p.violation)["trace"] if p.violation else None}
+                           "trace": _violation_json(shown)["trace"] if shown else None}
+    if kind == "reachable":  # its trace is no counterexample but the witness that it holds
+        out["trace_kind"] = "witness" if p.witness else None
     if kind == "ltl":
         out["loop_start"] = p.violation.trace.loop_start if p.violation else None
     return out

@@ -20,10 +20,12 @@ from .product import Product, RuntimeFault, Step
 from .reference import (
     DEFAULT_MAX_MEMORY,
     DEFAULT_MAX_STATES,
+    STATE_KINDS,
     Exploration,
     MemoryBudget,
     Violation,
     _with_violation,
+    witness,
 )
 from .trace import Trace
 from .vector_eval import Bounds, evaluate_many_checked, fits
@@ -255,7 +257,7 @@ class _VectorSearch:
         self.packing = Packing(system.variables)
         self.moves = _moves(system)
         self.props = [p for p in system.properties if (properties is None or p.name in properties)
-                      and p.kind == "invariant"]
+                      and p.kind in STATE_KINDS]
         self.chunking = _Chunking(len(system.variables), max_memory)
         budget = MemoryBudget(max_memory - self.chunking.memory, STATE_BYTES)
         self.max_states, self.deadlock, self.stop_early = max_states, deadlock, stop_early
@@ -310,19 +312,29 @@ class _VectorSearch:
             result.interrupted or result.limit_reached)
         return result
 
+    def _decided(self, name: str) -> bool:
+        return name in self.result.violations or name in self.result.witnesses
+
     def _first_violations(self, rows: np.ndarray) -> dict[str, int]:
-        """For each property not yet violated: the first row of `rows` violating it."""
+        """For each property not yet decided: the first row of `rows` violating it (an
+        invariant) or satisfying it (a `reachable`; a row where it cannot be computed does not)."""
         found = {}
         for p in self.props:
-            if p.name in self.result.violations or not len(rows):
+            if self._decided(p.name) or not len(rows):
                 continue
             value, err = evaluate_many_checked(p.formula, rows, self.packing.bounds)
-            bad = np.nonzero((value == 0) | err)[0]
+            hit = (value == 0) | err if p.kind == "invariant" else (value != 0) & ~err
+            bad = np.nonzero(hit)[0]
             if len(bad):
                 found[p.name] = int(bad[0])
         return found
 
     def _record_invariant(self, name: str, index: int) -> None:
+        """Record the first state found that decides property `name`: a counterexample, or a
+        `reachable`'s witness."""
+        if any(p.name == name and p.kind == "reachable" for p in self.props):
+            self.result.witnesses[name] = witness(name, self.trace_to(index))
+            return
         self.result.violations[name] = Violation(
             "invariant", name, f"property `{name}` is violated",
             _with_violation(self.trace_to(index), {"kind": "invariant", "property": name}))
@@ -382,7 +394,7 @@ class _VectorSearch:
         failed, if that happens in this chunk."""
         if not self.stop_early or not (self.props or self.deadlock):
             return None
-        needed = [p.name for p in self.props if p.name not in self.result.violations]
+        needed = [p.name for p in self.props if not self._decided(p.name)]
         if self.deadlock and self.result.deadlock is None:
             needed.append("deadlock")
         if not all(n in found_at for n in needed):

@@ -19,12 +19,14 @@ from .reference import (
 
 @dataclass
 class PropertyVerdict:
-    """`holds` is True, False, or None when the search ended before a verdict."""
+    """`holds` is True, False, or None when the search ended before a verdict. A `reachable`
+    property that holds has its `witness`; one that fails has no trace."""
 
     name: str
     text: str
     holds: bool | None
     violation: Violation | None = None
+    witness: Violation | None = None
 
     def __repr__(self) -> str:
         word = {True: "holds", False: "fails", None: "unknown"}[self.holds]
@@ -75,9 +77,19 @@ class CheckResult:
         return found
 
     @property
+    def witnesses(self) -> list[Violation]:
+        """The witnesses of the `reachable` properties that hold, in the file's order."""
+        return [p.witness for p in self.properties if p.witness is not None]
+
+    @property
+    def failed(self) -> bool:
+        """Something checked fails: a violation with its trace, or a `reachable` without one."""
+        return bool(self.violations) or any(p.holds is False for p in self.properties)
+
+    @property
     def ok(self) -> bool:
         """Everything checked holds and the search was complete (no limit stopped a verdict)."""
-        return not self.violations and self.exploration.complete and not self.exploration.limit_reached
+        return not self.failed and self.exploration.complete and not self.exploration.limit_reached
 
     def verdict(self, name: str) -> PropertyVerdict:
         return next(p for p in self.properties if p.name == name)
@@ -161,6 +173,11 @@ def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: boo
     for p in selected:
         if p.kind == "ltl":
             verdicts.append(_linear_verdict(system, p, result, fairness, max_memory))
+            continue
+        if p.kind == "reachable":
+            w = result.witnesses.get(p.name)
+            holds = True if w else (False if result.complete else None)
+            verdicts.append(PropertyVerdict(p.name, p.text, holds, witness=w))
             continue
         v = result.violations.get(p.name)
         holds = False if v else (True if result.complete else None)

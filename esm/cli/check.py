@@ -105,11 +105,13 @@ def _check(args: argparse.Namespace) -> int:
                         properties=args.properties, engine=args.engine, fairness=args.fairness,
                         on_progress=on_progress, max_memory=args.max_memory)
     progress.done()
-    if args.trace_out and result.violations:
+    # The first counterexample, else the first witness of a `reachable` (docs/json.md).
+    written = (result.violations + result.witnesses)[:1]
+    if args.trace_out and written:
         with atomic_output(args.trace_out) as out:
-            out.write(result.violations[0].trace.to_json() + "\n")
+            out.write(written[0].trace.to_json() + "\n")
     elif args.trace_out and not args.quiet:
-        print(f"esm: no counterexample, so {args.trace_out} was not written", file=sys.stderr)
+        print(f"esm: no counterexample or witness, so {args.trace_out} was not written", file=sys.stderr)
     try:
         print(format_json(result, args.file) if args.json else format_text(result, sys.stdout))
     except BrokenPipeError:  # `esm check … | head`: the verdict still decides the exit code
@@ -130,7 +132,7 @@ def _progress_line(ex: Exploration) -> str:
 
 def exit_code(result) -> int:
     """0 all holds; 1 something violated; 3 a limit stopped the search; 130 interrupted."""
-    if result.violations:
+    if result.failed:
         return EXIT_VIOLATION
     if result.exploration.interrupted:
         return EXIT_INTERRUPTED

@@ -12,7 +12,8 @@ state, so that SPIN's "states, stored" equals esm's reachable states:
   (`c?eval((g) -> TAG : NO_RECEIVE), y`), so neither guard is a transition of its own;
 - a local action with updates is one `d_step` (updates evaluated in the state before the step,
   through hidden temporaries where one reads another's target);
-- properties become `ltl` claims over remote references (`P@in_A`, `P:y`).
+- properties become `ltl` claims over remote references (`P@in_A`, `P:y`); `reachable P`, which
+  SPIN cannot say, becomes the claim `[] !P`: SPIN finding it violated is the witness.
 
 SPIN must be run without the optimisations that could merge states esm keeps apart:
 `spin -o1 -o2 -o3 -a FILE.pml; gcc -DNOREDUCE -o pan pan.c; ./pan -E` (add `-DNOCLAIM` to count
@@ -516,8 +517,13 @@ def to_promela(system: System, source: str = "") -> str:
         body += t.proctype(m) + [""]
     claims: list[str] = []
     for p in system.properties:
-        formula = f"[] {t.state_formula(p.formula)}" if p.kind == "invariant" else t.ltl(p.ltl)
-        claims.append(f"ltl {t.names.get('property', p.name)} {{ {formula} }}  /* {_comment(p.text)} */")
+        note = ""
+        if p.kind == "reachable":  # SPIN has no E<>: claim that no state satisfies P
+            formula = f"[] (!{t.state_formula(p.formula)})"
+            note = " — SPIN has no E<>: a violation of this claim is the witness that P is reachable"
+        else:
+            formula = f"[] {t.state_formula(p.formula)}" if p.kind == "invariant" else t.ltl(p.ltl)
+        claims.append(f"ltl {t.names.get('property', p.name)} {{ {formula} }}  /* {_comment(p.text)}{note} */")
     channels = sorted({a.channel for m in system.machines for a in m.actions if a.channel})
     head = [f"/* esm export of system {system.name}" + (f" ({source})" if source else "") + ".",
             " *",

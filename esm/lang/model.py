@@ -324,8 +324,9 @@ LtlFormula = Union[Atom, Temporal]
 
 @dataclass
 class Property:
-    """`always P` (kind "invariant": `formula` is P as an expression over state slots), or any
-    other linear-time formula (kind "ltl": `ltl` is its tree, `formula` is unused)."""
+    """`always P` (kind "invariant": `formula` is P as an expression over state slots),
+    `reachable P` (kind "reachable": `formula` is P), or any other linear-time formula
+    (kind "ltl": `ltl` is its tree, `formula` is unused)."""
 
     name: str
     kind: str

@@ -183,6 +183,8 @@ class Systems:
         if not _has_temporal(f):
             self.error("a property must say when it holds", f.pos, f"write `always {p.text}` for an invariant")
             raise _Bail
+        if isinstance(f, S.Temporal) and f.op == "reachable":
+            return self._reachable(p, f, scope)
         body, negate = _invariant_body(f)
         if body is not None:
             expr, t = self.compile(body, scope, M.BOOL)
@@ -192,12 +194,31 @@ class Systems:
             return M.Property(p.name, "invariant", expr, p.text, p.pos)
         return M.Property(p.name, "ltl", M.TRUE, p.text, p.pos, ltl=self._ltl(f, scope))
 
+    def _reachable(self, p: S.PropertyDecl, f: S.Temporal, scope: _Scope) -> M.Property:
+        """`reachable P` (section 14): P a state formula that some reachable state satisfies."""
+        body = f.args[0]
+        if _has_temporal(body):
+            self.error("`reachable` takes a state formula, without temporal operators",
+                       body.pos, "write `reachable (P)` with P about one state")
+            raise _Bail
+        expr, t = self.compile(body, scope, M.BOOL)
+        self._want(body, t, M.BOOL, "a property")
+        return M.Property(p.name, "reachable", expr, p.text, p.pos)
+
     def _ltl(self, node: S.Node, scope: _Scope) -> M.LtlFormula:
         """The linear-time tree of `node`; its maximal state subformulas become compiled atoms."""
         if not _has_temporal(node):
             expr, t = self.compile(node, scope, M.BOOL)
             self._want(node, t, M.BOOL, "a property")
             return M.Atom(expr)
+        if isinstance(node, S.UnaryOp) and node.op == "not" and _is_reachable(node.arg):
+            self.error("`not reachable P` is not allowed", node.pos,
+                       "a state that is never reached is `never P`: write `never P`")
+            raise _Bail
+        if _is_reachable(node):
+            self.error("`reachable` is a whole property; it cannot stand inside a formula",
+                       node.pos, "write it on its own: `property NAME : reachable P`")
+            raise _Bail
         if isinstance(node, S.Temporal):
             args = tuple(self._ltl(a, scope) for a in node.args)
             if node.op == "never":
@@ -269,6 +290,10 @@ def _has_temporal(node: S.Node) -> bool:
     return False
 
 
+def _is_reachable(node: S.Node) -> bool:
+    return isinstance(node, S.Temporal) and node.op == "reachable"
+
+
 def _invariant_body(f: S.Node) -> tuple[S.Node | None, bool]:
     """(P, negate) when `f` is `always P`, `never P` or `always never P` with P a state formula."""
     if not (isinstance(f, S.Temporal) and f.op in ("always", "never")):
@@ -290,15 +315,7 @@ def _balanced(op: str, parts: list[M.LtlFormula]) -> M.LtlFormula:
 
 
 def _shift(e: M.Expr, offset: int) -> M.Expr:
-    if isinstance(e, M.Slot):
-        return M.Slot(e.index + offset)
-    if isinstance(e, M.Unary):
-        return M.Unary(e.op, _shift(e.arg, offset))
-    if isinstance(e, M.Binary):
-        return M.Binary(e.op, _shift(e.left, offset), _shift(e.right, offset))
-    if isinstance(e, M.Count):
-        return M.Count(tuple(_shift(a, offset) for a in e.args))
-    return e
+    return M.map_slots(e, lambda i: i + offset)
 
 
 def _relocated(m: M.Machine, offset: int) -> M.Machine:
@@ -308,7 +325,8 @@ def _relocated(m: M.Machine, offset: int) -> M.Machine:
     for a in m.actions:
         actions.append(replace(
             a, guard=_shift(a.guard, offset),
-            assignments=tuple((s + offset, _shift(e, offset)) for s, e in a.assignments),
+            assignments=tuple((M.map_target(s, lambda i: i + offset), _shift(e, offset))
+                              for s, e in a.assignments),
             term=_shift(a.term, offset) if a.term is not None else None,
             target=a.target + offset if a.target is not None else None))
     return replace(m, activity=variables[0], data=variables[1:], actions=actions)
