@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Iterator
 
-from ..lang.evaluate import EvalError, compile_expr
+from ..lang.evaluate import EvalError, compile_expr, compile_target
 from ..lang.model import Action, System, Variable
 
 State = tuple[int, ...]
@@ -82,7 +82,8 @@ class Product:
 
     def _compiled(self, a: Action):
         guard = self._guard(a)
-        updates = tuple((slot, compile_expr(e), self.variables[slot]) for slot, e in a.assignments)
+        updates = tuple((compile_target(t), compile_expr(e), self.variables[t if isinstance(t, int) else t.slots[0]])
+                        for t, e in a.assignments)
         act_slot = self.system.machine(a.machine).activity.slot
         return (a, guard, updates, act_slot)
 
@@ -108,11 +109,17 @@ class Product:
                     if not guard(state):
                         continue
                     new = list(state)
-                    for slot, fn, var in updates:
-                        value = fn(state)
+                    written: set[int] = set()
+                    for target, fn, var in updates:
+                        value, slot = fn(state), target(state)  # a run-time index: in the old state
                         if not var.type.lo <= value <= var.type.hi:
-                            yield RuntimeFault(Step((a,)), _range_message(var, value))
+                            yield RuntimeFault(Step((a,)), _range_message(self.variables[slot], value))
                             break
+                        if slot in written:
+                            yield RuntimeFault(Step((a,)), f"`{self.variables[slot].name}` is assigned "
+                                               f"twice in action `{a.text}`")
+                            break
+                        written.add(slot)
                         new[slot] = value
                     else:
                         new[act_slot] = a.dest

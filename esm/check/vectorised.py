@@ -136,7 +136,7 @@ def _moves(system: System) -> list[_Move]:
         for a in m.actions:
             if a.op in ("none", "event", "assign"):
                 moves.append(_Move((a,), ((slot, a.source, a.dest),), (a.guard,),
-                                   tuple((s, e, variables[s]) for s, e in a.assignments)))
+                                   tuple((s, e, variables[_first_slot(s)]) for s, e in a.assignments)))
     for h in system.handshakes:
         s, r = h.send, h.receive
         acts = ((system.machine(s.machine).activity.slot, s.source, s.dest),
@@ -144,6 +144,23 @@ def _moves(system: System) -> list[_Move]:
         updates = ((r.target, s.term, variables[r.target]),) if r.target is not None else ()
         moves.append(_Move((s, r), acts, (s.guard, r.guard), updates))  # type: ignore[arg-type]
     return moves
+
+
+def _first_slot(target) -> int:
+    """A slot of an assignment target (for a run-time indexed one, its first member's: all
+    members have one type)."""
+    return target if isinstance(target, int) else target.slots[0]
+
+
+def _target_slots(target, rows: np.ndarray, bounds: Bounds) -> tuple[np.ndarray, np.ndarray]:
+    """The slot an assignment writes in each row, and the rows whose run-time index is out of
+    range (their slot is then the first member's)."""
+    if isinstance(target, int):
+        return np.full(len(rows), target, dtype=np.int64), np.zeros(len(rows), dtype=bool)
+    index, err = evaluate_many_checked(target.index, rows, bounds)
+    bad = np.asarray(err | (index < target.lo) | (index > target.hi), dtype=bool)
+    offset = np.where(bad, 0, index - target.lo).astype(np.int64)
+    return np.asarray(target.slots, dtype=np.int64)[offset], bad
 
 
 @dataclass
@@ -187,14 +204,20 @@ def _expand(frontier: np.ndarray, frontier_keys: np.ndarray, moves: list[_Move],
             enabled &= (value != 0) & ~err
         delta = np.full(len(sel), sum((dest - src) * int(mult[slot]) for slot, src, dest in move.activities),
                         dtype=np.int64)
-        for slot, expr, var in move.updates:
+        written: list[np.ndarray] = []
+        for target, expr, var in move.updates:
             value, err = evaluate_many_checked(expr, sub, bounds)
-            bad = enabled & (err | (value < var.type.lo) | (value > var.type.hi))
+            slot, slot_err = _target_slots(target, sub, bounds)
+            bad = enabled & (err | slot_err | (value < var.type.lo) | (value > var.type.hi))
+            for other in written:  # two run-time indexes naming one member: a run-time error
+                bad |= enabled & (slot == other)
             error |= bad
             enabled &= ~bad
+            written.append(slot)
             # Where enabled the value is within its type, so int64 even if computed exactly.
-            new = np.where(enabled, value, sub[:, slot]).astype(np.int64)
-            delta += (new - sub[:, slot]) * mult[slot]
+            old = sub[np.arange(len(sel)), slot]
+            new = np.where(enabled, value, old).astype(np.int64)
+            delta += (new - old) * mult[slot]
         if error.any():
             faults.append(sel[error])
             fault_moves.append(np.full(int(error.sum()), mi, dtype=np.int32))

@@ -278,7 +278,9 @@ class _Translator:
 
     def local_action(self, m: Machine, a: Action) -> list[str]:
         guard, safe = self.expr(a.guard, m, a.source), self.safe(a.guard, m, a.source)
-        updates_ok = _all([self.value_ok(e, self.variables[s].type, m, a.source) for s, e in a.assignments])
+        updates_ok = _all([_all([self.value_ok(e, self._target_var(t).type, m, a.source),
+                                 self.target_ok(t, m, a.source)]) for t, e in a.assignments]
+                          + [self.distinct(a, m)])
         go = f"goto {self.label(m, a.dest)}"
         ok = _all([safe, guard, updates_ok])
         # pan refuses an unconditional self-loop; `_nr_pr > 0` is true but not constant.
@@ -290,19 +292,63 @@ class _Translator:
             options.append(f"{fault} -> assert(false)  /* a run-time error */")
         return options
 
+    def _target_var(self, t) -> Variable:
+        return self.variables[t if isinstance(t, int) else t.slots[0]]
+
+    def target_ok(self, t, m: Machine, at: int) -> str | None:
+        """A condition that a run-time indexed target's index can be computed and is in range."""
+        if isinstance(t, int):
+            return None
+        return _all([self.safe(t.index, m, at), self.index_ok(t, m, at)])
+
+    def _member(self, t, m: Machine, at: int) -> str:
+        """The slot an assignment target writes, as a number."""
+        if isinstance(t, int):
+            return str(t)
+        k = self.expr(t.index, m, at)
+        text = str(t.slots[-1])
+        for i in range(len(t.slots) - 2, -1, -1):
+            text = f"({k} == {t.lo + i} -> {t.slots[i]} : {text})"
+        return text
+
+    def distinct(self, a: Action, m: Machine) -> str | None:
+        """A condition that no two run-time indexed targets of `a` name one variable."""
+        conds = []
+        for i, (t, _) in enumerate(a.assignments):
+            for u, _ in a.assignments[:i]:
+                if isinstance(t, int) and isinstance(u, int) or not _target_slots(t) & _target_slots(u):
+                    continue
+                conds.append(f"({self._member(t, m, a.source)} != {self._member(u, m, a.source)})")
+        return _all(conds)
+
+    def _assign(self, t, value: str, index: str | None) -> str:
+        if isinstance(t, int):
+            return f"{self.var(self.variables[t], False)} = {value}"
+        options = " ".join(f":: ({index} == {t.lo + i}) -> {self.var(self.variables[s], False)} = {value}"
+                           for i, s in enumerate(t.slots))
+        return f"if {options} fi"
+
     def updates(self, m: Machine, a: Action) -> str:
-        """Simultaneous assignments: each right side read in the state before the step."""
-        targets = {slot for slot, _ in a.assignments}
-        reads_a_target = any(_reads(e, targets) for _, e in a.assignments) and len(a.assignments) > 1
+        """Simultaneous assignments: each right side (and run-time index) read in the state
+        before the step."""
+        targets = set().union(*(_target_slots(t) for t, _ in a.assignments))
+        indexes = [None if isinstance(t, int) else t.index for t, _ in a.assignments]
+        reads_a_target = len(a.assignments) > 1 and any(
+            _reads(e, targets) or (k is not None and _reads(k, targets))
+            for (_, e), k in zip(a.assignments, indexes))
+        shown = [self.expr(e, m, a.source) for _, e in a.assignments]
+        keys = [None if k is None else self.expr(k, m, a.source) for k in indexes]
         if not reads_a_target:
-            return "; ".join(f"{self.var(self.variables[s], False)} = {self.expr(e, m, a.source)}"
-                             for s, e in a.assignments)
-        temps = [self._temp(i) for i in range(len(a.assignments))]
-        first = [f"{t} = {self.expr(e, m, a.source)}" for t, (_, e) in zip(temps, a.assignments)]
-        then = [f"{self.var(self.variables[s], False)} = {t}" for t, (s, _) in zip(temps, a.assignments)]
+            return "; ".join(self._assign(t, v, k) for (t, _), v, k in zip(a.assignments, shown, keys))
+        first, then = [], []
+        for i, ((t, _), v, k) in enumerate(zip(a.assignments, shown, keys)):
+            first.append(f"{self._temp(str(i))} = {v}")
+            if k is not None:
+                first.append(f"{self._temp(f'k{i}')} = {k}")
+            then.append(self._assign(t, self._temp(str(i)), None if k is None else self._temp(f"k{i}")))
         return "; ".join(first + then)
 
-    def _temp(self, i: int) -> str:
+    def _temp(self, i: str) -> str:
         name = f"tmp_{i}"
         if name not in {n for n, _ in self.temps}:
             self.temps.append((name, "int"))
@@ -485,6 +531,11 @@ def _bounds(e: Expr, variables: list[Variable]) -> tuple[int, int]:
         return -top, top
     div = max(abs(c), abs(d))
     return (-div, div) if a < 0 else (0, div)
+
+
+def _target_slots(t) -> set[int]:
+    """Every slot an assignment target may write."""
+    return {t} if isinstance(t, int) else set(t.slots)
 
 
 def _reads(e: Expr, slots: set[int]) -> bool:

@@ -61,6 +61,13 @@ def compile_select_slot(select: Select) -> Callable[[State], int]:
     return slot
 
 
+def compile_target(target: "int | Select") -> Callable[[State], int]:
+    """The slot an assignment writes, in a state: fixed, or chosen by a run-time index."""
+    if isinstance(target, int):
+        return lambda s: target
+    return compile_select_slot(target)
+
+
 def compile_expr(expr: Expr) -> Callable[[State], int]:
     """Turn an IR tree into a closure over a state; the closure is the interpreter, pre-walked."""
     if isinstance(expr, Const):

@@ -205,6 +205,8 @@ class Expressions:
         if node.machine is not None:
             return self._compile_qualified_var(node, scope)
         ident = node.name.ident
+        if self.runtime_indexed(node.name, scope):
+            return self.select(node.name, scope.variables, scope, scope.ambiguous)
         if not node.name.indexes:
             if ident in scope.env:
                 return M.Const(scope.env[ident]), INT
@@ -321,6 +323,8 @@ class Expressions:
             if owner is not None and vname in owner.variables:
                 self._foreign_variable(vname, owner.name, node.pos, scope)
         inst = self._machine(node.machine, scope)  # type: ignore[arg-type]
+        if self.runtime_indexed(node.name, scope):
+            return self.select(node.name, inst.variables, scope, {})
         vname = self.name_str(node.name, scope.env)
         var = inst.variables.get(vname)
         if var is None:
@@ -328,6 +332,47 @@ class Expressions:
                        did_you_mean(vname, inst.variables))
             raise _Bail
         return self._var_expr(var, scope), var.type
+
+    # -- run-time indexes (section 13): `y[k]` with k a variable
+
+    def runtime_indexed(self, name: S.Name, scope: _Scope) -> bool:
+        """Whether an index of `name` reads a variable (so is known only at run time)."""
+        return any(_reads_variable(i, scope) for i in name.indexes)
+
+    def select(self, name: S.Name, variables: dict[str, M.Variable], scope: _Scope,
+               ambiguous: dict[str, list[str]]) -> tuple[M.Select, M.Type]:
+        """`y[k]` over the members `y[lo]` … `y[hi]` among `variables`, all of one type and
+        declared together; the index is checked against lo..hi at run time."""
+        ident = name.ident
+        if len(name.indexes) != 1:
+            self.error(f"`{ident}[…]` has {len(name.indexes)} indexes and one of them is known only "
+                       "at run time", name.pos, "run-time indexes are for one-dimensional arrays: "
+                       "declare `data y[0..N] : …` and index it with one expression")
+            raise _Bail
+        members = _members(ident, variables)
+        if not members and any(_members(ident, {n: None for n in ambiguous})):
+            owners = next(o for n, o in ambiguous.items() if n.startswith(ident + "["))
+            self.error(f"`{ident}[…]` is ambiguous: it is an array of {', '.join(owners[:4])}",
+                       name.pos, f"qualify it: `{owners[0]}.{ident}[…]`")
+            raise _Bail
+        if not members:
+            what = "a variable that is not indexed" if ident in variables else "not an indexed variable"
+            self.error(f"`{ident}` is {what}: it cannot take an index known only at run time",
+                       name.pos, f"declare it indexed, `data {ident}[0..N] : …`, or index it with "
+                       "constants and family indexes only")
+            raise _Bail
+        indexes = sorted(members)
+        first = members[indexes[0]]
+        if indexes != list(range(indexes[0], indexes[-1] + 1)) or any(
+                members[i].type != first.type for i in indexes):
+            self.error(f"the members of `{ident}[…]` are not one array: a run-time index needs "
+                       "`{ident}[lo]` … `{ident}[hi]` declared together, of one type", name.pos,
+                       f"declare them as one: `data {ident}[{indexes[0]}..{indexes[-1]}] : …`")
+            raise _Bail
+        index, t = self.compile(name.indexes[0], scope, INT)
+        self._want(name.indexes[0], t, INT, "an index")
+        slots = tuple(self._var_expr(members[i], scope).index for i in indexes)  # type: ignore[union-attr]
+        return M.Select(slots, indexes[0], index, f"{first.machine}.{ident}"), first.type
 
     def _compile_in_activity(self, node: S.InActivity, scope: _Scope):
         inst = self._machine(node.machine, scope)
@@ -393,6 +438,36 @@ class Expressions:
 
 
 _OP_WORD = {"implies": "->"}
+
+
+def _reads_variable(node, scope: _Scope) -> bool:
+    """Whether the syntax `node` names a variable of `scope` (or any qualified `M.v`)."""
+    if isinstance(node, S.Qualified):
+        if node.machine is not None:
+            return True
+        ident = node.name.ident
+        if ident in scope.env or ident in scope.variables or ident in scope.ambiguous:
+            return ident not in scope.env
+        return any(_reads_variable(i, scope) for i in node.name.indexes)
+    if isinstance(node, (S.Quantifier, S.CountFamily, S.InActivity)):
+        return True
+    fields = getattr(node, "__dataclass_fields__", None)
+    if fields is None or isinstance(node, S.Name):
+        return False
+    return any(_reads_variable(c, scope) for f in fields if f != "pos"
+               for c in (getattr(node, f) if isinstance(getattr(node, f), list) else [getattr(node, f)]))
+
+
+def _members(ident: str, variables: dict) -> dict[int, M.Variable]:
+    """The members `ident[n]` among `variables`, by their index n."""
+    found = {}
+    prefix = ident + "["
+    for name, var in variables.items():
+        if name.startswith(prefix) and name.endswith("]"):
+            inner = name[len(prefix):-1]
+            if inner.lstrip("-").isdigit():
+                found[int(inner)] = var
+    return found
 
 
 def _kind(t: M.Type) -> str:

@@ -305,6 +305,9 @@ class Machines:
             assignments = []
             targets: set[str] = set()
             for target_name, value, pos in op.assignments:
+                if self.runtime_indexed(target_name, scope):
+                    assignments.append(self._indexed_assignment(inst, target_name, value, scope))
+                    continue
                 tname = self.name_str(target_name, env)
                 var = inst.variables.get(tname)
                 if var is None or var.kind != "data":
@@ -350,6 +353,19 @@ class Machines:
             if tname not in inst.events:
                 self._received_value(inst, op, tname, env)
             action.event = self._event(inst, target, env)
+
+    def _indexed_assignment(self, inst: _Instance, target: S.Name, value: S.Node, scope: _Scope
+                            ) -> tuple[M.Select, M.Expr]:
+        """`alpha[y[k] : e]`: the member written is chosen by k, in the state before the step."""
+        select, vtype = self.select(target, inst.variables, scope, {})
+        var = list(inst.variables.values())[select.slots[0]]  # the machine's own numbering
+        if var.kind != "data":
+            self.error(f"`{target.ident}` is not a data variable of `{inst.name}`", target.pos)
+            raise _Bail
+        expr, etype = self.compile(value, replace(scope, subject=var), vtype)
+        if not self.agree(vtype, etype):
+            self.type_mismatch(value, vtype, etype, f"assignment to `{target.ident}[…]`", var)
+        return select, expr
 
     def _received_value(self, inst: _Instance, op: S.Operation, name: str, env: dict[str, int]) -> None:
         """`c?S_E`, `c?N`: a receive names a value, not a variable to store the message in."""
