@@ -38,6 +38,9 @@ EXPECTED = {
                                             "right_lands": 5, "left_lifts_if_legs_land": None,
                                             "alternate": None}, None),
     "philosophers-live.esm": ("Dinner", 27, 54, 7, {"lefty_eats": None, "everyone_eats": None}, None),
+    # `reachable` properties: ("witness", its length) when it holds, ("witness", None) when not.
+    "leader-ring.esm": ("Ring", 16, 16, 15, {"agreed": None, "one_message": None,
+                                              "elected": ("witness", 8)}, None),
 }
 
 # The broken controller never polls the right leg, so its reports on m_D go nowhere.
@@ -99,6 +102,9 @@ def test_counts_verdicts_and_shortest_traces(name):
                 _assert_replays(system, trace)
             continue
         formula = compile_expr(p.formula)
+        if p.kind == "reachable":
+            _assert_shortest_witness(system, verdict, want[1], formula, full, dist)
+            continue
         bad = [dist[i] for i, s in enumerate(full.graph.states) if not formula(s)]
         if want is None:
             assert verdict.holds is True and verdict.violation is None
@@ -121,7 +127,23 @@ def test_counts_verdicts_and_shortest_traces(name):
         assert len(trace) == deadlock_len == min(dead)
         assert Product(system).steps(trace.states[-1]) == []
         _assert_replays(system, trace)
-    assert result.ok == (not any(props.values()) and deadlock_len is None)
+    fails = [w for w in props.values() if w is not None and not isinstance(w, tuple)
+             or w == ("witness", None)]
+    assert result.ok == (not fails and deadlock_len is None)
+
+
+def _assert_shortest_witness(system, verdict, want, formula, full, dist):
+    """A `reachable` holds with a witness to the nearest state satisfying it, or fails without one."""
+    good = [dist[i] for i, s in enumerate(full.graph.states) if formula(s)]
+    if want is None:
+        assert verdict.holds is False and verdict.witness is None and good == []
+        return
+    assert verdict.holds is True and verdict.violation is None
+    trace = verdict.witness.trace
+    assert len(trace) == want == min(good)
+    assert formula(trace.states[-1]) and not any(formula(s) for s in trace.states[:-1])
+    assert trace.violation == {"kind": "witness", "property": verdict.name}
+    _assert_replays(system, trace)
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED))

@@ -335,6 +335,10 @@ class Expressions:
 
     # -- run-time indexes (section 13): `y[k]` with k a variable
 
+    def reads_variables(self, node: S.Node, scope: _Scope) -> bool:
+        """Whether `node` reads any variable of `scope` (so is no constant)."""
+        return _reads_variable(node, scope)
+
     def runtime_indexed(self, name: S.Name, scope: _Scope) -> bool:
         """Whether an index of `name` reads a variable (so is known only at run time)."""
         return any(_reads_variable(i, scope) for i in name.indexes)
@@ -382,7 +386,7 @@ class Expressions:
 
     def _compile_quantifier(self, node: S.Quantifier, scope: _Scope):
         self._fresh_bound_name(node.var, scope.env, node.pos)
-        values = self.const_range(node.range, scope.env)
+        values = self.const_range(node.range, scope.env, empty_ok=True)
         weight = self.reserve_quantified(len(values), scope.weight, node)
         parts = []
         for v in values:

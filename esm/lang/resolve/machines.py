@@ -185,6 +185,8 @@ class Machines:
                 break
             try:
                 actions.append(self._action(inst, adecl, env, len(actions)))
+            except _Absent:
+                continue  # a guard over indexes is false for this member: no such action
             except _Bail:
                 inst.broken = True
         data = [v for v in inst.variables.values() if v is not activity]
@@ -213,7 +215,7 @@ class Machines:
             if isinstance(item, S.ForActions):
                 try:
                     self._fresh_bound_name(item.var, env, item.pos)
-                    values = self.const_range(item.range, env)
+                    values = self.const_range(item.range, env, empty_ok=True)
                 except _Bail:
                     continue
                 if weight * len(values) > MAX_ACTIONS:
@@ -256,6 +258,8 @@ class Machines:
         guard_node, op = a.guard, a.operation
         if a.form == "quad":
             guard_node, op = self._quad_slots(inst, a, env)
+        if guard_node is not None and self._folded_false(guard_node, scope):
+            raise _Absent
         guard: M.Expr = M.TRUE
         if guard_node is not None:
             guard, gtype = self.compile(guard_node, scope, M.BOOL)
@@ -265,6 +269,8 @@ class Machines:
         action = M.Action(inst.name, index, source, dest, guard, pos=a.pos)
         if op is not None:
             self._operation(inst, op, env, replace(scope, where="action"), action)
+        if guard_node is not None and self._folded_true(guard_node, guard, scope):
+            guard_node = None  # `[i = 0]` for this member: the action as if unguarded
         action.guard_text = self._as_written(guard_node, env) if guard_node is not None else ""
         action.op_text = self._as_written(op, env) if op is not None else ""
         activity = inst.variables[inst.decl.activities[0].name]  # type: ignore[index]
@@ -272,6 +278,25 @@ class Machines:
         tail = f"{guard_part}{action.op_text}".strip()
         action.text = (f"{activity.show(source)} -> {activity.show(dest)}" + (f" : {tail}" if tail else ""))
         return action
+
+    def _folded_false(self, guard: S.Node, scope: _Scope) -> bool:
+        """Whether a conjunct of `guard` that reads no variable but a family index or a `for`
+        variable is false (section 13): then the action does not exist for this member. Only
+        such conjuncts are folded; a guard of constants alone (`[FALSE]`) keeps its warning."""
+        bound = {k for k in scope.env if k not in self.consts}
+        for conjunct in _conjuncts(guard):
+            if not _names_in(conjunct) & bound or self.reads_variables(conjunct, scope):
+                continue
+            expr, _ = self.compile(conjunct, scope, M.BOOL)
+            if isinstance(expr, M.Const) and not expr.value:
+                return True
+        return False
+
+    def _folded_true(self, node: S.Node, guard: M.Expr, scope: _Scope) -> bool:
+        """Whether a guard over indexes alone (no variable) folded to true for this member."""
+        bound = {k for k in scope.env if k not in self.consts}
+        return (guard == M.TRUE and bool(_names_in(node) & bound)
+                and not self.reads_variables(node, scope))
 
     def _as_written(self, node, env: dict[str, int]) -> str:
         """A guard or operation for reports and diagrams, as written (see `unparse.as_written`)."""
@@ -443,6 +468,33 @@ class Machines:
                 continue
         self.warning(f"action `{action.text}` can never be enabled: no values of "
                      f"`{inst.name}`'s variables satisfy its guard", action.pos)
+
+
+class _Absent(Exception):
+    """An action that a family member does not have: a guard over its indexes is false."""
+
+
+def _conjuncts(node: S.Node) -> list[S.Node]:
+    """The operands of a chain of `and`s."""
+    if isinstance(node, S.BinaryOp) and node.op == "and":
+        return _conjuncts(node.left) + _conjuncts(node.right)
+    return [node]
+
+
+def _names_in(node) -> set[str]:
+    """The identifiers a syntax node mentions unqualified."""
+    if isinstance(node, S.Qualified):
+        found = {node.name.ident} if node.machine is None else set()
+        return found.union(*(_names_in(i) for i in node.name.indexes))
+    fields = getattr(node, "__dataclass_fields__", None)
+    if fields is None:
+        return set()
+    found: set[str] = set()
+    for f in fields:
+        value = getattr(node, f)
+        for child in value if isinstance(value, list) else [value]:
+            found |= _names_in(child)
+    return found
 
 
 def _ident(vdecl: S.VarDecl) -> str:

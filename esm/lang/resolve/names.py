@@ -55,9 +55,13 @@ class Names:
                    "can hold more (types lie within ±2^62): is something multiplied once too often?")
         raise _Bail
 
-    def const_range(self, rng: S.Range, env: dict[str, int], limit: int | None = MAX_EXPANSION
-                    ) -> range:
+    def const_range(self, rng: S.Range, env: dict[str, int], limit: int | None = MAX_EXPANSION,
+                    empty_ok: bool = False) -> range:
+        """The values of a constant range. `empty_ok` (a `for` loop, a quantifier): LO > HI is
+        empty, no error (section 13), so that `for j in 0..N-1` expands to nothing for N = 0."""
         lo, hi = self.const_int(rng.lo, env), self.const_int(rng.hi, env)
+        if hi < lo and empty_ok:
+            return range(0)
         if hi < lo:
             self.error(f"empty range {lo}..{hi}", rng.pos, f"write {hi}..{lo}?")
             raise _Bail

@@ -230,7 +230,7 @@ class Systems:
             return M.Temporal(node.op, (self._ltl(node.left, scope), self._ltl(node.right, scope)))
         if isinstance(node, S.Quantifier) and node.kind in ("forall", "exists"):
             self._fresh_bound_name(node.var, scope.env, node.pos)
-            values = self.const_range(node.range, scope.env)
+            values = self.const_range(node.range, scope.env, empty_ok=True)
             weight = self.reserve_quantified(len(values), scope.weight, node)
             parts = [self._ltl(node.body, replace(scope, env={**scope.env, node.var: v}, weight=weight))
                      for v in values]
