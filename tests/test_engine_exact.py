@@ -90,13 +90,16 @@ def test_intervals_are_exact_where_int64_is():
 BIG = [0, 1, 2, 3, 7, 2**31 - 1, 2**32, 3037000500, 2**62, 2**63 - 1, 2**63, 2**64 + 5, 10**30]
 _big_const = st.sampled_from(BIG).flatmap(lambda v: st.sampled_from([v, -v])).map(M.Const)
 _leaf = st.one_of(_big_const, st.integers(-3, 3).map(M.Const), st.integers(0, 2).map(M.Slot))
-OPS = ["and", "or", "implies", "=", "!=", "<", "<=", ">", ">=", "+", "-", "*", "/", "%"]
+OPS = ["and", "or", "implies", "=", "!=", "<", "<=", ">", ">=", "+", "-", "*", "/", "%", "min", "max"]
 
 
 def _expr():
     return st.recursive(_leaf, lambda inner: st.one_of(
         st.tuples(st.sampled_from(OPS), inner, inner).map(lambda t: M.Binary(*t)),
-        st.tuples(st.sampled_from(["not", "neg"]), inner).map(lambda t: M.Unary(*t)),
+        st.tuples(st.sampled_from(["not", "neg", "abs"]), inner).map(lambda t: M.Unary(*t)),
+        st.tuples(inner, inner, inner).map(lambda t: M.Cond(*t)),
+        # a run-time index over slots 0..2 from 1 (0 and 3 are out of range: an error)
+        st.tuples(st.permutations([0, 1, 2]), inner).map(lambda t: M.Select(tuple(t[0]), 1, t[1], "a")),
         st.lists(inner, min_size=1, max_size=3).map(lambda xs: M.Count(tuple(xs)))), max_leaves=10)
 
 
@@ -136,7 +139,14 @@ _TERMS = ["v", "w", "3", "7", "3037000500", "4294967296", "9223372036854775807",
 def _term(draw, depth: int = 0):
     if depth >= 2 or draw(st.booleans()):
         return draw(st.sampled_from(_TERMS))
-    op = draw(st.sampled_from(["+", "-", "*", "/", "%"]))
+    op = draw(st.sampled_from(["+", "-", "*", "/", "%", "min", "max", "abs", "if"]))
+    if op in ("min", "max"):
+        return f"{op}({draw(_term(depth + 1))}, {draw(_term(depth + 1))})"
+    if op == "abs":
+        return f"abs({draw(_term(depth + 1))} - {draw(_term(depth + 1))})"
+    if op == "if":
+        return (f"(if {draw(_term(depth + 1))} < {draw(_term(depth + 1))} then {draw(_term(depth + 1))} "
+                f"else {draw(_term(depth + 1))})")
     return f"({draw(_term(depth + 1))} {op} {draw(_term(depth + 1))})"
 
 

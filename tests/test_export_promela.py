@@ -137,3 +137,58 @@ def test_names_spin_reserves_are_renamed(tmp_path):
     pml = to_promela(system)
     assert "active proctype e_run()" in pml and "e_len = 1" in pml and "ltl e_chan" in pml
     Pan(pml, tmp_path)  # SPIN accepts it
+
+
+# Section 13 and 14 in the export: each construct in guards, updates, send terms and properties.
+EXPRESSIONS = """
+esm A {
+  activity x : {P, Q} = P
+  data y : -2..3 = 0
+  data z : {U, V} = U
+  channels c
+  events ev
+  actions {
+    P -> Q : [max(y, 1) <= 2] ev[y : if z = U then abs(y - 3) - 3 else min(y, 0) - 1,
+                                 z : if y = 0 then V else U]
+    Q -> P : ev[y : 6 / (y + 3) - 2]
+    Q -> Q : [abs(y) < 2] c!(if z = V then max(y, 0) else 0)
+  }
+}
+esm B {
+  activity w : {R} = R
+  data got : 0..3 = 0
+  channels c
+  actions { R -> R : [min(got, 2) < 2] c?got }
+}
+property r : always (if z = U then abs(y) else max(y, 0 - y) + 6 / y) < 9
+property s : always min(y, 2) != 3 and abs(B.got - 1) <= 2
+property t : reachable (if z = V then y else 0) = -1
+property u : reachable max(y, B.got) = 3
+"""
+
+INDEXES = """
+esm A {
+  activity x : {P, Q} = P
+  data y[0..3] : 0..2 = 0
+  data k : 0..3 = 0
+  events ev
+  actions {
+    P -> Q : [y[k] < 2] ev[y[k] : y[k] + 1, k : (k + 1) % 4]
+    Q -> P : [k > 0] ev[y[k - 1] : y[(k + 2) % 4]]
+    Q -> P
+  }
+}
+property p : always y[k % 4] <= 2
+property r : reachable (y[0] = 2)
+property s : reachable (y[(k + 1) % 4] = 2 and k = 3)
+"""
+
+OUT_OF_RANGE = INDEXES.replace("(k + 1) % 4]", "(k + 1) % 5]").replace("0..3 = 0", "0..4 = 0")
+TWICE = INDEXES.replace("ev[y[k] : y[k] + 1, k", "ev[y[k] : 1, y[(k + 4) % 4] : 2, k")
+
+
+@pytest.mark.parametrize("src", [EXPRESSIONS, INDEXES, OUT_OF_RANGE, TWICE, (ROOT / "specs" / "leader-ring.esm")
+                                 .read_text().replace("const N = 4", "const N = 3")],
+                         ids=["expressions", "indexes", "out-of-range", "twice", "ring-of-3"])
+def test_spin_agrees_on_the_expressions_of_part_two(src, tmp_path):
+    _agree(esm.loads(src).system(), tmp_path)
