@@ -112,21 +112,45 @@ def valid_specs(draw):
             else:
                 vals = [f"E{m}_{d}_{k}" for k in range(draw(st.integers(1, 3)))]
                 data.append((f"v{m}_{d}", "enum", vals, draw(st.sampled_from(vals))))
+        if draw(st.integers(0, 3)) == 0:  # sometimes an array, indexed at run time (section 13)
+            size, lo = draw(st.integers(1, 3)), draw(st.integers(-1, 0))
+            hi = lo + draw(st.integers(1, 2))
+            data.append((f"arr{m}", "array", (size, lo, hi), draw(st.integers(lo, hi))))
         machines.append({"acts": acts, "init": draw(st.sampled_from(acts)), "data": data,
                          "channels": [], "events": [f"ev{m}"], "actions": []})
 
     def int_expr(m, depth=0):
         ints = [v for v, kind, *_ in machines[m]["data"] if kind == "range"]
+        arrays = [(v, extra) for v, kind, extra, _ in machines[m]["data"] if kind == "array"]
         choice = draw(st.integers(0, 3 if depth < 2 else 1))
         if choice == 0 or (choice == 1 and not ints):
             return str(draw(st.integers(-3, 4)))
         if choice == 1:
+            if arrays and depth < 2 and draw(st.integers(0, 2)) == 0:
+                return element(m, depth)
             return draw(st.sampled_from(ints))
-        op = draw(st.sampled_from(["+", "-", "*", "%", "/"]))
+        # mostly the arithmetic of part one; sometimes `min`, `max`, `abs` and `if` (section 13)
+        op = draw(st.sampled_from(["+", "-", "*", "%", "/"] * 2 + ["min", "max", "abs", "if"]))
+        if op in ("min", "max"):
+            return f"{op}({int_expr(m, depth + 1)}, {int_expr(m, depth + 1)})"
+        if op == "abs":
+            return f"abs({int_expr(m, depth + 1)})"
+        if op == "if":
+            return f"(if {bool_expr(m, 2)} then {int_expr(m, depth + 1)} else {int_expr(m, depth + 1)})"
         if op in "%/":  # a constant zero divisor is a static error; a variable one a run-time error
             divisor = draw(st.sampled_from(ints + ["2", "-3"]))
             return f"({int_expr(m, depth + 1)} {op} {divisor})"
         return f"({int_expr(m, depth + 1)} {op} {int_expr(m, depth + 1)})"
+
+    def element(m, depth):
+        """`arr[i]` with an index known at run time: out of the array's range now and then."""
+        (name, (size, _, _)), = [(v, extra) for v, kind, extra, _ in machines[m]["data"] if kind == "array"]
+        ints = [v for v, kind, *_ in machines[m]["data"] if kind == "range"]
+        anchor = draw(st.sampled_from(ints)) if ints else f"{name}[0]"  # a variable: a run-time index
+        index = draw(st.sampled_from([anchor, f"{anchor} + {int_expr(m, depth + 1)}"]))
+        if draw(st.booleans()):
+            index = f"abs({index}) % {size}"  # within range
+        return f"{name}[{index}]"
 
     def bool_expr(m, depth=0):
         data = machines[m]["data"]
@@ -151,11 +175,14 @@ def valid_specs(draw):
 
     def value_of(m, var):
         _, kind, extra, _ = var
-        if kind == "range":
+        if kind in ("range", "array"):
             return int_expr(m)
         if kind == "bool":
             return bool_expr(m)
         return draw(st.sampled_from(extra))
+
+    def target(m, var):
+        return element(m, 0) if var[1] == "array" else var[0]
 
     def guard(m):
         return f"[{bool_expr(m)}] " if draw(st.booleans()) else ""
@@ -171,7 +198,7 @@ def valid_specs(draw):
             if kind == "assign" and ms["data"]:
                 targets = draw(st.lists(st.sampled_from(ms["data"]), min_size=1, max_size=2,
                                         unique_by=lambda v: v[0]))
-                op = f"ev{m}[" + ", ".join(f"{v[0]} : {value_of(m, v)}" for v in targets) + "]"
+                op = f"ev{m}[" + ", ".join(f"{target(m, v)} : {value_of(m, v)}" for v in targets) + "]"
             elif kind == "event":
                 op = f"ev{m}"
             else:
@@ -208,6 +235,8 @@ def valid_specs(draw):
                 text.append(f"  data {v} : {extra[0]}..{extra[1]} = {init}")
             elif kind == "bool":
                 text.append(f"  data {v} : bool = {'true' if init else 'false'}")
+            elif kind == "array":
+                text.append(f"  data {v}[0..{extra[0] - 1}] : {extra[1]}..{extra[2]} = {init}")
             else:
                 text.append(f"  data {v} : {{{', '.join(extra)}}} = {init}")
         if ms["channels"]:
@@ -222,6 +251,11 @@ def valid_specs(draw):
     for v, *_ in machines[0]["data"]:
         prop = prop.replace(v, f"M0.{v}")
     text.append(f"property p : always {prop} or M0@{machines[0]['init']}")
+    if draw(st.integers(0, 3)) == 0:  # sometimes a `reachable` (section 14)
+        wanted = bool_expr(0)
+        for v, *_ in machines[0]["data"]:
+            wanted = wanted.replace(v, f"M0.{v}")
+        text.append(f"property q : reachable ({wanted})")
     return "\n".join(text) + "\n"
 
 

@@ -452,6 +452,8 @@ def _reads_variable(node, scope: _Scope) -> bool:
         ident = node.name.ident
         if ident in scope.env or ident in scope.variables or ident in scope.ambiguous:
             return ident not in scope.env
+        if node.name.indexes and (_members(ident, scope.variables) or _members(ident, scope.ambiguous)):
+            return True  # a member of an array, `y[0]`, is a variable too
         return any(_reads_variable(i, scope) for i in node.name.indexes)
     if isinstance(node, (S.Quantifier, S.CountFamily, S.InActivity)):
         return True

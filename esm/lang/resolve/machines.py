@@ -354,7 +354,9 @@ class Machines:
         action.channel = self._channel(inst, op.channel, env)  # type: ignore[arg-type]
         if op.kind == "send":
             msg = op.message
-            if (isinstance(msg, S.Qualified) and msg.machine is None
+            if isinstance(msg, S.Qualified) and self.runtime_indexed(msg.name, scope):
+                action.term, action.term_type = self.compile(msg, scope, None)  # `c!y[k]`
+            elif (isinstance(msg, S.Qualified) and msg.machine is None
                     and self.name_str(msg.name, env) not in inst.variables
                     and self.name_str(msg.name, env) in inst.events):
                 action.event = self.name_str(msg.name, env)

@@ -42,7 +42,27 @@ class Names:
             return self.within_const_limit({"+": a + b, "-": a - b, "*": a * b,
                                             "/": _div(a, b) if b else 0,
                                             "%": _mod(a, b) if b else 0}[node.op], node)
+        if isinstance(node, S.Call):  # `c[max(i - 1, 0)]`
+            args = [self.const_int(a, env) for a in node.args]
+            return abs(args[0]) if node.function == "abs" else (min if node.function == "min" else max)(args)
+        if isinstance(node, S.IfThenElse):
+            return self.const_int(node.then if self.const_condition(node.cond, env) else node.other, env)
         self.error("expected a constant number here", getattr(node, "pos", Pos()))
+        raise _Bail
+
+    def const_condition(self, node: S.Node, env: dict[str, int]) -> bool:
+        """A constant condition (of a constant `if`): comparisons, `and`, `or`, `not`."""
+        if isinstance(node, S.BoolLit):
+            return node.value
+        if isinstance(node, S.UnaryOp) and node.op == "not":
+            return not self.const_condition(node.arg, env)
+        if isinstance(node, S.BinaryOp) and node.op in ("and", "or", "implies"):
+            a, b = self.const_condition(node.left, env), self.const_condition(node.right, env)
+            return {"and": a and b, "or": a or b, "implies": not a or b}[node.op]
+        if isinstance(node, S.BinaryOp) and node.op in ("=", "!=", "<", "<=", ">", ">="):
+            a, b = self.const_int(node.left, env), self.const_int(node.right, env)
+            return {"=": a == b, "!=": a != b, "<": a < b, "<=": a <= b, ">": a > b, ">=": a >= b}[node.op]
+        self.error("expected a constant condition here", getattr(node, "pos", Pos()))
         raise _Bail
 
     def within_const_limit(self, value: int, node: S.Node) -> int:
