@@ -4,6 +4,7 @@ the product (counts, traces that replay, shortest traces)."""
 from __future__ import annotations
 
 from collections import deque
+from pathlib import Path
 
 from frontend_helpers import BIPED
 from hypothesis import HealthCheck, given, settings
@@ -54,7 +55,8 @@ TOKENS = ["esm", "activity", "data", "channels", "events", "actions", "system", 
           "TRUE", "false", "eventually", "next", "until", "[]", "<>", "{", "}", "(", ")", "[", "]", ",",
           ":", ";", "=", "==", "!=", "<", "<=", ">", ">=", "+", "-", "*", "/", "%", "->", "..", ".", "@",
           "!", "?", "||", "&&", "∅", "\n", " ", "#c\n", "//c\n", "A", "B", "S", "T", "x", "y", "c", "e",
-          "0", "1", "3", "99999999999999999999", "Leg", "i", "j"]
+          "0", "1", "3", "99999999999999999999", "Leg", "i", "j",
+          "if", "then", "else", "min", "max", "abs", "reachable"]
 
 
 @FUZZ
@@ -70,7 +72,20 @@ def test_random_token_soup_never_crashes(tokens):
 def test_mutated_biped_never_crashes(data):
     """Delete, duplicate or insert a few spans of a real spec: parse and resolve give a result or
     a SpecError; a spec that loads also checks."""
-    text = BIPED
+    _mutated_never_crashes(data, BIPED)
+
+
+RING = (Path(__file__).resolve().parent.parent / "specs" / "leader-ring.esm").read_text()
+
+
+@FUZZ
+@given(st.data())
+def test_mutated_ring_never_crashes(data):
+    """The same with part two's constructs: `if`, `max`, folded guards, `reachable`."""
+    _mutated_never_crashes(data, RING)
+
+
+def _mutated_never_crashes(data, text: str) -> None:
     for _ in range(data.draw(st.integers(1, 4))):
         i = data.draw(st.integers(0, len(text)))
         j = data.draw(st.integers(i, min(len(text), i + 40)))
