@@ -337,11 +337,29 @@ class Expressions:
 
     def reads_variables(self, node: S.Node, scope: _Scope) -> bool:
         """Whether `node` reads any variable of `scope` (so is no constant)."""
-        return _reads_variable(node, scope)
+        def is_array(ident: str) -> bool:  # asked rarely: only of an indexed name that is no variable
+            return ident in self.arrays(scope.variables) or ident in self.arrays(scope.ambiguous)
+
+        return _reads_variable(node, scope, is_array)
 
     def runtime_indexed(self, name: S.Name, scope: _Scope) -> bool:
         """Whether an index of `name` reads a variable (so is known only at run time)."""
-        return any(_reads_variable(i, scope) for i in name.indexes)
+        return any(self.reads_variables(i, scope) for i in name.indexes) if name.indexes else False
+
+    def arrays(self, variables: dict) -> dict[str, dict[int, M.Variable]]:
+        """The arrays among `variables` (a machine's, a system's, or names only): for each `y`
+        with members `y[n]`, {n: member}. Kept per dict, as `local_slot` does: a scan per use was
+        quadratic in a machine of 10,000 variables."""
+        cache = self.__dict__.setdefault("_array_cache", {})
+        cached = cache.get(id(variables))
+        if cached is None or cached[0] is not variables or cached[1] != len(variables):
+            found: dict[str, dict[int, M.Variable]] = {}
+            for name, var in variables.items():
+                ident, bracket, inner = name.partition("[")
+                if bracket and inner.endswith("]") and inner[:-1].lstrip("-").isdigit():
+                    found.setdefault(ident, {})[int(inner[:-1])] = var
+            cached = cache[id(variables)] = (variables, len(variables), found)
+        return cached[2]
 
     def select(self, name: S.Name, variables: dict[str, M.Variable], scope: _Scope,
                ambiguous: dict[str, list[str]]) -> tuple[M.Select, M.Type]:
@@ -353,8 +371,8 @@ class Expressions:
                        "at run time", name.pos, "run-time indexes are for one-dimensional arrays: "
                        "declare `data y[0..N] : …` and index it with one expression")
             raise _Bail
-        members = _members(ident, variables)
-        if not members and any(_members(ident, {n: None for n in ambiguous})):
+        members = self.arrays(variables).get(ident, {})
+        if not members and ident in self.arrays(ambiguous):
             owners = next(o for n, o in ambiguous.items() if n.startswith(ident + "["))
             self.error(f"`{ident}[…]` is ambiguous: it is an array of {', '.join(owners[:4])}",
                        name.pos, f"qualify it: `{owners[0]}.{ident}[…]`")
@@ -444,36 +462,26 @@ class Expressions:
 _OP_WORD = {"implies": "->"}
 
 
-def _reads_variable(node, scope: _Scope) -> bool:
-    """Whether the syntax `node` names a variable of `scope` (or any qualified `M.v`)."""
+def _reads_variable(node, scope: _Scope, is_array) -> bool:
+    """Whether the syntax `node` names a variable of `scope` (or any qualified `M.v`);
+    `is_array(y)` says whether `y[…]` are variables of it."""
     if isinstance(node, S.Qualified):
         if node.machine is not None:
             return True
         ident = node.name.ident
         if ident in scope.env or ident in scope.variables or ident in scope.ambiguous:
             return ident not in scope.env
-        if node.name.indexes and (_members(ident, scope.variables) or _members(ident, scope.ambiguous)):
+        if node.name.indexes and is_array(ident):
             return True  # a member of an array, `y[0]`, is a variable too
-        return any(_reads_variable(i, scope) for i in node.name.indexes)
+        return any(_reads_variable(i, scope, is_array) for i in node.name.indexes)
     if isinstance(node, (S.Quantifier, S.CountFamily, S.InActivity)):
         return True
     fields = getattr(node, "__dataclass_fields__", None)
-    if fields is None or isinstance(node, S.Name):
+    if fields is None or isinstance(node, (S.Name, S.IntLit, S.BoolLit)):
         return False
-    return any(_reads_variable(c, scope) for f in fields if f != "pos"
-               for c in (getattr(node, f) if isinstance(getattr(node, f), list) else [getattr(node, f)]))
-
-
-def _members(ident: str, variables: dict) -> dict[int, M.Variable]:
-    """The members `ident[n]` among `variables`, by their index n."""
-    found = {}
-    prefix = ident + "["
-    for name, var in variables.items():
-        if name.startswith(prefix) and name.endswith("]"):
-            inner = name[len(prefix):-1]
-            if inner.lstrip("-").isdigit():
-                found[int(inner)] = var
-    return found
+    return any(_reads_variable(c, scope, is_array) for f in fields if f != "pos"
+               for c in (getattr(node, f) if isinstance(getattr(node, f), list) else (getattr(node, f),))
+               if hasattr(c, "__dataclass_fields__"))
 
 
 def _kind(t: M.Type) -> str:

@@ -493,9 +493,12 @@ def _names_in(node) -> set[str]:
         return set()
     found: set[str] = set()
     for f in fields:
+        if f == "pos":
+            continue
         value = getattr(node, f)
-        for child in value if isinstance(value, list) else [value]:
-            found |= _names_in(child)
+        for child in value if isinstance(value, list) else (value,):
+            if hasattr(child, "__dataclass_fields__"):
+                found |= _names_in(child)
     return found
 
 
