@@ -99,7 +99,7 @@ def _expr():
         st.tuples(st.sampled_from(["not", "neg", "abs"]), inner).map(lambda t: M.Unary(*t)),
         st.tuples(inner, inner, inner).map(lambda t: M.Cond(*t)),
         # a run-time index over slots 0..2 from 1 (0 and 3 are out of range: an error)
-        st.tuples(st.permutations([0, 1, 2]), inner).map(lambda t: M.Select(tuple(t[0]), 1, t[1], "a")),
+        st.tuples(st.permutations([0, 1, 2]), inner).map(lambda t: M.Select(tuple(map(M.Slot, t[0])), 1, t[1], "a")),
         st.lists(inner, min_size=1, max_size=3).map(lambda xs: M.Count(tuple(xs)))), max_leaves=10)
 
 

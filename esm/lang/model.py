@@ -7,6 +7,7 @@ Expressions are a tiny IR (`Expr`) that a scalar interpreter and a vectorised on
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Union
 
@@ -136,18 +137,22 @@ class Cond:
 
 @dataclass(frozen=True)
 class Select:
-    """`y[k]` with an index known only at run time: the value of `slots[index - lo]`, the slots
-    of the array's members `name[lo]`, `name[lo+1]`, …; an index outside is a run-time error.
+    """`y[k]` with an index known only at run time: the value of `members[index - lo]`, the
+    array's members `name[lo]`, `name[lo+1]`, …; an index outside is a run-time error.
     As an assignment target it names the slot written."""
 
-    slots: tuple[int, ...]
+    members: tuple[Slot, ...]  # nodes, so that relocating the expression relocates them
     lo: int
     index: "Expr"
     name: str
 
     @property
+    def slots(self) -> tuple[int, ...]:
+        return tuple(m.index for m in self.members)
+
+    @property
     def hi(self) -> int:
-        return self.lo + len(self.slots) - 1
+        return self.lo + len(self.members) - 1
 
 
 @dataclass(frozen=True)
@@ -162,27 +167,32 @@ TRUE = Const(1)
 Target = Union[int, Select]  # what an assignment writes: a slot, or an array member chosen at run time
 
 
-def map_slots(e: "Expr", fn) -> "Expr":
-    """`e` with every slot index `i` it reads replaced by `fn(i)` (relocating a machine's
-    expressions into the product state)."""
+def map_slots(e: "Expr", replace_slot) -> "Expr":
+    """`e` with each `Slot(i)` replaced by `replace_slot(i)` where that is not None. Generic over
+    the node types (any frozen dataclass whose fields hold expressions)."""
     if isinstance(e, Slot):
-        return Slot(fn(e.index))
-    if isinstance(e, Unary):
-        return Unary(e.op, map_slots(e.arg, fn))
-    if isinstance(e, Binary):
-        return Binary(e.op, map_slots(e.left, fn), map_slots(e.right, fn))
-    if isinstance(e, Count):
-        return Count(tuple(map_slots(a, fn) for a in e.args))
-    if isinstance(e, Cond):
-        return Cond(map_slots(e.cond, fn), map_slots(e.then, fn), map_slots(e.other, fn))
-    if isinstance(e, Select):
-        return Select(tuple(fn(s) for s in e.slots), e.lo, map_slots(e.index, fn), e.name)
-    return e
+        new = replace_slot(e.index)
+        return e if new is None else new
+    if not dataclasses.is_dataclass(e) or isinstance(e, Const):
+        return e
+    changes = {}
+    for f in dataclasses.fields(e):
+        value = getattr(e, f.name)
+        if isinstance(value, tuple):
+            new_value = tuple(map_slots(v, replace_slot) if dataclasses.is_dataclass(v) else v
+                              for v in value)
+        elif dataclasses.is_dataclass(value):
+            new_value = map_slots(value, replace_slot)
+        else:
+            continue
+        if new_value is not value:
+            changes[f.name] = new_value
+    return dataclasses.replace(e, **changes) if changes else e
 
 
-def map_target(t: Target, fn) -> Target:
-    """An assignment target relocated as `map_slots` does."""
-    return fn(t) if isinstance(t, int) else map_slots(t, fn)
+def map_target(t: Target, slot) -> Target:
+    """An assignment target with every slot `i` it names moved to `slot(i)`."""
+    return slot(t) if isinstance(t, int) else map_slots(t, lambda i: Slot(slot(i)))
 
 
 def slots_read(e: "Expr") -> set[int]:

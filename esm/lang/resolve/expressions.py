@@ -393,8 +393,8 @@ class Expressions:
             raise _Bail
         index, t = self.compile(name.indexes[0], scope, INT)
         self._want(name.indexes[0], t, INT, "an index")
-        slots = tuple(self._var_expr(members[i], scope).index for i in indexes)  # type: ignore[union-attr]
-        return M.Select(slots, indexes[0], index, f"{first.machine}.{ident}"), first.type
+        slots = tuple(self._var_expr(members[i], scope) for i in indexes)
+        return M.Select(slots, indexes[0], index, f"{first.machine}.{ident}"), first.type  # type: ignore[arg-type]
 
     def _compile_in_activity(self, node: S.InActivity, scope: _Scope):
         inst = self._machine(node.machine, scope)

@@ -315,7 +315,7 @@ def _balanced(op: str, parts: list[M.LtlFormula]) -> M.LtlFormula:
 
 
 def _shift(e: M.Expr, offset: int) -> M.Expr:
-    return M.map_slots(e, lambda i: i + offset)
+    return M.map_slots(e, lambda i: M.Slot(i + offset))
 
 
 def _relocated(m: M.Machine, offset: int) -> M.Machine:
