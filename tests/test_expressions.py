@@ -179,7 +179,10 @@ def test_an_index_out_of_range_in_a_property_violates_it():
     src = machine("P -> Q : ev[k : k + 1]\n    Q -> P", "property p : always y[k] = 0\n")
     for engine in (explore, explore_vectorised):
         ex = engine(esm.loads(src).system())
-        assert len(ex.violations["p"].trace) == 7  # k = 4 after seven steps
+        violation = ex.violations["p"]
+        assert len(violation.trace) == 7  # k = 4 after seven steps
+        assert violation.message == ("property `p` is violated (index 4 is outside the range 0..3 "
+                                     "of `A.y`)")
 
 
 # ---------------------------------------------------------------- families

@@ -21,7 +21,7 @@ def summary(ex):
     return {
         "states": ex.states, "transitions": ex.transitions, "depth": ex.depth,
         "complete": ex.complete, "limit": ex.limit_reached,
-        "violations": {k: trace(v) for k, v in ex.violations.items()},
+        "violations": {k: (v.message, trace(v)) for k, v in ex.violations.items()},
         "witnesses": {k: trace(v) for k, v in ex.witnesses.items()},
         "deadlock": trace(ex.deadlock),
         "runtime": None if ex.runtime_error is None else (ex.runtime_error.message,

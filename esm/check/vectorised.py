@@ -358,9 +358,11 @@ class _VectorSearch:
         if any(p.name == name and p.kind == "reachable" for p in self.props):
             self.result.witnesses[name] = witness(name, self.trace_to(index))
             return
+        trace = self.trace_to(index)
+        formula = next(p.formula for p in self.props if p.name == name)
         self.result.violations[name] = Violation(
-            "invariant", name, f"property `{name}` is violated",
-            _with_violation(self.trace_to(index), {"kind": "invariant", "property": name}))
+            "invariant", name, f"property `{name}` is violated{_fault_note(formula, trace.states[-1])}",
+            _with_violation(trace, {"kind": "invariant", "property": name}))
 
     def _expand_chunk(self, begin: int, end: int) -> bool:
         """Expand frontier states begin..end-1 exactly as the reference would, state by state and
@@ -432,6 +434,17 @@ class _VectorSearch:
         state, move = int(ex.fault_state[order[0]]), int(ex.fault_move[order[0]])
         if (state, move) < bound:
             self.result.runtime_error = _runtime_violation(self.system, begin + state, self.trace_to)
+
+
+def _fault_note(formula: Expr, state) -> str:
+    """Why a property could not be computed in `state` (as the reference says it), or ""."""
+    from ..lang.evaluate import EvalError, evaluate
+
+    try:
+        evaluate(formula, state)
+    except EvalError as exc:
+        return f" ({exc})"
+    return ""
 
 
 def _runtime_violation(system: System, index: int, trace_to) -> Violation:
