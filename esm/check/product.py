@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Iterator
 
-from ..lang.evaluate import EvalError, compile_expr
+from ..lang.evaluate import EvalError, compile_expr, compile_target
 from ..lang.model import Action, System, Variable
 from .moves import moves_of
 
@@ -91,7 +91,9 @@ class Product:
 
     def _compiled(self, move):
         guards = tuple(compile_expr(g) for g in move.guards)
-        updates = tuple((slot, compile_expr(e), self.variables[slot]) for slot, e in move.updates)
+        # A target is a slot, or an array member chosen at run time (all members of one type).
+        updates = tuple((compile_target(t), compile_expr(e),
+                         self.variables[t if isinstance(t, int) else t.slots[0]]) for t, e in move.updates)
         values = tuple(compile_expr(v) for v in move.values)
         return (move, move.activities[1:], guards, updates, values)
 
@@ -125,11 +127,17 @@ class Product:
             step = Step(move.actions, codes[0] if codes else None, move.kind, move.channel, codes,
                         move.place)
             new = list(state)
-            for slot, fn, var in updates:
-                value = fn(state)
+            written: set[int] = set()
+            for target, fn, var in updates:
+                value, slot = fn(state), target(state)  # a run-time index: in the state before
                 if not var.type.lo <= value <= var.type.hi:
-                    yield RuntimeFault(step, _range_message(var, value))
+                    yield RuntimeFault(step, _range_message(self.variables[slot], value))
                     return
+                if slot in written:
+                    yield RuntimeFault(step, f"`{self.variables[slot].name}` is assigned twice in "
+                                       f"{_described(move)}")
+                    return
+                written.add(slot)
                 new[slot] = value
             for slot, _, dest in move.activities:
                 new[slot] = dest

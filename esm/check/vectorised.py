@@ -22,10 +22,12 @@ from .product import Product, RuntimeFault, Step
 from .reference import (
     DEFAULT_MAX_MEMORY,
     DEFAULT_MAX_STATES,
+    STATE_KINDS,
     Exploration,
     MemoryBudget,
     Violation,
     _with_violation,
+    witness,
 )
 from .trace import Trace
 from .vector_eval import Bounds, evaluate_many_checked, fits
@@ -131,8 +133,25 @@ def _member(sorted_keys: np.ndarray, keys: np.ndarray) -> np.ndarray:
 def _moves(system: System) -> list[_Move]:
     """The product's moves, in the reference's order."""
     variables = system.variables
-    return [_Move(m.actions, m.activities, m.guards, tuple((s, e, variables[s]) for s, e in m.updates), m)
+    return [_Move(m.actions, m.activities, m.guards, tuple((s, e, variables[_first_slot(s)]) for s, e in m.updates), m)
             for m in moves_of(system)]
+
+
+def _first_slot(target) -> int:
+    """A slot of an assignment target (for a run-time indexed one, its first member's: all
+    members have one type)."""
+    return target if isinstance(target, int) else target.slots[0]
+
+
+def _target_slots(target, rows: np.ndarray, bounds: Bounds) -> tuple[np.ndarray, np.ndarray]:
+    """The slot an assignment writes in each row, and the rows whose run-time index is out of
+    range (their slot is then the first member's)."""
+    if isinstance(target, int):
+        return np.full(len(rows), target, dtype=np.int64), np.zeros(len(rows), dtype=bool)
+    index, err = evaluate_many_checked(target.index, rows, bounds)
+    bad = np.asarray(err | (index < target.lo) | (index > target.hi), dtype=bool)
+    offset = np.where(bad, 0, index - target.lo).astype(np.int64)
+    return np.asarray(target.slots, dtype=np.int64)[offset], bad
 
 
 @dataclass
@@ -175,14 +194,20 @@ def _expand(frontier: np.ndarray, frontier_keys: np.ndarray, moves: list[_Move],
             enabled &= (value != 0) & ~err
         delta = np.full(len(sel), sum((dest - src) * int(mult[slot]) for slot, src, dest in move.activities),
                         dtype=np.int64)
-        for slot, expr, var in move.updates:
+        written: list[np.ndarray] = []
+        for target, expr, var in move.updates:
             value, err = evaluate_many_checked(expr, sub, bounds)
-            bad = enabled & (err | (value < var.type.lo) | (value > var.type.hi))
+            slot, slot_err = _target_slots(target, sub, bounds)
+            bad = enabled & (err | slot_err | (value < var.type.lo) | (value > var.type.hi))
+            for other in written:  # two run-time indexes naming one member: a run-time error
+                bad |= enabled & (slot == other)
             error |= bad
             enabled &= ~bad
+            written.append(slot)
             # Where enabled the value is within its type, so int64 even if computed exactly.
-            new = np.where(enabled, value, sub[:, slot]).astype(np.int64)
-            delta += (new - sub[:, slot]) * mult[slot]
+            old = sub[np.arange(len(sel)), slot]
+            new = np.where(enabled, value, old).astype(np.int64)
+            delta += (new - old) * mult[slot]
         if error.any():
             faults.append(sel[error])
             fault_moves.append(np.full(int(error.sum()), mi, dtype=np.int32))
@@ -245,7 +270,7 @@ class _VectorSearch:
         self.packing = Packing(system.variables)
         self.moves = _moves(system)
         self.props = [p for p in system.properties if (properties is None or p.name in properties)
-                      and p.kind == "invariant"]
+                      and p.kind in STATE_KINDS]
         self.chunking = _Chunking(len(system.variables), max_memory)
         budget = MemoryBudget(max_memory - self.chunking.memory, STATE_BYTES)
         self.max_states, self.deadlock, self.stop_early = max_states, deadlock, stop_early
@@ -300,22 +325,34 @@ class _VectorSearch:
             result.interrupted or result.limit_reached)
         return result
 
+    def _decided(self, name: str) -> bool:
+        return name in self.result.violations or name in self.result.witnesses
+
     def _first_violations(self, rows: np.ndarray) -> dict[str, int]:
-        """For each property not yet violated: the first row of `rows` violating it."""
+        """For each property not yet decided: the first row of `rows` violating it (an
+        invariant) or satisfying it (a `reachable`; a row where it cannot be computed does not)."""
         found = {}
         for p in self.props:
-            if p.name in self.result.violations or not len(rows):
+            if self._decided(p.name) or not len(rows):
                 continue
             value, err = evaluate_many_checked(p.formula, rows, self.packing.bounds)
-            bad = np.nonzero((value == 0) | err)[0]
+            hit = (value == 0) | err if p.kind == "invariant" else (value != 0) & ~err
+            bad = np.nonzero(hit)[0]
             if len(bad):
                 found[p.name] = int(bad[0])
         return found
 
     def _record_invariant(self, name: str, index: int) -> None:
+        """Record the first state found that decides property `name`: a counterexample, or a
+        `reachable`'s witness."""
+        if any(p.name == name and p.kind == "reachable" for p in self.props):
+            self.result.witnesses[name] = witness(name, self.trace_to(index))
+            return
+        trace = self.trace_to(index)
+        formula = next(p.formula for p in self.props if p.name == name)
         self.result.violations[name] = Violation(
-            "invariant", name, f"property `{name}` is violated",
-            _with_violation(self.trace_to(index), {"kind": "invariant", "property": name}))
+            "invariant", name, f"property `{name}` is violated{_fault_note(formula, trace.states[-1])}",
+            _with_violation(trace, {"kind": "invariant", "property": name}))
 
     def _expand_chunk(self, begin: int, end: int) -> bool:
         """Expand frontier states begin..end-1 exactly as the reference would, state by state and
@@ -372,7 +409,7 @@ class _VectorSearch:
         failed, if that happens in this chunk."""
         if not self.stop_early or not (self.props or self.deadlock):
             return None
-        needed = [p.name for p in self.props if p.name not in self.result.violations]
+        needed = [p.name for p in self.props if not self._decided(p.name)]
         if self.deadlock and self.result.deadlock is None:
             needed.append("deadlock")
         if not all(n in found_at for n in needed):
@@ -387,6 +424,17 @@ class _VectorSearch:
         state, move = int(ex.fault_state[order[0]]), int(ex.fault_move[order[0]])
         if (state, move) < bound:
             self.result.runtime_error = _runtime_violation(self.system, begin + state, self.trace_to)
+
+
+def _fault_note(formula: Expr, state) -> str:
+    """Why a property could not be computed in `state` (as the reference says it), or ""."""
+    from ..lang.evaluate import EvalError, evaluate
+
+    try:
+        evaluate(formula, state)
+    except EvalError as exc:
+        return f" ({exc})"
+    return ""
 
 
 def _runtime_violation(system: System, index: int, trace_to) -> Violation:

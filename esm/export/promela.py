@@ -12,7 +12,8 @@ state, so that SPIN's "states, stored" equals esm's reachable states:
   (`c?eval((g) -> TAG : NO_RECEIVE), y`), so neither guard is a transition of its own;
 - a local action with updates is one `d_step` (updates evaluated in the state before the step,
   through hidden temporaries where one reads another's target);
-- properties become `ltl` claims over remote references (`P@in_A`, `P:y`).
+- properties become `ltl` claims over remote references (`P@in_A`, `P:y`); `reachable P`, which
+  SPIN cannot say, becomes the claim `[] !P`: SPIN finding it violated is the witness.
 
 SPIN must be run without the optimisations that could merge states esm keeps apart:
 `spin -o1 -o2 -o3 -a FILE.pml; gcc -DNOREDUCE -o pan pan.c; ./pan -E` (add `-DNOCLAIM` to count
@@ -29,6 +30,7 @@ from ..lang.model import (
     Atom,
     Binary,
     BoolType,
+    Cond,
     Const,
     Count,
     EnumType,
@@ -36,11 +38,13 @@ from ..lang.model import (
     Handshake,
     LtlFormula,
     Machine,
+    Select,
     Slot,
     System,
     Type,
     Unary,
     Variable,
+    slots_read,
 )
 
 __all__ = ["PROMELA_KEYWORDS", "to_promela"]
@@ -110,6 +114,7 @@ class _Translator:
         self.temps: list[tuple[str, str]] = []  # hidden temporaries (name, type)
         self.scopes: dict[str, _Names] = {}
         self.global_names: list[str] | None = None  # the product form: every slot a global
+        self._strict = False  # a property being written computes both branches of its `if`s
 
     # -- names
 
@@ -150,7 +155,19 @@ class _Translator:
             return self.var(v, remote=here is None or m.name != here.name)
         if isinstance(e, Unary):
             inner = self.expr(e.arg, here, at)
+            if e.op == "abs":
+                # In a property (an `ltl` formula) there is no conditional expression: arithmetic.
+                return (f"({inner} * (1 - 2 * ({inner} < 0)))" if here is None
+                        else f"({inner} < 0 -> (0 - {inner}) : {inner})")
             return f"(!{inner})" if e.op == "not" else f"(0 - {inner})"
+        if isinstance(e, Cond):
+            cond, then, other = (self.expr(x, here, at) for x in (e.cond, e.then, e.other))
+            if here is None:
+                truth = self._truth(e.cond, here, at)
+                return f"({truth} * {then} + (1 - {truth}) * {other})"
+            return f"({cond} -> {then} : {other})"
+        if isinstance(e, Select):
+            return self._select(e, here, at)
         if isinstance(e, Count):
             if not e.args:
                 return "0"
@@ -161,11 +178,32 @@ class _Translator:
             if activity is not None:
                 return activity
             left, right = self.expr(e.left, here, at), self.expr(e.right, here, at)
+            if e.op in ("min", "max"):
+                first = "<=" if e.op == "min" else ">="
+                if here is None:
+                    return f"({left} * ({left} {first} {right}) + {right} * (!({left} {first} {right})))"
+                return f"({left} {first} {right} -> {left} : {right})"
+            if e.op in ("/", "%") and here is None and self._strict:
+                # Both branches of an `if` are computed in a property: a zero divisor in the
+                # branch not chosen must not stop pan (the value is then not used).
+                right = f"({right} + ({right} == 0))"
             op = {"and": "&&", "or": "||", "=": "==", "implies": None}.get(e.op, e.op)
             if op is None:
                 return f"(!{left} || {right})"
             return f"({left} {op} {right})"
         raise TypeError(f"not an expression: {e!r}")
+
+    def _select(self, e: Select, here: Machine | None, at: int | None) -> str:
+        """`y[k]`: in a process a chain of conditional expressions, in a property a sum of
+        each member times (k = its index). An index out of range is refused by `safe`."""
+        k = self.expr(e.index, here, at)
+        members = [self.expr(Slot(s), here, at) for s in e.slots]
+        if here is None:
+            return "(" + " + ".join(f"({k} == {e.lo + i}) * {m}" for i, m in enumerate(members)) + ")"
+        text = members[-1]
+        for i in range(len(members) - 2, -1, -1):
+            text = f"({k} == {e.lo + i} -> {members[i]} : {text})"
+        return text
 
     def _activity_test(self, e: Binary, here: Machine | None) -> str | None:
         """`M@A` (an activity slot compared with a constant) as a remote label reference."""
@@ -203,6 +241,13 @@ class _Translator:
             return self.safe(e.arg, here, at)
         if isinstance(e, Count):
             return _all([self.safe(a, here, at) for a in e.args])
+        if isinstance(e, Select):
+            return _all([self.safe(e.index, here, at), self.index_ok(e, here, at)])
+        if isinstance(e, Cond):
+            cond = self.expr(e.cond, here, at)
+            then, other = self.safe(e.then, here, at), self.safe(e.other, here, at)
+            return _all([self.safe(e.cond, here, at), None if then is None else f"(!{cond} || {then})",
+                         None if other is None else f"({cond} || {other})"])
         left, right = self.safe(e.left, here, at), self.safe(e.right, here, at)
         if e.op in ("and", "implies", "or") and right is not None:
             shown = self.expr(e.left, here, at)
@@ -211,6 +256,14 @@ class _Translator:
         if e.op in ("/", "%"):
             right = _all([right, f"({self.expr(e.right, here, at)} != 0)"])
         return _all([left, right])
+
+    def index_ok(self, e: Select, here: Machine | None, at: int | None) -> str | None:
+        """A condition that the run-time index of `e` lies in its array's range (None: always)."""
+        lo, hi = _bounds(e.index, self.variables)
+        if e.lo <= lo and hi <= e.hi:
+            return None
+        k = self.expr(e.index, here, at)
+        return f"({e.lo} <= {k} && {k} <= {e.hi})"
 
     def in_type(self, e: Expr, t: Type, here: Machine, at: int) -> str | None:
         """A condition that the value of `e` lies in `t` (None when its bounds say it always does)."""
@@ -228,7 +281,9 @@ class _Translator:
 
     def local_action(self, m: Machine, a: Action) -> list[str]:
         guard, safe = self.expr(a.guard, m, a.source), self.safe(a.guard, m, a.source)
-        updates_ok = _all([self.value_ok(e, self.variables[s].type, m, a.source) for s, e in a.assignments])
+        updates_ok = _all([_all([self.value_ok(e, self._target_var(t).type, m, a.source),
+                                 self.target_ok(t, m, a.source)]) for t, e in a.assignments]
+                          + [self.distinct(a, m)])
         go = f"goto {self.label(m, a.dest)}"
         ok = _all([safe, guard, updates_ok])
         # pan refuses an unconditional self-loop; `_nr_pr > 0` is true but not constant.
@@ -240,19 +295,69 @@ class _Translator:
             options.append(f"{fault} -> assert(false)  /* a run-time error */")
         return options
 
+    def _target_var(self, t) -> Variable:
+        return self.variables[t if isinstance(t, int) else t.slots[0]]
+
+    def target_ok(self, t, m: Machine, at: int) -> str | None:
+        """A condition that a run-time indexed target's index can be computed and is in range."""
+        if isinstance(t, int):
+            return None
+        return _all([self.safe(t.index, m, at), self.index_ok(t, m, at)])
+
+    def _member(self, t, m: Machine, at: int) -> str:
+        """The slot an assignment target writes, as a number."""
+        if isinstance(t, int):
+            return str(t)
+        k = self.expr(t.index, m, at)
+        text = str(t.slots[-1])
+        for i in range(len(t.slots) - 2, -1, -1):
+            text = f"({k} == {t.lo + i} -> {t.slots[i]} : {text})"
+        return text
+
+    def distinct(self, a: Action, m: Machine) -> str | None:
+        """A condition that no two run-time indexed targets of `a` name one variable."""
+        conds = []
+        for i, (t, _) in enumerate(a.assignments):
+            for u, _ in a.assignments[:i]:
+                if isinstance(t, int) and isinstance(u, int) or not _target_slots(t) & _target_slots(u):
+                    continue
+                conds.append(f"({self._member(t, m, a.source)} != {self._member(u, m, a.source)})")
+        return _all(conds)
+
+    def _slot_name(self, slot: int) -> str:
+        """The variable a slot is written as: a process's local, or a global in the product form."""
+        if self.global_names is not None:
+            return self.global_names[slot]
+        return self.var(self.variables[slot], False)
+
+    def _assign(self, t, value: str, index: str | None) -> str:
+        if isinstance(t, int):
+            return f"{self._slot_name(t)} = {value}"
+        options = " ".join(f":: ({index} == {t.lo + i}) -> {self._slot_name(s)} = {value}"
+                           for i, s in enumerate(t.slots))
+        return f"if {options} fi"
+
     def updates(self, m: Machine, a: Action) -> str:
-        """Simultaneous assignments: each right side read in the state before the step."""
-        targets = {slot for slot, _ in a.assignments}
-        reads_a_target = any(_reads(e, targets) for _, e in a.assignments) and len(a.assignments) > 1
+        """Simultaneous assignments: each right side (and run-time index) read in the state
+        before the step."""
+        targets = set().union(*(_target_slots(t) for t, _ in a.assignments))
+        indexes = [None if isinstance(t, int) else t.index for t, _ in a.assignments]
+        reads_a_target = len(a.assignments) > 1 and any(
+            _reads(e, targets) or (k is not None and _reads(k, targets))
+            for (_, e), k in zip(a.assignments, indexes))
+        shown = [self.expr(e, m, a.source) for _, e in a.assignments]
+        keys = [None if k is None else self.expr(k, m, a.source) for k in indexes]
         if not reads_a_target:
-            return "; ".join(f"{self.var(self.variables[s], False)} = {self.expr(e, m, a.source)}"
-                             for s, e in a.assignments)
-        temps = [self._temp(i) for i in range(len(a.assignments))]
-        first = [f"{t} = {self.expr(e, m, a.source)}" for t, (_, e) in zip(temps, a.assignments)]
-        then = [f"{self.var(self.variables[s], False)} = {t}" for t, (s, _) in zip(temps, a.assignments)]
+            return "; ".join(self._assign(t, v, k) for (t, _), v, k in zip(a.assignments, shown, keys))
+        first, then = [], []
+        for i, ((t, _), v, k) in enumerate(zip(a.assignments, shown, keys)):
+            first.append(f"{self._temp(str(i))} = {v}")
+            if k is not None:
+                first.append(f"{self._temp(f'k{i}')} = {k}")
+            then.append(self._assign(t, self._temp(str(i)), None if k is None else self._temp(f"k{i}")))
         return "; ".join(first + then)
 
-    def _temp(self, i: int) -> str:
+    def _temp(self, i: str) -> str:
         name = f"tmp_{i}"
         if name not in {n for n, _ in self.temps}:
             self.temps.append((name, "int"))
@@ -364,6 +469,7 @@ class _Translator:
 
     def state_formula(self, e: Expr) -> str:
         """A state formula of a property: false where it cannot be computed, as esm counts it."""
+        self._strict = _branches(e)
         return _all([self.safe(e, None, None), self.expr(e, None, None)]) or "true"
 
     def ltl(self, f: LtlFormula) -> str:
@@ -409,10 +515,19 @@ def _bounds(e: Expr, variables: list[Variable]) -> tuple[int, int]:
         return 0, len(e.args)
     if isinstance(e, Unary):
         lo, hi = _bounds(e.arg, variables)
+        if e.op == "abs":
+            return (lo, hi) if lo >= 0 else (-hi, -lo) if hi <= 0 else (0, max(-lo, hi))
         return (0, 1) if e.op == "not" else (-hi, -lo)
-    if e.op not in ("+", "-", "*", "/", "%"):
+    if isinstance(e, (Cond, Select)):
+        parts = [_bounds(x, variables) for x in (e.then, e.other)] if isinstance(e, Cond) else [
+            (variables[s].type.lo, variables[s].type.hi) for s in e.slots]
+        return min(p[0] for p in parts), max(p[1] for p in parts)
+    if e.op not in ("+", "-", "*", "/", "%", "min", "max"):
         return 0, 1
     (a, b), (c, d) = _bounds(e.left, variables), _bounds(e.right, variables)
+    if e.op in ("min", "max"):
+        pick = min if e.op == "min" else max
+        return pick(a, c), pick(b, d)
     if e.op == "+":
         return a + c, b + d
     if e.op == "-":
@@ -427,15 +542,26 @@ def _bounds(e: Expr, variables: list[Variable]) -> tuple[int, int]:
     return (-div, div) if a < 0 else (0, div)
 
 
+def _target_slots(t) -> set[int]:
+    """Every slot an assignment target may write."""
+    return {t} if isinstance(t, int) else set(t.slots)
+
+
 def _reads(e: Expr, slots: set[int]) -> bool:
-    if isinstance(e, Slot):
-        return e.index in slots
+    return bool(slots_read(e) & slots)
+
+
+def _branches(e: Expr) -> bool:
+    """Whether `e` has an `if`, `min`, `max`, `abs` or run-time index (whose arithmetic form in a
+    property computes what the reference leaves out)."""
+    if isinstance(e, (Cond, Select)) or (isinstance(e, (Unary, Binary)) and e.op in ("abs", "min", "max")):
+        return True
     if isinstance(e, Unary):
-        return _reads(e.arg, slots)
+        return _branches(e.arg)
     if isinstance(e, Binary):
-        return _reads(e.left, slots) or _reads(e.right, slots)
+        return _branches(e.left) or _branches(e.right)
     if isinstance(e, Count):
-        return any(_reads(a, slots) for a in e.args)
+        return any(_branches(a) for a in e.args)
     return False
 
 
@@ -463,8 +589,13 @@ def to_promela(system: System, source: str = "") -> str:
         body += t.proctype(m) + [""]
     claims: list[str] = []
     for p in system.properties:
-        formula = f"[] {t.state_formula(p.formula)}" if p.kind == "invariant" else t.ltl(p.ltl)
-        claims.append(f"ltl {t.names.get('property', p.name)} {{ {formula} }}  /* {_comment(p.text)} */")
+        note = ""
+        if p.kind == "reachable":  # SPIN has no E<>: claim that no state satisfies P
+            formula = f"[] (!{t.state_formula(p.formula)})"
+            note = " — SPIN has no E<>: a violation of this claim is the witness that P is reachable"
+        else:
+            formula = f"[] {t.state_formula(p.formula)}" if p.kind == "invariant" else t.ltl(p.ltl)
+        claims.append(f"ltl {t.names.get('property', p.name)} {{ {formula} }}  /* {_comment(p.text)}{note} */")
     channels = sorted({a.channel for m in system.machines for a in m.actions if a.channel})
     head = [f"/* esm export of system {system.name}" + (f" ({source})" if source else "") + ".",
             " *",
@@ -529,8 +660,12 @@ def _move_options(t: "_Translator", system: System, move) -> list[str]:
         if safe is not None:
             fault_parts.append(_all([_all(ok_parts), _not(safe)]))
         ok_parts += [safe, shown]
-    for slot, value in move.updates:
-        valid = _all([t.safe(value, None, None), _in_type_global(t, value, system.variables[slot].type)])
+    for target, value in move.updates:
+        first = target if isinstance(target, int) else target.slots[0]
+        index_ok = None if isinstance(target, int) else _all([t.safe(target.index, None, None),
+                                                              t.index_ok(target, None, None)])
+        valid = _all([index_ok, t.safe(value, None, None),
+                      _in_type_global(t, value, system.variables[first].type)])
         if valid is not None:
             fault_parts.append(_all([_all(ok_parts), _not(valid)]))
         ok_parts.append(valid)
@@ -554,17 +689,25 @@ def _in_type_global(t: "_Translator", e: Expr, typ) -> str | None:
 
 
 def _simultaneous(t: "_Translator", updates, activities) -> str:
-    """Every right side read before any is written (through hidden temporaries when needed)."""
-    writes = [(slot, t.expr(value, None, None)) for slot, value in updates]
-    writes += [(slot, str(dest)) for slot, _, dest in activities]
-    targets = {slot for slot, _ in updates}
-    if len(updates) <= 1 or not any(_reads(v, targets) for _, v in updates):
-        parts = [f"{t.global_names[slot]} = {value}" for slot, value in writes]
-        return "; ".join(parts) if parts else "skip"
-    temps = [t._temp(i) for i in range(len(writes))]
-    first = [f"{tmp} = {value}" for tmp, (_, value) in zip(temps, writes)]
-    then = [f"{t.global_names[slot]} = {tmp}" for tmp, (slot, _) in zip(temps, writes)]
-    return "; ".join(first + then)
+    """Every right side and run-time index read before any is written (through hidden
+    temporaries when one reads another's target), then the activities set."""
+    targets = set().union(*(_target_slots(target) for target, _ in updates)) if updates else set()
+    indexes = [None if isinstance(target, int) else target.index for target, _ in updates]
+    reads_a_target = len(updates) > 1 and any(
+        _reads(e, targets) or (k is not None and _reads(k, targets)) for (_, e), k in zip(updates, indexes))
+    values = [t.expr(e, None, None) for _, e in updates]
+    keys = [None if k is None else t.expr(k, None, None) for k in indexes]
+    moves = [f"{t.global_names[slot]} = {dest}" for slot, _, dest in activities]
+    if not reads_a_target:
+        parts = [t._assign(target, v, k) for (target, _), v, k in zip(updates, values, keys)]
+        return "; ".join(parts + moves) or "skip"
+    first, then = [], []
+    for i, ((target, _), v, k) in enumerate(zip(updates, values, keys)):
+        first.append(f"{t._temp(str(i))} = {v}")
+        if k is not None:
+            first.append(f"{t._temp(f'k{i}')} = {k}")
+        then.append(t._assign(target, t._temp(str(i)), None if k is None else t._temp(f"k{i}")))
+    return "; ".join(first + then + moves)
 
 
 def _fairness_note(system: System) -> list[str]:

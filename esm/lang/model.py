@@ -115,15 +115,44 @@ class Slot:
 
 @dataclass(frozen=True)
 class Unary:
-    op: str  # "not", "neg"
+    op: str  # "not", "neg", "abs"
     arg: "Expr"
 
 
 @dataclass(frozen=True)
 class Binary:
-    op: str  # "and" "or" "implies" "=" "!=" "<" "<=" ">" ">=" "+" "-" "*" "/" "%"
+    op: str  # "and" "or" "implies" "=" "!=" "<" "<=" ">" ">=" "+" "-" "*" "/" "%" "min" "max"
     left: "Expr"
     right: "Expr"
+
+
+@dataclass(frozen=True)
+class Cond:
+    """`if cond then then else other`: only the branch chosen is evaluated."""
+
+    cond: "Expr"
+    then: "Expr"
+    other: "Expr"
+
+
+@dataclass(frozen=True)
+class Select:
+    """`y[k]` with an index known only at run time: the value of `members[index - lo]`, the
+    array's members `name[lo]`, `name[lo+1]`, …; an index outside is a run-time error.
+    As an assignment target it names the slot written."""
+
+    members: tuple[Slot, ...]  # nodes, so that relocating the expression relocates them
+    lo: int
+    index: "Expr"
+    name: str
+
+    @property
+    def slots(self) -> tuple[int, ...]:
+        return tuple(m.index for m in self.members)
+
+    @property
+    def hi(self) -> int:
+        return self.lo + len(self.members) - 1
 
 
 @dataclass(frozen=True)
@@ -133,10 +162,11 @@ class Count:
     args: tuple["Expr", ...]
 
 
-Expr = Union[Const, Slot, Unary, Binary, Count]
+Expr = Union[Const, Slot, Unary, Binary, Count, Cond, Select]
 TRUE = Const(1)
 # Machine-local numbering of shared variable k, before the system lays out its state.
 SHARED_BASE = 1 << 40
+Target = Union[int, Select]  # what an assignment writes: a slot, or an array member chosen at run time
 
 
 def map_slots(e: "Expr", replace_slot) -> "Expr":
@@ -160,6 +190,26 @@ def map_slots(e: "Expr", replace_slot) -> "Expr":
         if new_value is not value:
             changes[f.name] = new_value
     return dataclasses.replace(e, **changes) if changes else e
+
+
+def map_target(t: Target, slot) -> Target:
+    """An assignment target with every slot `i` it names moved to `slot(i)`."""
+    return slot(t) if isinstance(t, int) else map_slots(t, lambda i: Slot(slot(i)))
+
+
+def slots_read(e: "Expr") -> set[int]:
+    """Every slot `e` may read (all the members of a run-time indexed array)."""
+    if isinstance(e, Slot):
+        return {e.index}
+    if isinstance(e, Select):
+        return set(e.slots) | slots_read(e.index)
+    children = {Unary: ("arg",), Binary: ("left", "right"), Cond: ("cond", "then", "other")}
+    if isinstance(e, Count):
+        return set().union(*(slots_read(a) for a in e.args)) if e.args else set()
+    for kind, names in children.items():
+        if isinstance(e, kind):
+            return set().union(*(slots_read(getattr(e, n)) for n in names))
+    return set()
 
 # ---------------------------------------------------------------- machines
 
@@ -209,7 +259,7 @@ class Action:
     guard: Expr = TRUE
     op: str = "none"
     event: str | None = None
-    assignments: tuple[tuple[int, Expr], ...] = ()
+    assignments: tuple[tuple[Target, Expr], ...] = ()  # a target is a slot, or a Select
     channel: str | None = None
     term: Expr | None = None
     term_type: "Type | None" = None
@@ -317,8 +367,9 @@ LtlFormula = Union[Atom, Temporal]
 
 @dataclass
 class Property:
-    """`always P` (kind "invariant": `formula` is P as an expression over state slots), or any
-    other linear-time formula (kind "ltl": `ltl` is its tree, `formula` is unused)."""
+    """`always P` (kind "invariant": `formula` is P as an expression over state slots),
+    `reachable P` (kind "reachable": `formula` is P), or any other linear-time formula
+    (kind "ltl": `ltl` is its tree, `formula` is unused)."""
 
     name: str
     kind: str

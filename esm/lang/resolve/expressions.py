@@ -49,12 +49,49 @@ class Expressions:
             return self._compile_count_family(node, scope)
         if isinstance(node, S.QueueQuery):
             return self._compile_queue_query(node, scope)
+        if isinstance(node, S.IfThenElse):
+            return self._compile_if(node, scope, expected)
+        if isinstance(node, S.Call):
+            return self._compile_call(node, scope)
         if isinstance(node, S.Temporal):
             self.error(f"`{node.op}` is a temporal operator; it cannot appear inside a state formula",
                        node.pos, "temporal operators apply to whole formulas: `always P`")
             raise _Bail
         self.error("expected an expression", getattr(node, "pos", Pos()))
         raise _Bail
+
+    def _compile_if(self, node: S.IfThenElse, scope: _Scope, expected: M.Type | None
+                    ) -> tuple[M.Expr, M.Type]:
+        """`if C then A else B`: both branches of one type (an enumeration value takes the other
+        branch's type, or the type expected of the whole)."""
+        cond, ct = self.compile(node.cond, scope, M.BOOL)
+        self._want(node.cond, ct, M.BOOL, "the condition of `if`")
+        if self._is_bare_value(node.then, scope) and not self._is_bare_value(node.other, scope):
+            other, ot = self.compile(node.other, scope, expected)
+            then, tt = self.compile(node.then, scope, expected or ot)
+        else:
+            then, tt = self.compile(node.then, scope, expected)
+            other, ot = self.compile(node.other, scope, expected or tt)
+        if not tt.same_as(ot):
+            self.error(f"the branches of `if` have different types: {_kind(tt)} after `then`, "
+                       f"{_kind(ot)} after `else`", node.pos,
+                       "both branches of `if … then … else …` must have one type")
+            raise _Bail
+        expr = _fold(M.Cond(cond, then, other))
+        if isinstance(tt, M.RangeType):
+            return self._folded_int(expr, node), INT
+        return expr, tt
+
+    def _compile_call(self, node: S.Call, scope: _Scope) -> tuple[M.Expr, M.Type]:
+        """`min(a, b)`, `max(a, b)`, `abs(a)`: integers."""
+        args = []
+        for arg in node.args:
+            expr, t = self.compile(arg, scope, INT)
+            self._want(arg, t, INT, f"`{node.function}`")
+            args.append(expr)
+        if node.function == "abs":
+            return self._folded_int(M.Unary("abs", args[0]), node), INT
+        return self._folded_int(M.Binary(node.function, args[0], args[1]), node), INT
 
     def _want(self, node: S.Node, got: M.Type, want: M.Type, what: str) -> None:
         if not want.same_as(got):
@@ -124,12 +161,17 @@ class Expressions:
             return 63
         if isinstance(e, M.Count):
             return len(e.args).bit_length()
+        if isinstance(e, M.Select):
+            return 63
+        if isinstance(e, M.Cond):
+            return max(self._value_bits(e.then), self._value_bits(e.other))
         if isinstance(e, M.Unary):
             return 1 if e.op == "not" else self._value_bits(e.arg)
-        if isinstance(e, M.Binary) and e.op in ("+", "-", "*", "/", "%"):
+        if isinstance(e, M.Binary) and e.op in ("+", "-", "*", "/", "%", "min", "max"):
             left, right = self._value_bits(e.left), self._value_bits(e.right)
             return {"+": max(left, right) + 1, "-": max(left, right) + 1, "*": left + right,
-                    "/": left, "%": min(left, right)}[e.op]
+                    "/": left, "%": min(left, right), "min": max(left, right),
+                    "max": max(left, right)}[e.op]
         return 1  # comparisons and connectives are 0 or 1
 
     def _comparable_value(self, node: S.BinaryOp, value: S.Node, known: S.Node, known_type: M.Type,
@@ -165,6 +207,8 @@ class Expressions:
         if node.machine is not None:
             return self._compile_qualified_var(node, scope)
         ident = node.name.ident
+        if self.runtime_indexed(node.name, scope):
+            return self.select(node.name, scope.variables, scope, scope.ambiguous)
         if not node.name.indexes:
             if ident in scope.env:
                 return M.Const(scope.env[ident]), INT
@@ -293,6 +337,8 @@ class Expressions:
             if owner is not None and vname in owner.variables:
                 self._foreign_variable(vname, owner.name, node.pos, scope)
         inst = self._machine(node.machine, scope)  # type: ignore[arg-type]
+        if self.runtime_indexed(node.name, scope):
+            return self.select(node.name, inst.variables, scope, {})
         vname = self.name_str(node.name, scope.env)
         var = inst.variables.get(vname)
         if var is None:
@@ -300,6 +346,69 @@ class Expressions:
                        did_you_mean(vname, inst.variables))
             raise _Bail
         return self._var_expr(var, scope), var.type
+
+    # -- run-time indexes (section 13): `y[k]` with k a variable
+
+    def reads_variables(self, node: S.Node, scope: _Scope) -> bool:
+        """Whether `node` reads any variable of `scope` (so is no constant)."""
+        def is_array(ident: str) -> bool:  # asked rarely: only of an indexed name that is no variable
+            return ident in self.arrays(scope.variables) or ident in self.arrays(scope.ambiguous)
+
+        return _reads_variable(node, scope, is_array)
+
+    def runtime_indexed(self, name: S.Name, scope: _Scope) -> bool:
+        """Whether an index of `name` reads a variable (so is known only at run time)."""
+        return any(self.reads_variables(i, scope) for i in name.indexes) if name.indexes else False
+
+    def arrays(self, variables: dict) -> dict[str, dict[int, M.Variable]]:
+        """The arrays among `variables` (a machine's, a system's, or names only): for each `y`
+        with members `y[n]`, {n: member}. Kept per dict, as `local_slot` does: a scan per use was
+        quadratic in a machine of 10,000 variables."""
+        cache = self.__dict__.setdefault("_array_cache", {})
+        cached = cache.get(id(variables))
+        if cached is None or cached[0] is not variables or cached[1] != len(variables):
+            found: dict[str, dict[int, M.Variable]] = {}
+            for name, var in variables.items():
+                ident, bracket, inner = name.partition("[")
+                if bracket and inner.endswith("]") and inner[:-1].lstrip("-").isdigit():
+                    found.setdefault(ident, {})[int(inner[:-1])] = var
+            cached = cache[id(variables)] = (variables, len(variables), found)
+        return cached[2]
+
+    def select(self, name: S.Name, variables: dict[str, M.Variable], scope: _Scope,
+               ambiguous: dict[str, list[str]]) -> tuple[M.Select, M.Type]:
+        """`y[k]` over the members `y[lo]` … `y[hi]` among `variables`, all of one type and
+        declared together; the index is checked against lo..hi at run time."""
+        ident = name.ident
+        if len(name.indexes) != 1:
+            self.error(f"`{ident}[…]` has {len(name.indexes)} indexes and one of them is known only "
+                       "at run time", name.pos, "run-time indexes are for one-dimensional arrays: "
+                       "declare `data y[0..N] : …` and index it with one expression")
+            raise _Bail
+        members = self.arrays(variables).get(ident, {})
+        if not members and ident in self.arrays(ambiguous):
+            owners = next(o for n, o in ambiguous.items() if n.startswith(ident + "["))
+            self.error(f"`{ident}[…]` is ambiguous: it is an array of {', '.join(owners[:4])}",
+                       name.pos, f"qualify it: `{owners[0]}.{ident}[…]`")
+            raise _Bail
+        if not members:
+            what = "a variable that is not indexed" if ident in variables else "not an indexed variable"
+            self.error(f"`{ident}` is {what}: it cannot take an index known only at run time",
+                       name.pos, f"declare it indexed, `data {ident}[0..N] : …`, or index it with "
+                       "constants and family indexes only")
+            raise _Bail
+        indexes = sorted(members)
+        first = members[indexes[0]]
+        if indexes != list(range(indexes[0], indexes[-1] + 1)) or any(
+                members[i].type != first.type for i in indexes):
+            self.error(f"the members of `{ident}[…]` are not one array: a run-time index needs "
+                       "`{ident}[lo]` … `{ident}[hi]` declared together, of one type", name.pos,
+                       f"declare them as one: `data {ident}[{indexes[0]}..{indexes[-1]}] : …`")
+            raise _Bail
+        index, t = self.compile(name.indexes[0], scope, INT)
+        self._want(name.indexes[0], t, INT, "an index")
+        slots = tuple(self._var_expr(members[i], scope) for i in indexes)
+        return M.Select(slots, indexes[0], index, f"{first.machine}.{ident}"), first.type  # type: ignore[arg-type]
 
     def _compile_in_activity(self, node: S.InActivity, scope: _Scope):
         inst = self._machine(node.machine, scope)
@@ -309,7 +418,7 @@ class Expressions:
 
     def _compile_quantifier(self, node: S.Quantifier, scope: _Scope):
         self._fresh_bound_name(node.var, scope.env, node.pos)
-        values = self.const_range(node.range, scope.env)
+        values = self.const_range(node.range, scope.env, empty_ok=True)
         weight = self.reserve_quantified(len(values), scope.weight, node)
         parts = []
         for v in values:
@@ -367,6 +476,28 @@ class Expressions:
 _OP_WORD = {"implies": "->"}
 
 
+def _reads_variable(node, scope: _Scope, is_array) -> bool:
+    """Whether the syntax `node` names a variable of `scope` (or any qualified `M.v`);
+    `is_array(y)` says whether `y[…]` are variables of it."""
+    if isinstance(node, S.Qualified):
+        if node.machine is not None:
+            return True
+        ident = node.name.ident
+        if ident in scope.env or ident in scope.variables or ident in scope.ambiguous:
+            return ident not in scope.env
+        if node.name.indexes and is_array(ident):
+            return True  # a member of an array, `y[0]`, is a variable too
+        return any(_reads_variable(i, scope, is_array) for i in node.name.indexes)
+    if isinstance(node, (S.Quantifier, S.CountFamily, S.InActivity)):
+        return True
+    fields = getattr(node, "__dataclass_fields__", None)
+    if fields is None or isinstance(node, (S.Name, S.IntLit, S.BoolLit)):
+        return False
+    return any(_reads_variable(c, scope, is_array) for f in fields if f != "pos"
+               for c in (getattr(node, f) if isinstance(getattr(node, f), list) else (getattr(node, f),))
+               if hasattr(c, "__dataclass_fields__"))
+
+
 def _kind(t: M.Type) -> str:
     if isinstance(t, M.BoolType):
         return "a boolean"
@@ -391,6 +522,8 @@ def _fold(e: M.Expr) -> M.Expr:
     """Constant folding, so that guards like `[TRUE]` and expanded quantifiers stay small."""
     if isinstance(e, M.Unary) and isinstance(e.arg, M.Const):
         return M.Const(evaluate(e, ()))
+    if isinstance(e, M.Cond) and isinstance(e.cond, M.Const):
+        return e.then if e.cond.value else e.other
     if isinstance(e, M.Binary):
         l, r = e.left, e.right
         if isinstance(l, M.Const) and isinstance(r, M.Const):
@@ -412,12 +545,4 @@ def _fold(e: M.Expr) -> M.Expr:
 
 
 def _slots_in(e: M.Expr) -> set[int]:
-    if isinstance(e, M.Slot):
-        return {e.index}
-    if isinstance(e, M.Unary):
-        return _slots_in(e.arg)
-    if isinstance(e, M.Binary):
-        return _slots_in(e.left) | _slots_in(e.right)
-    if isinstance(e, M.Count):
-        return set().union(*(_slots_in(a) for a in e.args)) if e.args else set()
-    return set()
+    return M.slots_read(e)

@@ -185,6 +185,8 @@ class Machines:
                 break
             try:
                 actions.append(self._action(inst, adecl, env, len(actions)))
+            except _Absent:
+                continue  # a guard over indexes is false for this member: no such action
             except _Bail:
                 inst.broken = True
         data = [v for v in inst.variables.values() if v is not activity]
@@ -213,7 +215,7 @@ class Machines:
             if isinstance(item, S.ForActions):
                 try:
                     self._fresh_bound_name(item.var, env, item.pos)
-                    values = self.const_range(item.range, env)
+                    values = self.const_range(item.range, env, empty_ok=True)
                 except _Bail:
                     continue
                 if weight * len(values) > MAX_ACTIONS:
@@ -256,6 +258,8 @@ class Machines:
         guard_node, op = a.guard, a.operation
         if a.form == "quad":
             guard_node, op = self._quad_slots(inst, a, env)
+        if guard_node is not None and self._folded_false(guard_node, scope):
+            raise _Absent
         guard: M.Expr = M.TRUE
         if guard_node is not None:
             guard, gtype = self.compile(guard_node, scope, M.BOOL)
@@ -271,6 +275,8 @@ class Machines:
                 inst, a.updates, env, replace(scope, where="update"), assigned)
             if action.op == "none":
                 action.op = "assign"  # a local step that writes variables
+        if guard_node is not None and self._folded_true(guard_node, guard, scope):
+            guard_node = None  # `[i = 0]` for this member: the action as if unguarded
         action.guard_text = self._as_written(guard_node, env) if guard_node is not None else ""
         action.op_text = self._as_written(op, env) if op is not None else ""
         activity = inst.variables[inst.decl.activities[0].name]  # type: ignore[index]
@@ -278,6 +284,25 @@ class Machines:
         tail = f"{guard_part}{action.op_text}".strip()
         action.text = (f"{activity.show(source)} -> {activity.show(dest)}" + (f" : {tail}" if tail else ""))
         return action
+
+    def _folded_false(self, guard: S.Node, scope: _Scope) -> bool:
+        """Whether a conjunct of `guard` that reads no variable but a family index or a `for`
+        variable is false (section 13): then the action does not exist for this member. Only
+        such conjuncts are folded; a guard of constants alone (`[FALSE]`) keeps its warning."""
+        bound = {k for k in scope.env if k not in self.consts}
+        for conjunct in _conjuncts(guard):
+            if not _names_in(conjunct) & bound or self.reads_variables(conjunct, scope):
+                continue
+            expr, _ = self.compile(conjunct, scope, M.BOOL)
+            if isinstance(expr, M.Const) and not expr.value:
+                return True
+        return False
+
+    def _folded_true(self, node: S.Node, guard: M.Expr, scope: _Scope) -> bool:
+        """Whether a guard over indexes alone (no variable) folded to true for this member."""
+        bound = {k for k in scope.env if k not in self.consts}
+        return (guard == M.TRUE and bool(_names_in(node) & bound)
+                and not self.reads_variables(node, scope))
 
     def _as_written(self, node, env: dict[str, int]) -> str:
         """A guard or operation for reports and diagrams, as written (see `unparse.as_written`)."""
@@ -329,6 +354,9 @@ class Machines:
         out = []
         targets: set[str] = set() if assigned is None else assigned
         for target_name, value, pos in items:
+            if self.runtime_indexed(target_name, scope):  # `y[k] := e`: the member chosen at run time
+                out.append(self._indexed_assignment(inst, target_name, value, scope))
+                continue
             tname = self.name_str(target_name, env)
             var = inst.variables.get(tname) or self.shared_variable(tname)
             if var is None or var.kind not in ("data", "shared"):
@@ -352,7 +380,7 @@ class Machines:
         return self.shared_slot(var) if var.kind == "shared" else self._local_slot(inst, var)
 
     def _send_field(self, inst: _Instance, msg: S.Node, env: dict[str, int], scope: _Scope) -> M.Field:
-        if isinstance(msg, S.Qualified) and msg.machine is None:
+        if isinstance(msg, S.Qualified) and msg.machine is None and not self.runtime_indexed(msg.name, scope):
             name = self.name_str(msg.name, env)
             is_var = name in inst.variables or self.shared_variable(name) is not None
             if not is_var and (name in inst.events or name in self.part2.syncs):
@@ -386,6 +414,19 @@ class Machines:
                        "receive into a data variable and test it in the next action's guard")
             raise _Bail
         return M.Field("match", expr=expr, type=etype)
+
+    def _indexed_assignment(self, inst: _Instance, target: S.Name, value: S.Node, scope: _Scope
+                            ) -> tuple[M.Select, M.Expr]:
+        """`alpha[y[k] : e]`: the member written is chosen by k, in the state before the step."""
+        select, vtype = self.select(target, inst.variables, scope, {})
+        var = list(inst.variables.values())[select.slots[0]]  # the machine's own numbering
+        if var.kind != "data":
+            self.error(f"`{target.ident}` is not a data variable of `{inst.name}`", target.pos)
+            raise _Bail
+        expr, etype = self.compile(value, replace(scope, subject=var), vtype)
+        if not self.agree(vtype, etype):
+            self.type_mismatch(value, vtype, etype, f"assignment to `{target.ident}[…]`", var)
+        return select, expr
 
     def _received_value(self, inst: _Instance, op: S.Operation, name: str, env: dict[str, int]) -> None:
         """`c?S_E`, `c?N`: a receive names a value, not a variable to store the message in."""
@@ -471,6 +512,36 @@ class Machines:
                 continue
         self.warning(f"action `{action.text}` can never be enabled: no values of "
                      f"`{inst.name}`'s variables satisfy its guard", action.pos)
+
+
+class _Absent(Exception):
+    """An action that a family member does not have: a guard over its indexes is false."""
+
+
+def _conjuncts(node: S.Node) -> list[S.Node]:
+    """The operands of a chain of `and`s."""
+    if isinstance(node, S.BinaryOp) and node.op == "and":
+        return _conjuncts(node.left) + _conjuncts(node.right)
+    return [node]
+
+
+def _names_in(node) -> set[str]:
+    """The identifiers a syntax node mentions unqualified."""
+    if isinstance(node, S.Qualified):
+        found = {node.name.ident} if node.machine is None else set()
+        return found.union(*(_names_in(i) for i in node.name.indexes))
+    fields = getattr(node, "__dataclass_fields__", None)
+    if fields is None:
+        return set()
+    found: set[str] = set()
+    for f in fields:
+        if f == "pos":
+            continue
+        value = getattr(node, f)
+        for child in value if isinstance(value, list) else (value,):
+            if hasattr(child, "__dataclass_fields__"):
+                found |= _names_in(child)
+    return found
 
 
 def _ident(vdecl: S.VarDecl) -> str:
