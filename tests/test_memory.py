@@ -53,18 +53,21 @@ def test_the_text_report_says_which_limit(capsys, tmp_path):
 
 
 def test_liveness_stops_at_the_memory_limit_while_exploring(capsys, tmp_path):
-    code, data = check_json(capsys, tmp_path, toggles(12, liveness=True), "--max-memory", "3M")
+    code, data = check_json(capsys, tmp_path, toggles(12, liveness=True), "--max-memory", "3M",
+                            "--engine", "reference")
     assert code == 3 and data["limit"] == "memory" and not data["complete"]
     assert data["properties"]["q"]["holds"] is None
 
 
 def test_liveness_stops_at_the_memory_limit_of_the_automaton_product(capsys, tmp_path):
     # The graph (1,024 states, 10,240 edges) fits in 8 MiB; its product with the automaton not.
-    code, data = check_json(capsys, tmp_path, toggles(10, liveness=True), "--max-memory", "8M")
+    code, data = check_json(capsys, tmp_path, toggles(10, liveness=True), "--max-memory", "8M",
+                            "--engine", "reference")
     assert code == 3 and data["limit"] == "memory" and data["complete"] and not data["ok"]
     assert data["properties"]["p"]["holds"] is True and data["properties"]["q"]["holds"] is None
     assert data["deadlock"] is None
-    code, data = check_json(capsys, tmp_path, toggles(10, liveness=True), "--max-memory", "200M")
+    code, data = check_json(capsys, tmp_path, toggles(10, liveness=True), "--max-memory", "200M",
+                            "--engine", "reference")
     assert code == 1 and data["properties"]["q"]["holds"] is False
 
 

@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Callable, Hashable, Iterable
 from ..lang.evaluate import EvalError, compile_expr
 from ..lang.model import LtlFormula, Property, System, Temporal, action_unit
 from .ltl import Buchi, translate
-from .product import Step
+from .product import State, Step
 from .reference import MemoryBudget, MemoryLimit, StateGraph
 
 if TYPE_CHECKING:
@@ -290,23 +290,28 @@ def conjuncts(f: LtlFormula) -> list[LtlFormula]:
 
 
 def _as_trace(system: System, p: _Product, path: list[tuple[int, _Edge | None]], loop: int) -> Lasso:
-    """The graph states of a product path; stuttering steps are left out, and a cycle made only
-    of stuttering is shown as `loop_start` at the last (deadlocked) state."""
     states = p.graph.states
+    return as_lasso(system, [(states[p.nodes[i][0]], None if e is None else e.step) for i, e in path], loop)
+
+
+def as_lasso(system: System, path: list[tuple[State, Step | None]], loop: int) -> Lasso:
+    """The lasso of a product path given as (graph state, step into it) pairs, the cycle starting
+    after index `loop`; the step is None for the first state and for stuttering. Stuttering steps
+    are left out, and a cycle made only of stuttering is shown as `loop_start` at the last
+    (deadlocked) state."""
     steps = []
     loop_start = None
-    for k, (i, e) in enumerate(path):
-        if e is not None and e.step is not None:
-            steps.append((e.step, states[p.nodes[i][0]]))
+    for k, (state, step) in enumerate(path):
+        if step is not None:
+            steps.append((step, state))
         if k == loop:
             loop_start = len(steps)  # the index of the entry state in trace.states
-    stutter = all(e is None or e.step is None for _, e in path[loop + 1:])
+    stutter = all(step is None for _, step in path[loop + 1:])
     if stutter:
         loop_start = len(steps)
     else:
-        loop_start = _rotate(states[p.nodes[path[0][0]][0]], steps, loop_start)  # type: ignore[arg-type]
-    trace = Trace(system, states[p.nodes[path[0][0]][0]], steps, loop_start=loop_start)
-    return Lasso(trace, stutter)
+        loop_start = _rotate(path[0][0], steps, loop_start)  # type: ignore[arg-type]
+    return Lasso(Trace(system, path[0][0], steps, loop_start=loop_start), stutter)
 
 
 def _rotate(initial, steps: list, loop_start: int) -> int:

@@ -30,6 +30,7 @@ from .vector_eval import Bounds, evaluate_many_checked, fits
 
 CHUNK = 1 << 16  # frontier states expanded together at most; bounds the memory of one expansion
 STATE_BYTES = 112  # per stored state: key, parent, move (arrays grown by doubling), visited set
+GRAPH_EDGE_BYTES = 12  # per edge of a kept graph: source, target (int32), move
 
 
 def expansion_bytes(variables: int, successors: float) -> int:
@@ -239,13 +240,68 @@ class _Store:
 def explore_vectorised(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: bool = True,
                        properties: list[str] | None = None, stop_early: bool = True,
                        on_progress: Callable[[Exploration], None] | None = None,
-                       max_memory: int = DEFAULT_MAX_MEMORY) -> Exploration:
+                       max_memory: int = DEFAULT_MAX_MEMORY, keep_graph: bool = False) -> Exploration:
     """Breadth-first exploration as `esm.check.reference.explore` does it (same states, same order, same
     verdicts and traces), level by level over numpy arrays. Raises NotPackable for state spaces
     whose states cannot be packed into 63 bits. `max_memory` bounds the bytes used (estimated;
-    it stops the search as `max_states` does, at a different count than the reference's)."""
+    it stops the search as `max_states` does, at a different count than the reference's).
+    With `keep_graph`, a complete search also gives its state graph as arrays (`VectorGraph`)."""
     search = _VectorSearch(system, max_states, deadlock, properties, stop_early, max_memory)
-    return search.run(on_progress)
+    result = search.run(on_progress)
+    if keep_graph and result.complete:
+        if result.states * STATE_BYTES + result.transitions * GRAPH_EDGE_BYTES > max_memory:
+            result.stop_at_limit("memory")  # the verdicts found stand; the graph is given up
+            return result
+        try:
+            result.graph = state_graph(search)
+        except MemoryError:
+            result.stop_at_limit("out-of-memory")
+    return result
+
+
+@dataclass
+class VectorGraph:
+    """A state graph as arrays: state i is `keys[i]` (0 the initial state, discovery order);
+    edge e goes from `source[e]` to `target[e]` by `moves[move[e]]`, in the reference's order."""
+
+    packing: Packing
+    moves: list[_Move]
+    keys: np.ndarray
+    source: np.ndarray
+    target: np.ndarray
+    move: np.ndarray
+
+    def states(self, indexes) -> list[tuple[int, ...]]:
+        """The states at `indexes`, as the tuples the rest of the checker uses."""
+        rows = self.packing.unpack(self.keys[np.asarray(indexes, dtype=np.int64)])
+        return [tuple(int(v) for v in row) for row in rows]
+
+    def step(self, move: int, target: tuple[int, ...]) -> Step:
+        return _step(self.moves[move], target)
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in (self.keys, self.source, self.target, self.move))
+
+
+def state_graph(search: "_VectorSearch") -> VectorGraph:
+    """The edges of a complete search, by expanding every stored state once more (chunk by chunk)
+    and finding each successor's index by binary search in the sorted keys."""
+    store, packing = search.store, search.packing
+    keys = store.keys[: store.size].copy()
+    order = np.argsort(keys, kind="stable")
+    ordered = keys[order]
+    index = np.int32 if store.size < 2**31 else np.int64
+    sources, targets, moves = [], [], []
+    for begin in range(0, store.size, CHUNK):
+        frontier_keys = keys[begin: begin + CHUNK]
+        ex = _expand(packing.unpack(frontier_keys), frontier_keys, search.moves, packing.mult, packing.bounds)
+        sources.append((begin + ex.source).astype(index))
+        targets.append(order[np.searchsorted(ordered, ex.keys)].astype(index))
+        moves.append(ex.move)
+    cat = (lambda parts, dtype: np.concatenate(parts) if parts else np.empty(0, dtype))
+    return VectorGraph(packing, search.moves, keys, cat(sources, index), cat(targets, index),
+                       cat(moves, np.int32))
 
 
 class _VectorSearch:
@@ -387,7 +443,7 @@ class _VectorSearch:
             needed.append("deadlock")
         if not all(n in found_at for n in needed):
             return None
-        return max(found_at[n] for n in needed)
+        return max((found_at[n] for n in needed), default=0)  # none left: all failed at the start
 
     def _record_fault(self, ex: "_Expansion", begin: int, bound: tuple[int, int]) -> None:
         """The first run-time fault (by state, then move) before `bound`, as the reference meets it."""
@@ -416,12 +472,14 @@ def _trace(system: System, packing: Packing, moves: list[_Move], store: _Store, 
     path.reverse()
     rows = packing.unpack(store.keys[np.array(path)])
     states = [tuple(int(v) for v in row) for row in rows]
-    steps = []
-    for k in range(1, len(path)):
-        move = moves[int(store.move[path[k]])]
-        value = states[k][move.updates[0][0]] if len(move.actions) == 2 and move.updates else None
-        steps.append((Step(move.actions, value), states[k]))
+    steps = [(_step(moves[int(store.move[path[k]])], states[k]), states[k]) for k in range(1, len(path))]
     return Trace(system, states[0], steps)
+
+
+def _step(move: _Move, target: tuple[int, ...]) -> Step:
+    """The product step a move is, into `target` (a handshake passes the value it writes)."""
+    value = target[move.updates[0][0]] if len(move.actions) == 2 and move.updates else None
+    return Step(move.actions, value)
 
 
 PROBE_STATES = 20_000

@@ -150,9 +150,9 @@ def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: boo
     selected = [p for p in system.properties if properties is None or p.name in properties]
     linear = [p for p in selected if p.kind == "ltl"]
     if linear:
-        result = explore(system, max_states=max_states, deadlock=deadlock, properties=properties,
-                         stop_early=False, keep_graph=True, on_progress=on_progress,
-                         max_memory=max_memory)
+        result = _linear_engine(system, engine)(
+            system, max_states=max_states, deadlock=deadlock, properties=properties, stop_early=False,
+            keep_graph=True, on_progress=on_progress, max_memory=max_memory)
     else:
         result = _engine(system, engine, max_memory)(
             system, max_states=max_states, deadlock=deadlock, properties=properties,
@@ -182,9 +182,16 @@ def _linear_verdict(system: System, p, result: Exploration, fairness: str | None
     if not result.complete or result.runtime_error is not None or result.graph is None:
         return PropertyVerdict(p.name, p.text, None)
     from .liveness import fairness_of, find_violation
+    from .vectorised import VectorGraph
 
-    memory = reference_budget(system, max_memory, keep_graph=True).left(
-        len(result.graph.states), len(result.graph.edges))
+    if isinstance(result.graph, VectorGraph):
+        from . import vliveness
+
+        find_violation = vliveness.find_violation  # noqa: F811 (the same question, over arrays)
+        memory = max(max_memory - result.graph.nbytes, 0)
+    else:
+        memory = reference_budget(system, max_memory, keep_graph=True).left(
+            len(result.graph.states), len(result.graph.edges))
     try:
         lasso = find_violation(system, p, result.graph, fairness_of(system, fairness), memory)
     except (MemoryLimit, MemoryError) as exc:  # the estimate said so, or the system did
@@ -200,6 +207,21 @@ def _linear_verdict(system: System, p, result: Exploration, fairness: str | None
 
 
 ENGINES = ("auto", "reference", "numpy")
+
+
+def _linear_engine(system: System, name: str):
+    """The explorer for linear-time properties, which keeps the state graph: with `auto` the
+    numpy engine whenever the states pack into one key (its graph is arrays, and the product
+    with the automaton is searched over them, esm/check/vliveness.py), else the reference."""
+    if name == "auto":
+        from .vectorised import NotPackable, Packing
+
+        try:
+            Packing(system.variables)
+            name = "numpy"
+        except NotPackable:
+            name = "reference"
+    return _engine(system, name)
 
 
 def _engine(system: System, name: str, max_memory: int = DEFAULT_MAX_MEMORY):

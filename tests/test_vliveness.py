@@ -1,0 +1,107 @@
+"""Linear-time properties on the numpy engine (esm/check/vliveness.py) against the reference
+(esm/check/liveness.py, the oracle): the same verdict for every property of every spec and of
+random specs under every fairness, lassos that replay in the product, are fair and violate the
+property, the shortest prefix, and `--max-memory` respected."""
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from test_fuzz import valid_specs
+from test_liveness import assert_good_lasso, small_systems
+from test_memory import check_json, toggles
+
+import esm
+from esm.check.verdicts import check
+from esm.cli.main import main
+
+SPECS = Path(__file__).resolve().parent.parent / "specs"
+FAIRNESS = [None, "none", "weak", "strong", "weak-actions", "strong-actions"]
+
+
+def assert_same_verdicts(system, fairness, deadlock: bool = True) -> None:
+    ref = check(system, engine="reference", fairness=fairness, deadlock=deadlock)
+    vec = check(system, engine="numpy", fairness=fairness, deadlock=deadlock)
+    assert vec.exploration.engine == "numpy"
+    assert [(p.name, p.holds) for p in vec.properties] == [(p.name, p.holds) for p in ref.properties]
+    for p in vec.properties:
+        if p.violation is not None and p.violation.kind == "ltl":
+            assert_good_lasso(system, p.violation.trace, vec.fairness)
+
+
+@pytest.mark.parametrize("fairness", FAIRNESS)
+@pytest.mark.parametrize("name", sorted(p.name for p in SPECS.glob("*.esm")))
+def test_every_spec_has_the_reference_verdicts(name, fairness):
+    spec = esm.load(SPECS / name)
+    for system_name in spec.systems:
+        system = spec.system(system_name)
+        if any(p.kind == "ltl" for p in system.properties):
+            assert_same_verdicts(system, fairness)
+
+
+@settings(max_examples=120, deadline=None)
+@given(small_systems(), st.sampled_from(FAIRNESS[1:]))
+def test_random_small_systems_have_the_reference_verdicts(sys_and_prop, fairness):
+    src, prop = sys_and_prop
+    system = esm.loads(src + f"property p : {prop}\n").system()
+    assert_same_verdicts(system, fairness, deadlock=False)
+
+
+LTL_SHAPES = ["always eventually ({a})", "eventually always ({a})", "({a}) until ({b})",
+              "always ((not ({a})) or eventually ({b}))", "eventually ({a}) and always eventually ({b})",
+              "next ({a}) or always ({b})"]
+
+
+@settings(max_examples=60, deadline=None)
+@given(valid_specs(), st.sampled_from(LTL_SHAPES), st.sampled_from(FAIRNESS[1:]))
+def test_random_valid_specs_have_the_reference_verdicts(src, shape, fairness):
+    """Data, guards, handshakes carrying values: the random specs of test_fuzz, with a linear-time
+    property made of the state formula of their invariant."""
+    formula, init = re.search(r"property p : always (.*) or (M0@\w+)\n", src).groups()
+    src += f"property l : {shape.format(a=formula, b=init)}\n"
+    assert_same_verdicts(esm.loads(src).system(), fairness)
+
+
+def test_auto_takes_the_numpy_engine_for_liveness_when_states_pack(capsys, tmp_path):
+    code, data = check_json(capsys, tmp_path, toggles(6, liveness=True))
+    assert code == 1 and data["engine"] == "numpy" and data["properties"]["q"]["holds"] is False
+
+
+def test_numpy_liveness_stops_at_the_memory_limit_of_the_automaton_product(capsys, tmp_path):
+    # The graph (4,096 states, 49,152 edges: 0.6 MiB) fits in 4 MiB; its product with the automaton not.
+    code, data = check_json(capsys, tmp_path, toggles(12, liveness=True), "--max-memory", "4M",
+                            "--engine", "numpy")
+    assert code == 3 and data["limit"] == "memory" and data["complete"] and not data["ok"]
+    assert data["properties"]["p"]["holds"] is True and data["properties"]["q"]["holds"] is None
+    code, data = check_json(capsys, tmp_path, toggles(12, liveness=True), "--max-memory", "200M",
+                            "--engine", "numpy")
+    assert code == 1 and data["properties"]["q"]["holds"] is False
+
+
+def test_numpy_liveness_gives_up_a_graph_that_does_not_fit(capsys, tmp_path):
+    code, data = check_json(capsys, tmp_path, toggles(14, liveness=True), "--max-memory", "3M",
+                            "--engine", "numpy")
+    assert code == 3 and data["limit"] == "memory" and data["properties"]["q"]["holds"] is None
+
+
+def test_numpy_lasso_in_the_json_report(tmp_path, capsys):
+    spec = tmp_path / "t.esm"
+    spec.write_text(toggles(3, liveness=True))
+    assert main(["check", "-q", "--json", "--engine", "numpy", str(spec)]) == 1
+    q = json.loads(capsys.readouterr().out)["properties"]["q"]
+    assert q["kind"] == "ltl" and q["loop_start"] is not None
+
+
+def test_an_invariant_failing_at_the_start_without_deadlock_check_stops_both_engines():
+    # Found by the random specs above: with nothing left to find after the initial state, the
+    # numpy engine asked for the max of no indexes.
+    system = esm.loads("esm A {\n  activity v : {a0, a1} = a0\n  actions { a0 -> a1 }\n}\n"
+                       "property p : always A@a1\n").system()
+    ref = check(system, engine="reference", deadlock=False)
+    vec = check(system, engine="numpy", deadlock=False)
+    assert vec.verdict("p").holds is False and ref.verdict("p").holds is False
+    assert vec.states == ref.states
