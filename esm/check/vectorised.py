@@ -10,7 +10,7 @@ rebuild the same shortest traces. The reference stays the oracle: tests compare 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -270,6 +270,7 @@ class VectorGraph:
     source: np.ndarray
     target: np.ndarray
     move: np.ndarray
+    cache: dict = field(default_factory=dict)  # what liveness derives from it, by fairness
 
     def states(self, indexes) -> list[tuple[int, ...]]:
         """The states at `indexes`, as the tuples the rest of the checker uses."""

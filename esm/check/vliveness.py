@@ -35,7 +35,10 @@ def find_violation(system: System, prop: Property, graph: VectorGraph, fairness:
     """A fair run of `graph` on which `prop` fails, as a lasso; None when the property holds.
     Raises MemoryLimit when the product would need more than `memory` bytes."""
     assert prop.ltl is not None
-    base = _Graph(graph, fairness)
+    key = tuple(sorted(fairness.items()))
+    base = graph.cache.get(key)
+    if base is None:  # the same for every property checked under the same fairness
+        base = graph.cache[key] = _Graph(graph, fairness)
     if memory is not None:
         memory = max(memory - base.nbytes, 0)
     for part in conjuncts(prop.ltl):
@@ -52,8 +55,7 @@ def find_violation(system: System, prop: Property, graph: VectorGraph, fairness:
 
 class _Graph:
     """The state graph with stuttering self-loops at deadlocks (move -1), and its fairness units:
-    which units each move is a move of, and which units each state enables (as sorted keys
-    state·F + unit)."""
+    which units each move is a move of, and which units each state enables."""
 
     def __init__(self, g: VectorGraph, fairness: dict[str, str]):
         self.g = g
@@ -71,12 +73,10 @@ class _Graph:
             for u in _units(move):
                 if u in number:
                     self.moves_units[m + 1, number[u]] = True
-        F = max(len(self.units), 1)
-        self.F = F
-        pairs = np.unique(g.source.astype(np.int64) * (len(g.moves) + 1) + g.move + 1)
-        state, move = np.divmod(pairs, len(g.moves) + 1)
-        s, u = np.nonzero(self.moves_units[move])
-        self.enabled = np.unique(state[s] * F + u)  # sorted keys state·F + unit
+        # enabled[u, s]: state s enables unit u (some step from s is a move of u)
+        self.enabled = np.zeros((len(self.units), n), dtype=bool)
+        for u in range(len(self.units)):
+            self.enabled[u, g.source[self.moves_units[g.move + 1, u]]] = True
         self._truth: dict = {}
 
     @property
@@ -84,9 +84,6 @@ class _Graph:
         """The bytes of the arrays kept beside the explorer's graph, the atoms' truth included."""
         return sum(a.nbytes for a in (self.source, self.target, self.move, self.enabled,
                                       *self._truth.values()))
-
-    def enables(self, states: np.ndarray, unit: int) -> np.ndarray:
-        return _member(self.enabled, states * self.F + unit)
 
     def truth(self, atom) -> np.ndarray:
         """The atom in every state; false where it cannot be evaluated (as liveness.py says)."""
@@ -107,11 +104,14 @@ def _units(move) -> frozenset[str]:
     return step_units(Step(move.actions))
 
 
-def _member(sorted_keys: np.ndarray, keys: np.ndarray) -> np.ndarray:
-    if len(sorted_keys) == 0:
-        return np.zeros(len(keys), dtype=bool)
-    pos = np.minimum(np.searchsorted(sorted_keys, keys), len(sorted_keys) - 1)
-    return sorted_keys[pos] == keys
+def _unique(keys: np.ndarray, space: int) -> np.ndarray:
+    """The sorted distinct values of `keys`, all in 0..space-1: by marking when the space is
+    not much larger than the keys (linear time), else by np.unique."""
+    if space > 8 * len(keys) + 4096:
+        return np.unique(keys)
+    mark = np.zeros(space, dtype=bool)
+    mark[keys] = True
+    return np.flatnonzero(mark)
 
 
 @dataclass
@@ -171,11 +171,11 @@ class _Product:
 
     def fair_component(self) -> np.ndarray | None:
         """The nodes of a reachable fair accepting SCC (the nearest to the start), or None."""
-        nodes = np.arange(self.n)
+        nodes, edges = np.arange(self.n), np.arange(len(self.src))
         while len(nodes):
             inside = np.zeros(self.n, dtype=bool)
             inside[nodes] = True
-            edges = np.flatnonzero(inside[self.src] & inside[self.dst])
+            edges = edges[inside[self.src[edges]] & inside[self.dst[edges]]]  # those left
             local = np.full(self.n, -1, dtype=np.int64)
             local[nodes] = np.arange(len(nodes))
             ls, ld = local[self.src[edges]], local[self.dst[edges]]
@@ -198,39 +198,40 @@ class _Product:
 
     def _judge(self, nodes, label, count, ok, internal) -> tuple[np.ndarray | None, np.ndarray]:
         """Among the candidate components `ok`: a fair one (nearest to the start), else the nodes
-        left by Emerson–Lei's cut of the starved ones (strongly fair units enabled, never moved)."""
-        base, F = self.base, self.base.F
+        left by Emerson–Lei's cut of the starved ones (strongly fair units enabled, never moved).
+        Judged for all candidates at once, as (candidate, unit) matrices."""
+        base = self.base
+        rank = np.cumsum(ok) - 1  # candidate number of each candidate component
+        C, F, M = int(ok.sum()), len(base.units), len(base.g.moves) + 1
+        cand = np.flatnonzero(ok[label])  # positions in `nodes` of the candidates' nodes
+        r = rank[label[cand]]
+        first = np.full(C, self.n, dtype=np.int64)
+        np.minimum.at(first, r, nodes[cand])
+        if F == 0:
+            best = int(np.argmin(first))
+            return nodes[cand[r == best]], nodes[:0]
         comp_of_edge = label[np.searchsorted(nodes, self.src[internal])]
-        pairs = np.unique(comp_of_edge * (len(base.g.moves) + 1) + self.move[internal] + 1)
-        c, m = np.divmod(pairs, len(base.g.moves) + 1)
+        internal = internal[ok[comp_of_edge]]
+        comp_of_edge = rank[comp_of_edge[ok[comp_of_edge]]]
+        c, m = np.divmod(_unique(comp_of_edge * M + self.move[internal] + 1, C * M), M)
+        moved = np.zeros((C, F), dtype=bool)
         i, u = np.nonzero(base.moves_units[m])
-        moved = np.unique(c[i] * F + u)
-        # (node, unit) pairs of the enabled units of each candidate node's state
-        cand = np.flatnonzero(ok[label])
-        node_units = _expand_units(base, self.state[nodes[cand]])
-        node_of, unit = node_units
-        comp = label[cand[node_of]]
-        key = comp * F + unit
-        keys, counts = np.unique(key, return_counts=True)
-        idle = ~_member(moved, keys)
-        kc, ku = np.divmod(keys, F)
-        starved = keys[idle & base.strong[ku]]
-        size = np.bincount(label, minlength=count)
-        weak_fail = idle & ~base.strong[ku] & (counts == size[kc])
-        starved_comp = np.zeros(count, dtype=bool)
-        starved_comp[starved // F] = True
-        good = ok & ~starved_comp
-        good[kc[weak_fail]] = False  # enabled throughout, never moved: no sub-cycle changes that
+        moved[c[i], u] = True
+        enabled = base.enabled[:, self.state[nodes[cand]]]  # units × candidate nodes
+        counts = np.stack([np.bincount(r, weights=enabled[u], minlength=C) for u in range(F)], axis=1)
+        size = np.bincount(r, minlength=C)
+        idle = ~moved & (counts > 0)
+        starved = idle & base.strong
+        # weak: enabled throughout and never moved; no sub-cycle changes that
+        weak_fail = (idle & ~base.strong & (counts == size[:, None])).any(axis=1)
+        starved_comp = starved.any(axis=1)
+        good = ~starved_comp & ~weak_fail
         if good.any():
-            first = np.full(count, self.n, dtype=np.int64)
-            np.minimum.at(first, label, nodes)
             best = int(np.argmin(np.where(good, first, self.n)))
-            return nodes[label == best], nodes[:0]
+            return nodes[cand[r == best]], nodes[:0]
         # Emerson–Lei: keep, in each starved component, the nodes enabling none of its starved units.
-        cut = np.zeros(len(nodes), dtype=bool)
-        cut[cand[node_of[_member(starved, key)]]] = True
-        left = starved_comp[label] & ~cut
-        return None, nodes[left]
+        cut = (enabled & starved[r].T).any(axis=0)
+        return None, nodes[cand[starved_comp[r] & ~cut]]
 
     # ------------------------------------------------------------ the lasso
 
@@ -277,7 +278,7 @@ class _Product:
         goals = [_Goal(np.isin(self.q[comp], list(acc)), None) for acc in self.automaton.accepting]
         moves = self.move[edges] + 1
         for u in range(len(base.units)):
-            enabled = base.enables(self.state[comp], u)
+            enabled = base.enabled[u, self.state[comp]]
             moving = base.moves_units[moves, u]
             if not base.strong[u]:
                 goals.append(_Goal(~enabled, moving))
@@ -326,14 +327,3 @@ def _edge(local: tuple[np.ndarray, np.ndarray], a: int, b: int) -> int:
     """An edge from a to b among edges whose sources `local[0]` are sorted."""
     lo, hi = np.searchsorted(local[0], [a, a + 1])
     return int(lo + np.flatnonzero(local[1][lo:hi] == b)[0])
-
-
-def _expand_units(base: _Graph, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(position in `states`, unit) for each unit each state enables."""
-    F = base.F
-    lo = np.searchsorted(base.enabled, states * F)
-    hi = np.searchsorted(base.enabled, states * F + F)
-    counts = hi - lo
-    at = np.repeat(np.arange(len(states)), counts)
-    offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-    return at, base.enabled[np.repeat(lo, counts) + offsets] % F
