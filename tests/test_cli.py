@@ -46,7 +46,7 @@ def test_holds_exit_0_and_report_lines(capsys, write):
     assert any(l.split() == ["deadlock", "none"] for l in lines)
     stats = next(l for l in lines if "states," in l).split()
     assert stats[:4] == ["14", "states,", "20", "transitions,"]
-    assert "depth" in stats and "states/s" in stats
+    assert "depth" in stats and "states/s," in stats and "bytes/state" in stats
     assert "Traceback" not in err
 
 

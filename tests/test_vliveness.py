@@ -105,3 +105,14 @@ def test_an_invariant_failing_at_the_start_without_deadlock_check_stops_both_eng
     vec = check(system, engine="numpy", deadlock=False)
     assert vec.verdict("p").holds is False and ref.verdict("p").holds is False
     assert vec.states == ref.states
+
+
+@pytest.mark.parametrize("engine", ["reference", "numpy"])
+def test_bytes_per_state_in_the_statistics(capsys, tmp_path, engine):
+    code, data = check_json(capsys, tmp_path, toggles(12), "--engine", engine)
+    assert code == 0 and data["bytes_per_state"] > 0
+    # The numpy engine's arrays: key, parent, move and the visited set (grown by doubling).
+    assert data["bytes_per_state"] <= (60 if engine == "numpy" else 500)
+    spec = tmp_path / "wide.esm"
+    assert main(["check", "-q", "--engine", engine, str(spec)]) == 0
+    assert f"{data['bytes_per_state']:,} bytes/state ({engine} engine)" in capsys.readouterr().out

@@ -104,11 +104,16 @@ class Exploration:
     complete: bool = False
     graph: "StateGraph | None" = None
     engine: str = "reference"
+    stored_bytes: int = 0  # what the stored states take (the engine's arrays, or its estimate)
 
     def stop_at_limit(self, limit: str) -> None:
         """Record that `limit` stopped the search: "states" (max_states), "memory" (the estimate
         reached max_memory) or "out-of-memory" (a real MemoryError)."""
         self.limit_reached, self.limit = True, limit
+
+    @property
+    def bytes_per_state(self) -> float:
+        return self.stored_bytes / self.states if self.states else 0.0
 
     @property
     def states_per_second(self) -> float:
@@ -255,6 +260,7 @@ def explore(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: b
     result.depth = max(search.level) if search.level else 0
     result.seconds = time.monotonic() - start
     result.complete = frontier >= len(search.states) and not result.interrupted and not result.limit_reached
+    result.stored_bytes = budget.limit - budget.left(len(search.states), len(edges))  # the estimate
     if keep_graph:
         result.graph = StateGraph(search.states, edges)
     return result

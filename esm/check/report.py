@@ -71,7 +71,8 @@ def format_text(result: CheckResult, stream: TextIO | None = None) -> str:
     stopped_early = not ex.complete and not ex.limit_reached and not ex.interrupted
     states = count(ex.states, "state") + (" explored" if stopped_early else "")
     lines.append(f"  {states}, {count(ex.transitions, 'transition')}, depth {ex.depth}, "
-                 f"{ex.seconds:.2f} s, {rate} states/s ({ex.engine} engine)")
+                 f"{ex.seconds:.2f} s, {rate} states/s, {ex.bytes_per_state:,.0f} bytes/state "
+                 f"({ex.engine} engine)")
     if ex.limit_reached:
         lines.append(style.bad(f"  limit reached: {_limit_text(ex)}"))
     if ex.interrupted:
@@ -199,6 +200,7 @@ def to_json_dict(result: CheckResult, spec_file: str | None = None) -> dict[str,
         "depth": ex.depth,
         "seconds": round(ex.seconds, 3),
         "states_per_second": round(ex.states_per_second),
+        "bytes_per_state": round(ex.bytes_per_state),
         "engine": ex.engine,
         "complete": ex.complete,
         "limit_reached": ex.limit_reached,

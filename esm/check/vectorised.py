@@ -108,6 +108,10 @@ class _Visited:
         self.main = np.empty(0, dtype=np.int64)
         self.buffer = np.empty(0, dtype=np.int64)
 
+    @property
+    def nbytes(self) -> int:
+        return self.main.nbytes + self.buffer.nbytes
+
     def contains(self, keys: np.ndarray) -> np.ndarray:
         return _member(self.main, keys) | _member(self.buffer, keys)
 
@@ -222,6 +226,10 @@ class _Store:
         self.move = np.empty(capacity, dtype=np.int32)
         self.size = 0
 
+    @property
+    def nbytes(self) -> int:
+        return self.keys.nbytes + self.parent.nbytes + self.move.nbytes
+
     def append(self, keys: np.ndarray, parents: np.ndarray, moves: np.ndarray) -> None:
         need = self.size + len(keys)
         if need > len(self.keys):
@@ -254,6 +262,7 @@ def explore_vectorised(system: System, *, max_states: int = DEFAULT_MAX_STATES, 
             return result
         try:
             result.graph = state_graph(search)
+            result.stored_bytes += result.graph.nbytes
         except MemoryError:
             result.stop_at_limit("out-of-memory")
     return result
@@ -365,6 +374,7 @@ class _VectorSearch:
         result.seconds = time.monotonic() - start
         result.complete = (finished or self.processed >= store.size) and not (
             result.interrupted or result.limit_reached)
+        result.stored_bytes = store.nbytes + self.visited.nbytes
         return result
 
     def _first_violations(self, rows: np.ndarray) -> dict[str, int]:

@@ -8,7 +8,6 @@ from ..base.text import count
 from ..lang.model import System
 from .reference import (
     DEFAULT_MAX_MEMORY,
-    DEFAULT_MAX_STATES,
     Exploration,
     MemoryLimit,
     Violation,
@@ -121,7 +120,10 @@ def _agreeing(n: int, verb: str) -> str:
     return verb + "s" if n == 1 and verb != "unknown" else verb
 
 
-def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: bool = True,
+NO_COUNT = 1 << 62  # "no --max-states": only the memory bound stops the search
+
+
+def check(system: System, *, max_states: int | None = None, deadlock: bool = True,
           properties: list[str] | None = None, engine: str = "auto", fairness: str | None = None,
           on_progress: Callable[[Exploration], None] | None = None,
           max_memory: int = DEFAULT_MAX_MEMORY) -> CheckResult:
@@ -133,7 +135,10 @@ def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: boo
     exploration by the reference engine, under `fairness` ("none", "weak", "strong" for every
     machine; None: the file's `fair` declarations). `max_memory` bounds the bytes the search may
     use (estimated from what it stores): past it, the search stops as past `max_states`, with
-    `limit` "memory"; so does a real MemoryError."""
+    `limit` "memory"; so does a real MemoryError. `max_states` None: no count, the memory bound
+    alone sizes the search."""
+    if max_states is None:
+        max_states = NO_COUNT
     if properties is not None:
         known = {p.name for p in system.properties}
         missing = [p for p in properties if p not in known]

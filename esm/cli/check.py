@@ -6,7 +6,6 @@ import sys
 
 from ..check.reference import (
     DEFAULT_MAX_MEMORY,
-    DEFAULT_MAX_STATES,
     Exploration,
     format_bytes,
 )
@@ -21,8 +20,8 @@ def register(sub) -> None:
     p.add_argument("--system", metavar="NAME", help="the system to check (default: the file's last system)")
     p.add_argument("--property", action="append", dest="properties", metavar="NAME",
                    help="check only this property (repeatable)")
-    p.add_argument("--max-states", type=_positive, default=DEFAULT_MAX_STATES, metavar="N",
-                   help=f"stop after N states (default {DEFAULT_MAX_STATES:,})")
+    p.add_argument("--max-states", type=_positive, default=None, metavar="N",
+                   help="stop after N states (default: no count; --max-memory bounds the search)")
     p.add_argument("--max-memory", type=_size, default=DEFAULT_MAX_MEMORY, metavar="SIZE",
                    help="stop before the search needs more than SIZE bytes (estimated), e.g. 512M, "
                         "2G (default: 4 GiB, or half the physical memory if that is less; here "
