@@ -1,10 +1,23 @@
-"""Explorer benchmark: states/s of the reference BFS and of the numpy engine on every spec, and
-on larger instances of the philosophers (the spec's N raised), with the ratio of the two
-measured in this run; and the numpy evaluator against the reference interpreter on properties.
-Prints; asserts nothing but that both engines agree."""
+"""Explorer benchmark, measured in one run: states/s of the reference BFS and of the numpy engine
+on every spec; then esm against SPIN (when `spin` and `gcc` are on PATH), side by side, on
+safety (the dining philosophers, N = 10…13; 14 and 15 with --big) and on liveness (the
+philosophers-live family, N = 8…12, `lefty_eats` without fairness and under weak fairness:
+SPIN's `pan -a` and `pan -a -f` on the exported `ltl` claim); and the numpy evaluator against
+the reference interpreter on properties.
+
+Each esm row runs in a child process of its own, so that its peak memory is its own: bytes per
+state is (peak resident memory − resident memory before the search) / states; SPIN's is the
+memory pan reports / its stored states. Seconds are the search's (SPIN's generation and C
+compilation are left out). Ratios > 1: esm is faster / smaller. SPIN's safety search uses its
+partial-order reduction (it stores fewer states); liveness counts its product with the claim.
+Prints; asserts nothing but that both of esm's engines agree."""
 from __future__ import annotations
 
+import argparse
+import json
 import re
+import resource
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -15,9 +28,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import esm  # noqa: E402
+import pan  # noqa: E402  (bench/pan.py)
 from esm.check.reference import explore  # noqa: E402
 from esm.check.vector_eval import evaluate_many  # noqa: E402
 from esm.check.vectorised import explore_vectorised  # noqa: E402
+from esm.check.verdicts import check  # noqa: E402
 from esm.lang.evaluate import compile_expr  # noqa: E402
 
 
@@ -51,14 +66,102 @@ def bench_properties(label: str, system) -> None:
               f"{1e3 * (t1 - t0):7.2f} ms  numpy {1e3 * (t2 - t1):7.2f} ms  ratio {(t1 - t0) / (t2 - t1):5.1f}x")
 
 
+# ---------------------------------------------------------------- esm against SPIN
+
+
+# A property that holds whatever the fairness, so that both tools search the whole product.
+EITHER = "property either : (always eventually Lefty@Eating) or (eventually always not Lefty@Eating)\n"
+LIVE = ("lefty_eats", "either")
+
+
+def family(name: str, n: int):
+    text = (ROOT / "specs" / name).read_text() + (EITHER if name == "philosophers-live.esm" else "")
+    return esm.loads(re.sub(r"const N = \d+", f"const N = {n}", text)).system()
+
+
+def resident() -> int:
+    """Bytes resident now (Linux)."""
+    return int(Path("/proc/self/statm").read_text().split()[1]) * resource.getpagesize()
+
+
+def esm_row(kind: str, n: int, fairness: str, prop: str = "") -> dict:
+    """In the child: one esm search, its states, seconds and memory."""
+    system = family("philosophers.esm" if kind == "safety" else "philosophers-live.esm", n)
+    before = resident()
+    start = time.perf_counter()
+    if kind == "safety":
+        ex = explore_vectorised(system, stop_early=False, max_memory=16 << 30)
+        verdict = "deadlock" if ex.deadlock else "no deadlock"
+    else:
+        result = check(system, properties=[prop], fairness=fairness, engine="numpy",
+                       deadlock=False, max_memory=16 << 30)
+        ex, verdict = result.exploration, {True: "holds", False: "fails", None: "unknown"}[
+            result.verdict(prop).holds]
+    seconds = time.perf_counter() - start
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    return {"states": ex.states, "seconds": seconds, "memory": peak - before, "verdict": verdict,
+            "engine_bytes": ex.bytes_per_state}
+
+
+def in_child(kind: str, n: int, fairness: str = "none", prop: str = "-") -> dict:
+    out = subprocess.run([sys.executable, __file__, "--row", kind, str(n), fairness, prop],
+                         check=True, capture_output=True, text=True).stdout
+    return json.loads(out)
+
+
+def row(label: str, mine: dict, theirs: pan.PanRun | None) -> None:
+    line = (f"{label:26} esm {mine['states']:>10,} st {mine['seconds']:7.2f} s "
+            f"{mine['states'] / mine['seconds']:>10,.0f} st/s {mine['memory'] / mine['states']:6.0f} B/st "
+            f"({mine['engine_bytes']:.0f} in arrays) {mine['verdict']:>11}")
+    if theirs is not None:
+        line += (f" | SPIN {theirs.states:>10,} st {theirs.seconds:7.2f} s "
+                 f"{theirs.states / max(theirs.seconds, 1e-3):>10,.0f} st/s {theirs.bytes_per_state:6.0f} B/st "
+                 f"{('fails' if theirs.errors else 'holds') if label.startswith('N') else 'errors: %d' % theirs.errors:>9}"
+                 f" | time SPIN/esm {theirs.seconds / mine['seconds']:5.2f}x"
+                 f" memory SPIN/esm {theirs.memory / max(mine['memory'], 1):5.2f}x")
+    print(line, flush=True)
+
+
+def bench_against_spin(big: bool) -> None:
+    spin = pan.available()
+    if not spin:
+        print("(spin or gcc not on PATH: esm alone)")
+    print("safety: full exploration of the dining philosophers, deadlocks and invariants checked")
+    for n in range(10, 16 if big else 14):
+        mine = in_child("safety", n)
+        row(f"philosophers N = {n}", mine, pan.safety(family("philosophers.esm", n), mine["states"])
+            if spin else None)
+    print("liveness: philosophers-live, `lefty_eats` (always eventually Lefty@Eating: fails, SPIN"
+          " stops at its first cycle) and `either` (holds: both search the whole product)")
+    for n in range(8, 13):
+        verifier = pan.liveness(family("philosophers-live.esm", n)) if spin else None
+        for prop in LIVE:
+            for fairness, fair in (("none", False), ("weak", True)):
+                mine = in_child("live", n, fairness, prop)
+                theirs = None if verifier is None else verifier.run(
+                    ["-a", *(["-f"] if fair else []), "-N", prop], 4 * mine["states"])
+                row(f"N = {n} {prop} {fairness}", mine, theirs)
+        if verifier is not None:
+            verifier.__exit__()
+
+
 def main() -> None:
-    for path in sorted((ROOT / "specs").glob("*.esm")):
-        bench_system(path.name, esm.load(path).system())
-    text = (ROOT / "specs" / "philosophers.esm").read_text()
-    for n in (7, 9, 11):
-        system = esm.loads(re.sub(r"const N = \d+", f"const N = {n}", text)).system()
-        bench_system(f"philosophers, N = {n}", system)
-    bench_properties("hexapod-tripod", esm.load(ROOT / "specs" / "hexapod-tripod.esm").system())
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--big", action="store_true", help="safety up to N = 15 (about 3.2 GB for SPIN)")
+    parser.add_argument("--spin-only", action="store_true", help="only the comparison with SPIN")
+    parser.add_argument("--row", nargs=4, help=argparse.SUPPRESS)  # the child's job
+    args = parser.parse_args()
+    if args.row:
+        kind, n, fairness, prop = args.row
+        print(json.dumps(esm_row(kind, int(n), fairness, prop)))
+        return
+    if not args.spin_only:
+        for path in sorted((ROOT / "specs").glob("*.esm")):
+            bench_system(path.name, esm.load(path).system())
+        for n in (7, 9, 11):
+            bench_system(f"philosophers, N = {n}", family("philosophers.esm", n))
+        bench_properties("hexapod-tripod", esm.load(ROOT / "specs" / "hexapod-tripod.esm").system())
+    bench_against_spin(args.big)
 
 
 if __name__ == "__main__":
