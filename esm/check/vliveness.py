@@ -6,7 +6,7 @@ every automaton transition at once with boolean masks (the atoms are evaluated o
 at once by vector_eval). The reachable part is found by a breadth-first search in compiled code,
 and renumbered in that search's order, so a smaller number is never farther from the start.
 Strongly connected components come from scipy.sparse.csgraph; fairness is judged for all
-components at once with (component, unit) pairs packed into int64 keys. Emerson–Lei's refinement
+components at once, as (component, unit) matrices. Emerson–Lei's refinement
 for strong fairness cuts every starved component down together, and the components of what is
 left are searched again, until a fair accepting one is found or nothing is left.
 """
@@ -27,7 +27,7 @@ from .vectorised import CHUNK, VectorGraph
 
 # Bytes per product node and edge while the product is built and searched (its arrays, the
 # compressed-row copies scipy makes, the masks), measured with tracemalloc, rounded up.
-NODE_BYTES, EDGE_BYTES = 48, 96
+NODE_BYTES, EDGE_BYTES = 48, 64
 
 
 def find_violation(system: System, prop: Property, graph: VectorGraph, fairness: dict[str, str],
@@ -61,8 +61,8 @@ class _Graph:
         self.g = g
         n = len(g.keys)
         dead = np.flatnonzero(np.bincount(g.source, minlength=n) == 0)
-        self.source = np.concatenate([g.source.astype(np.int64), dead])
-        self.target = np.concatenate([g.target.astype(np.int64), dead])
+        self.source = np.concatenate([g.source, dead.astype(g.source.dtype)])
+        self.target = np.concatenate([g.target, dead.astype(g.target.dtype)])
         self.move = np.concatenate([g.move, np.full(len(dead), -1, dtype=np.int32)])
         self.units = sorted(fairness)
         self.strong = np.array([fairness[u] == "strong" for u in self.units], dtype=bool)
@@ -137,35 +137,35 @@ class _Product:
                 fits[q] &= ~base.truth(a)
         transitions = [(q, r) for q, b in enumerate(automaton.states) for r in b.successors]
         src, dst = base.source, base.target
-        masks = [fits[q][src] & fits[r][dst] for q, r in transitions]
-        edges = sum(int(m.sum()) for m in masks)
+        edges = sum(int(np.count_nonzero(fits[q][src] & fits[r][dst])) for q, r in transitions)
         if memory is not None and not MemoryBudget(memory, NODE_BYTES, EDGE_BYTES).allows(S * K, edges):
             raise MemoryLimit(f"the product with the property's automaton needs more than {memory:,} bytes")
-        a = np.concatenate([src[m] * K + q for (q, r), m in zip(transitions, masks)] or [np.empty(0, np.int64)])
-        b = np.concatenate([dst[m] * K + r for (q, r), m in zip(transitions, masks)] or [np.empty(0, np.int64)])
-        e = np.concatenate([np.flatnonzero(m) for m in masks] or [np.empty(0, np.int64)])
-        del masks
-        # Reachability from a root (numbered S·K) with an edge to each initial node.
-        root = S * K
+        index = np.int32 if S * K + 1 < 2**31 else np.int64  # half the bytes, nearly always
+        root = S * K  # reachability from a root with an edge to each initial node
         initial = [q for q, st in enumerate(automaton.states) if st.initial and S and fits[q][0]]
-        a = np.concatenate([a, np.full(len(initial), root)])
-        b = np.concatenate([b, np.array(initial, dtype=np.int64)])
-        whole = csr_matrix((np.ones(len(a)), (a, b)), shape=(root + 1, root + 1))
+        a, b, moves = [np.full(len(initial), root, dtype=index)], [np.array(initial, dtype=index)], []
+        for q, r in transitions:
+            e = np.flatnonzero(fits[q][src] & fits[r][dst])
+            a.append(src[e].astype(index) * K + q)
+            b.append(dst[e].astype(index) * K + r)
+            moves.append(base.move[e])
+        a, b = np.concatenate(a), np.concatenate(b)
+        move = np.concatenate(moves) if moves else np.empty(0, np.int32)
+        del moves, fits
+        whole = csr_matrix((np.ones(len(a), dtype=np.float32), (a, b)), shape=(root + 1, root + 1))
         order, pred = breadth_first_order(whole, root, directed=True, return_predecessors=True)
         del whole
         order = order[1:]  # the root aside
-        number = np.full(root + 1, -1, dtype=np.int64)
-        number[order] = np.arange(len(order))
+        number = np.full(root + 1, -1, dtype=index)
+        number[order] = np.arange(len(order), dtype=index)
         self.n = len(order)
         self.state, self.q = np.divmod(order, K)
         self.parent = number[pred[order]]  # −1 for initial nodes (their parent is the root)
-        keep = number[a[: len(e)]] >= 0
-        self.src, self.dst = number[a[: len(e)][keep]], number[b[: len(e)][keep]]
-        self.graph_edge = e[keep]
-        self.move = base.move[self.graph_edge]
-        by_source = np.argsort(self.src, kind="stable")
-        self.src, self.dst = self.src[by_source], self.dst[by_source]
-        self.graph_edge, self.move = self.graph_edge[by_source], self.move[by_source]
+        a, b = number[a[len(initial):]], number[b[len(initial):]]
+        del number
+        keep = np.flatnonzero(a >= 0)
+        by_source = keep[np.argsort(a[keep], kind="stable")]
+        self.src, self.dst, self.move = a[by_source], b[by_source], move[by_source]
 
     # ------------------------------------------------------------ the fair accepting component
 
@@ -176,7 +176,7 @@ class _Product:
             inside = np.zeros(self.n, dtype=bool)
             inside[nodes] = True
             edges = edges[inside[self.src[edges]] & inside[self.dst[edges]]]  # those left
-            local = np.full(self.n, -1, dtype=np.int64)
+            local = np.full(self.n, -1, dtype=self.src.dtype)
             local[nodes] = np.arange(len(nodes))
             ls, ld = local[self.src[edges]], local[self.dst[edges]]
             count, label = connected_components(
