@@ -409,11 +409,14 @@ class _VectorSearch:
         limit_at = int(fresh[room]) if room < len(fresh) else None
         added = fresh[:room] if limit_at is not None else fresh
         # A state with a faulty step is no deadlock: the run-time error is reported instead.
-        dead = np.setdiff1d(np.arange(len(frontier)), np.concatenate([ex.source, ex.fault_state]))
+        dead = np.empty(0, np.int64)
+        if self.deadlock and result.deadlock is None:  # else nobody asks (--no-deadlock)
+            dead = np.setdiff1d(np.arange(len(frontier)), np.concatenate([ex.source, ex.fault_state]))
         if limit_at is not None:
             dead = dead[dead < ex.source[limit_at]]
         # What the reference finds here, and at which frontier state (chunk index) it finds it.
-        violations = self._first_violations(self.packing.unpack(ex.keys[added]))
+        pending = any(p.name not in result.violations for p in self.props)
+        violations = self._first_violations(self.packing.unpack(ex.keys[added])) if pending else {}
         found_at = {name: int(ex.source[added[k]]) for name, k in violations.items()}
         if self.deadlock and result.deadlock is None and len(dead):
             found_at["deadlock"] = int(dead[0])
