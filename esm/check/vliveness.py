@@ -21,6 +21,7 @@ from scipy.sparse.csgraph import breadth_first_order, connected_components, shor
 from ..lang.model import Property, System, Temporal
 from .liveness import Lasso, as_lasso, conjuncts, step_units
 from .ltl import Buchi, translate
+from .product import Step
 from .reference import MemoryBudget, MemoryLimit
 from .vector_eval import evaluate_many_checked
 from .vectorised import CHUNK, VectorGraph
@@ -99,9 +100,7 @@ class _Graph:
 
 
 def _units(move) -> frozenset[str]:
-    from .product import Step
-
-    return step_units(Step(move.actions))
+    return step_units(Step(move.actions))  # the units do not depend on a handshake's value
 
 
 def _unique(keys: np.ndarray, space: int) -> np.ndarray:
@@ -137,15 +136,18 @@ class _Product:
                 fits[q] &= ~base.truth(a)
         transitions = [(q, r) for q, b in enumerate(automaton.states) for r in b.successors]
         src, dst = base.source, base.target
-        edges = sum(int(np.count_nonzero(fits[q][src] & fits[r][dst])) for q, r in transitions)
-        if memory is not None and not MemoryBudget(memory, NODE_BYTES, EDGE_BYTES).allows(S * K, edges):
-            raise MemoryLimit(f"the product with the property's automaton needs more than {memory:,} bytes")
+        budget = None if memory is None else MemoryBudget(memory, NODE_BYTES, EDGE_BYTES)
+        edges = 0
         index = np.int32 if S * K + 1 < 2**31 else np.int64  # half the bytes, nearly always
         root = S * K  # reachability from a root with an edge to each initial node
         initial = [q for q, st in enumerate(automaton.states) if st.initial and S and fits[q][0]]
         a, b, moves = [np.full(len(initial), root, dtype=index)], [np.array(initial, dtype=index)], []
         for q, r in transitions:
             e = np.flatnonzero(fits[q][src] & fits[r][dst])
+            edges += len(e)
+            if budget is not None and not budget.allows(S * K, edges):  # judged as it grows
+                raise MemoryLimit(f"the product with the property's automaton needs more than "
+                                  f"{memory:,} bytes")
             a.append(src[e].astype(index) * K + q)
             b.append(dst[e].astype(index) * K + r)
             moves.append(base.move[e])
