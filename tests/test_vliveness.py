@@ -116,3 +116,8 @@ def test_bytes_per_state_in_the_statistics(capsys, tmp_path, engine):
     spec = tmp_path / "wide.esm"
     assert main(["check", "-q", "--engine", engine, str(spec)]) == 0
     assert f"{data['bytes_per_state']:,} bytes/state ({engine} engine)" in capsys.readouterr().out
+
+
+def test_auto_takes_the_reference_for_liveness_when_states_do_not_pack(capsys, tmp_path):
+    code, data = check_json(capsys, tmp_path, toggles(64, liveness=True), "--max-states", "100")
+    assert code == 3 and data["engine"] == "reference" and data["properties"]["q"]["holds"] is None
