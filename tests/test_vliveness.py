@@ -121,3 +121,10 @@ def test_bytes_per_state_in_the_statistics(capsys, tmp_path, engine):
 def test_auto_takes_the_reference_for_liveness_when_states_do_not_pack(capsys, tmp_path):
     code, data = check_json(capsys, tmp_path, toggles(64, liveness=True), "--max-states", "100")
     assert code == 3 and data["engine"] == "reference" and data["properties"]["q"]["holds"] is None
+
+
+@pytest.mark.parametrize("fairness", FAIRNESS)
+def test_a_larger_ring_has_the_reference_verdicts(fairness):
+    """Five philosophers (243 states): many components, Emerson–Lei cuts over several rounds."""
+    text = (SPECS / "philosophers-live.esm").read_text().replace("const N = 3", "const N = 5")
+    assert_same_verdicts(esm.loads(text).system(), fairness)
