@@ -55,7 +55,7 @@ class Pan:
         user tunes them, rather than left at pan's 2^24 slots and 10,000 steps."""
         width = max(10, (2 * states_hint).bit_length())
         start = time.perf_counter()
-        depth = 2 * states_hint + 1000  # a rendezvous takes two steps of the depth-first stack
+        depth = 4 * states_hint + 1000  # rendezvous and reduction make it deeper than the states
         out = subprocess.run(["./pan", f"-m{depth}", f"-w{width}", *pan_args], cwd=self.dir.name,
                              capture_output=True, text=True).stdout
         seconds = time.perf_counter() - start
