@@ -32,7 +32,7 @@ import pan  # noqa: E402  (bench/pan.py)
 from esm.check.reference import explore  # noqa: E402
 from esm.check.vector_eval import evaluate_many  # noqa: E402
 from esm.check.vectorised import explore_vectorised  # noqa: E402
-from esm.check.verdicts import check  # noqa: E402
+from esm.check.verdicts import NO_COUNT, check  # noqa: E402
 from esm.lang.evaluate import compile_expr  # noqa: E402
 
 
@@ -90,7 +90,7 @@ def esm_row(kind: str, n: int, fairness: str, prop: str = "") -> dict:
     before = resident()
     start = time.perf_counter()
     if kind == "safety":
-        ex = explore_vectorised(system, stop_early=False, max_memory=16 << 30)
+        ex = explore_vectorised(system, stop_early=False, max_states=NO_COUNT, max_memory=16 << 30)
         verdict = "deadlock" if ex.deadlock else "no deadlock"
     else:
         result = check(system, properties=[prop], fairness=fairness, engine="numpy",
@@ -98,6 +98,7 @@ def esm_row(kind: str, n: int, fairness: str, prop: str = "") -> dict:
         ex, verdict = result.exploration, {True: "holds", False: "fails", None: "unknown"}[
             result.verdict(prop).holds]
     seconds = time.perf_counter() - start
+    assert ex.complete, f"{kind} N = {n}: the search stopped at a limit"
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     return {"states": ex.states, "seconds": seconds, "memory": peak - before, "verdict": verdict,
             "engine_bytes": ex.bytes_per_state}
