@@ -10,7 +10,7 @@ rebuild the same shortest traces. The reference stays the oracle: tests compare 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -34,6 +34,7 @@ from .vector_eval import Bounds, evaluate_many_checked, fits
 
 CHUNK = 1 << 16  # frontier states expanded together at most; bounds the memory of one expansion
 STATE_BYTES = 112  # per stored state: key, parent, move (arrays grown by doubling), visited set
+GRAPH_EDGE_BYTES = 12  # per edge of a kept graph: source, target (int32), move
 
 
 def expansion_bytes(variables: int, successors: float) -> int:
@@ -111,6 +112,10 @@ class _Visited:
     def __init__(self) -> None:
         self.main = np.empty(0, dtype=np.int64)
         self.buffer = np.empty(0, dtype=np.int64)
+
+    @property
+    def nbytes(self) -> int:
+        return self.main.nbytes + self.buffer.nbytes
 
     def contains(self, keys: np.ndarray) -> np.ndarray:
         return _member(self.main, keys) | _member(self.buffer, keys)
@@ -236,6 +241,10 @@ class _Store:
         self.move = np.empty(capacity, dtype=np.int32)
         self.size = 0
 
+    @property
+    def nbytes(self) -> int:
+        return self.keys.nbytes + self.parent.nbytes + self.move.nbytes
+
     def append(self, keys: np.ndarray, parents: np.ndarray, moves: np.ndarray) -> None:
         need = self.size + len(keys)
         if need > len(self.keys):
@@ -254,13 +263,71 @@ class _Store:
 def explore_vectorised(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: bool = True,
                        properties: list[str] | None = None, stop_early: bool = True,
                        on_progress: Callable[[Exploration], None] | None = None,
-                       max_memory: int = DEFAULT_MAX_MEMORY) -> Exploration:
+                       max_memory: int = DEFAULT_MAX_MEMORY, keep_graph: bool = False) -> Exploration:
     """Breadth-first exploration as `esm.check.reference.explore` does it (same states, same order, same
     verdicts and traces), level by level over numpy arrays. Raises NotPackable for state spaces
     whose states cannot be packed into 63 bits. `max_memory` bounds the bytes used (estimated;
-    it stops the search as `max_states` does, at a different count than the reference's)."""
+    it stops the search as `max_states` does, at a different count than the reference's).
+    With `keep_graph`, a complete search also gives its state graph as arrays (`VectorGraph`)."""
     search = _VectorSearch(system, max_states, deadlock, properties, stop_early, max_memory)
-    return search.run(on_progress)
+    result = search.run(on_progress)
+    if keep_graph and result.complete:
+        if result.states * STATE_BYTES + result.transitions * GRAPH_EDGE_BYTES > max_memory:
+            result.stop_at_limit("memory")  # the verdicts found stand; the graph is given up
+            return result
+        try:
+            result.graph = state_graph(search)
+            result.stored_bytes += result.graph.nbytes
+        except MemoryError:
+            result.stop_at_limit("out-of-memory")
+    return result
+
+
+@dataclass
+class VectorGraph:
+    """A state graph as arrays: state i is `keys[i]` (0 the initial state, discovery order);
+    edge e goes from `source[e]` to `target[e]` by `moves[move[e]]`, in the reference's order."""
+
+    packing: Packing
+    moves: list[_Move]
+    keys: np.ndarray
+    source: np.ndarray
+    target: np.ndarray
+    move: np.ndarray
+    cache: dict = field(default_factory=dict)  # what liveness derives from it, by fairness
+
+    def states(self, indexes) -> list[tuple[int, ...]]:
+        """The states at `indexes`, as the tuples the rest of the checker uses."""
+        rows = self.packing.unpack(self.keys[np.asarray(indexes, dtype=np.int64)])
+        return [tuple(int(v) for v in row) for row in rows]
+
+    def step(self, move: int, source: tuple[int, ...]) -> Step:
+        """The step `move` is, taken from state `source`."""
+        return _step(self.moves[move], source)
+
+    @property
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in (self.keys, self.source, self.target, self.move))
+
+
+def state_graph(search: "_VectorSearch") -> VectorGraph:
+    """The edges of a complete search, by expanding every stored state once more (chunk by chunk)
+    and finding each successor's index by binary search in the sorted keys."""
+    store, packing = search.store, search.packing
+    keys = store.keys[: store.size].copy()
+    order = np.argsort(keys, kind="stable")
+    ordered = keys[order]
+    index = np.int32 if store.size < 2**31 else np.int64
+    sources, targets, moves = [], [], []
+    for begin in range(0, store.size, CHUNK):
+        frontier_keys = keys[begin: begin + CHUNK]
+        ex = _expand(packing.unpack(frontier_keys), frontier_keys, search.moves, packing.mult, packing.bounds)
+        sources.append((begin + ex.source).astype(index))
+        targets.append(order[np.searchsorted(ordered, ex.keys)].astype(index))
+        moves.append(ex.move)
+    cat = (lambda parts, dtype: np.concatenate(parts) if parts else np.empty(0, dtype))
+    return VectorGraph(packing, search.moves, keys, cat(sources, index), cat(targets, index),
+                       cat(moves, np.int32))
 
 
 class _VectorSearch:
@@ -323,6 +390,7 @@ class _VectorSearch:
         result.seconds = time.monotonic() - start
         result.complete = (finished or self.processed >= store.size) and not (
             result.interrupted or result.limit_reached)
+        result.stored_bytes = store.nbytes + self.visited.nbytes
         return result
 
     def _decided(self, name: str) -> bool:
@@ -369,11 +437,14 @@ class _VectorSearch:
         limit_at = int(fresh[room]) if room < len(fresh) else None
         added = fresh[:room] if limit_at is not None else fresh
         # A state with a faulty step is no deadlock: the run-time error is reported instead.
-        dead = np.setdiff1d(np.arange(len(frontier)), np.concatenate([ex.source, ex.fault_state]))
+        dead = np.empty(0, np.int64)
+        if self.deadlock and result.deadlock is None:  # else nobody asks (--no-deadlock)
+            dead = np.setdiff1d(np.arange(len(frontier)), np.concatenate([ex.source, ex.fault_state]))
         if limit_at is not None:
             dead = dead[dead < ex.source[limit_at]]
         # What the reference finds here, and at which frontier state (chunk index) it finds it.
-        violations = self._first_violations(self.packing.unpack(ex.keys[added]))
+        pending = any(p.name not in result.violations for p in self.props)
+        violations = self._first_violations(self.packing.unpack(ex.keys[added])) if pending else {}
         found_at = {name: int(ex.source[added[k]]) for name, k in violations.items()}
         if self.deadlock and result.deadlock is None and len(dead):
             found_at["deadlock"] = int(dead[0])
@@ -414,7 +485,7 @@ class _VectorSearch:
             needed.append("deadlock")
         if not all(n in found_at for n in needed):
             return None
-        return max(found_at[n] for n in needed)
+        return max((found_at[n] for n in needed), default=0)  # none left: all failed at the start
 
     def _record_fault(self, ex: "_Expansion", begin: int, bound: tuple[int, int]) -> None:
         """The first run-time fault (by state, then move) before `bound`, as the reference meets it."""
@@ -454,13 +525,15 @@ def _trace(system: System, packing: Packing, moves: list[_Move], store: _Store, 
     path.reverse()
     rows = packing.unpack(store.keys[np.array(path)])
     states = [tuple(int(v) for v in row) for row in rows]
-    steps = []
-    for k in range(1, len(path)):
-        move = moves[int(store.move[path[k]])].move
-        codes = tuple(evaluate(v, states[k - 1]) for v in move.values)
-        steps.append((Step(move.actions, codes[0] if codes else None, move.kind, move.channel, codes,
-                           move.place), states[k]))
+    steps = [(_step(moves[int(store.move[path[k]])], states[k - 1]), states[k]) for k in range(1, len(path))]
     return Trace(system, states[0], steps)
+
+
+def _step(move: _Move, source: tuple[int, ...]) -> Step:
+    """The product step a move is, from `source` (its message's values are computed there)."""
+    m = move.move
+    codes = tuple(evaluate(v, source) for v in m.values)
+    return Step(m.actions, codes[0] if codes else None, m.kind, m.channel, codes, m.place)
 
 
 PROBE_STATES = 20_000

@@ -8,7 +8,6 @@ from ..base.text import count
 from ..lang.model import System
 from .reference import (
     DEFAULT_MAX_MEMORY,
-    DEFAULT_MAX_STATES,
     Exploration,
     MemoryLimit,
     Violation,
@@ -133,7 +132,10 @@ def _agreeing(n: int, verb: str) -> str:
     return verb + "s" if n == 1 and verb != "unknown" else verb
 
 
-def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: bool = True,
+NO_COUNT = 1 << 62  # "no --max-states": only the memory bound stops the search
+
+
+def check(system: System, *, max_states: int | None = None, deadlock: bool = True,
           properties: list[str] | None = None, engine: str = "auto", fairness: str | None = None,
           on_progress: Callable[[Exploration], None] | None = None,
           max_memory: int = DEFAULT_MAX_MEMORY) -> CheckResult:
@@ -145,7 +147,10 @@ def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: boo
     exploration by the reference engine, under `fairness` ("none", "weak", "strong" for every
     machine; None: the file's `fair` declarations). `max_memory` bounds the bytes the search may
     use (estimated from what it stores): past it, the search stops as past `max_states`, with
-    `limit` "memory"; so does a real MemoryError."""
+    `limit` "memory"; so does a real MemoryError. `max_states` None: no count, the memory bound
+    alone sizes the search."""
+    if max_states is None:
+        max_states = NO_COUNT
     if properties is not None:
         known = {p.name for p in system.properties}
         missing = [p for p in properties if p not in known]
@@ -162,9 +167,9 @@ def check(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: boo
     selected = [p for p in system.properties if properties is None or p.name in properties]
     linear = [p for p in selected if p.kind == "ltl"]
     if linear:
-        result = explore(system, max_states=max_states, deadlock=deadlock, properties=properties,
-                         stop_early=False, keep_graph=True, on_progress=on_progress,
-                         max_memory=max_memory)
+        result = _linear_engine(system, engine)(
+            system, max_states=max_states, deadlock=deadlock, properties=properties, stop_early=False,
+            keep_graph=True, on_progress=on_progress, max_memory=max_memory)
     else:
         result = _engine(system, engine, max_memory)(
             system, max_states=max_states, deadlock=deadlock, properties=properties,
@@ -199,9 +204,16 @@ def _linear_verdict(system: System, p, result: Exploration, fairness: str | None
     if not result.complete or result.runtime_error is not None or result.graph is None:
         return PropertyVerdict(p.name, p.text, None)
     from .liveness import fairness_of, find_violation
+    from .vectorised import VectorGraph
 
-    memory = reference_budget(system, max_memory, keep_graph=True).left(
-        len(result.graph.states), len(result.graph.edges))
+    if isinstance(result.graph, VectorGraph):
+        from . import vliveness
+
+        find_violation = vliveness.find_violation  # noqa: F811 (the same question, over arrays)
+        memory = max(max_memory - result.graph.nbytes, 0)
+    else:
+        memory = reference_budget(system, max_memory, keep_graph=True).left(
+            len(result.graph.states), len(result.graph.edges))
     try:
         lasso = find_violation(system, p, result.graph, fairness_of(system, fairness), memory)
     except (MemoryLimit, MemoryError) as exc:  # the estimate said so, or the system did
@@ -217,6 +229,21 @@ def _linear_verdict(system: System, p, result: Exploration, fairness: str | None
 
 
 ENGINES = ("auto", "reference", "numpy")
+
+
+def _linear_engine(system: System, name: str):
+    """The explorer for linear-time properties, which keeps the state graph: with `auto` the
+    numpy engine whenever the states pack into one key (its graph is arrays, and the product
+    with the automaton is searched over them, esm/check/vliveness.py), else the reference."""
+    if name == "auto":
+        from .vectorised import NotPackable, Packing
+
+        try:
+            Packing(system.variables)
+            name = "numpy"
+        except NotPackable:
+            name = "reference"
+    return _engine(system, name)
 
 
 def _engine(system: System, name: str, max_memory: int = DEFAULT_MAX_MEMORY):
