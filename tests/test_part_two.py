@@ -355,3 +355,16 @@ def test_time_bounds_are_not_supported_yet(text):
     d = one_error(text)
     assert d.message == "`within`: time bounds are not supported yet"
     assert "section 16" in d.hint
+
+
+def test_a_shared_array_takes_an_index_known_at_run_time():
+    """`flag[s]` with `s` shared: read and written by the member `s` names in the state before."""
+    system = esm.loads("""
+        shared s : 0..2 = 0
+        shared flag[0..2] : 0..3 = 0
+        esm M { activity a : {A} = A
+          actions { A -> A : [flag[s] < 2] { flag[s] := flag[s] + 1, s := (s + 1) % 3 } } }
+    """).system()
+    step, state = only_step(system)
+    assert system.decode(state) == {"M.a": "A", "s": 1, "flag[0]": 1, "flag[1]": 0, "flag[2]": 0}
+    _agree(system)

@@ -352,9 +352,10 @@ class Expressions:
     def reads_variables(self, node: S.Node, scope: _Scope) -> bool:
         """Whether `node` reads any variable of `scope` (so is no constant)."""
         def is_array(ident: str) -> bool:  # asked rarely: only of an indexed name that is no variable
-            return ident in self.arrays(scope.variables) or ident in self.arrays(scope.ambiguous)
+            return (ident in self.arrays(scope.variables) or ident in self.arrays(scope.ambiguous)
+                    or ident in self.arrays(self.part2.shared))
 
-        return _reads_variable(node, scope, is_array)
+        return _reads_variable(node, scope, is_array, self.part2.shared)
 
     def runtime_indexed(self, name: S.Name, scope: _Scope) -> bool:
         """Whether an index of `name` reads a variable (so is known only at run time)."""
@@ -385,7 +386,7 @@ class Expressions:
                        "at run time", name.pos, "run-time indexes are for one-dimensional arrays: "
                        "declare `data y[0..N] : …` and index it with one expression")
             raise _Bail
-        members = self.arrays(variables).get(ident, {})
+        members = self.arrays(variables).get(ident, {}) or self.arrays(self.part2.shared).get(ident, {})
         if not members and ident in self.arrays(ambiguous):
             owners = next(o for n, o in ambiguous.items() if n.startswith(ident + "["))
             self.error(f"`{ident}[…]` is ambiguous: it is an array of {', '.join(owners[:4])}",
@@ -408,7 +409,8 @@ class Expressions:
         index, t = self.compile(name.indexes[0], scope, INT)
         self._want(name.indexes[0], t, INT, "an index")
         slots = tuple(self._var_expr(members[i], scope) for i in indexes)
-        return M.Select(slots, indexes[0], index, f"{first.machine}.{ident}"), first.type  # type: ignore[arg-type]
+        shown = f"{first.machine}.{ident}" if first.machine else ident  # a shared array: its own name
+        return M.Select(slots, indexes[0], index, shown), first.type  # type: ignore[arg-type]
 
     def _compile_in_activity(self, node: S.InActivity, scope: _Scope):
         inst = self._machine(node.machine, scope)
@@ -476,24 +478,24 @@ class Expressions:
 _OP_WORD = {"implies": "->"}
 
 
-def _reads_variable(node, scope: _Scope, is_array) -> bool:
-    """Whether the syntax `node` names a variable of `scope` (or any qualified `M.v`);
-    `is_array(y)` says whether `y[…]` are variables of it."""
+def _reads_variable(node, scope: _Scope, is_array, shared=()) -> bool:
+    """Whether the syntax `node` names a variable of `scope`, a `shared` one (or any qualified
+    `M.v`); `is_array(y)` says whether `y[…]` are variables of it."""
     if isinstance(node, S.Qualified):
         if node.machine is not None:
             return True
         ident = node.name.ident
-        if ident in scope.env or ident in scope.variables or ident in scope.ambiguous:
+        if ident in scope.env or ident in scope.variables or ident in scope.ambiguous or ident in shared:
             return ident not in scope.env
         if node.name.indexes and is_array(ident):
             return True  # a member of an array, `y[0]`, is a variable too
-        return any(_reads_variable(i, scope, is_array) for i in node.name.indexes)
+        return any(_reads_variable(i, scope, is_array, shared) for i in node.name.indexes)
     if isinstance(node, (S.Quantifier, S.CountFamily, S.InActivity)):
         return True
     fields = getattr(node, "__dataclass_fields__", None)
     if fields is None or isinstance(node, (S.Name, S.IntLit, S.BoolLit)):
         return False
-    return any(_reads_variable(c, scope, is_array) for f in fields if f != "pos"
+    return any(_reads_variable(c, scope, is_array, shared) for f in fields if f != "pos"
                for c in (getattr(node, f) if isinstance(getattr(node, f), list) else (getattr(node, f),))
                if hasattr(c, "__dataclass_fields__"))
 

@@ -419,8 +419,10 @@ class Machines:
                             ) -> tuple[M.Select, M.Expr]:
         """`alpha[y[k] : e]`: the member written is chosen by k, in the state before the step."""
         select, vtype = self.select(target, inst.variables, scope, {})
-        var = list(inst.variables.values())[select.slots[0]]  # the machine's own numbering
-        if var.kind != "data":
+        first = select.slots[0]  # the machine's own numbering, or a shared variable's
+        var = (list(self.part2.shared.values())[first - M.SHARED_BASE] if first >= M.SHARED_BASE
+               else list(inst.variables.values())[first])
+        if var.kind not in ("data", "shared"):
             self.error(f"`{target.ident}` is not a data variable of `{inst.name}`", target.pos)
             raise _Bail
         expr, etype = self.compile(value, replace(scope, subject=var), vtype)
