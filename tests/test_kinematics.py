@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from esm.motion.kinematics import (
@@ -110,6 +110,9 @@ angles = st.lists(st.floats(-1.4, 1.4), min_size=3, max_size=3)
 
 @settings(max_examples=60, deadline=None)
 @given(angles, st.lists(st.floats(-0.15, 0.15), min_size=3, max_size=3))
+# The leg stretched straight (a singular pose): the plain Newton step is huge there, the damped
+# least-squares fallback converges.
+@example([0.0, 0.0, 1e-9], [-0.0625, 0.0, 0.0])
 def test_ik_round_trip_position_only(q, nudge):
     q = np.array(q)
     target = forward(SPATIAL, q)[:3, 3]

@@ -170,6 +170,38 @@ def _pose_residual_and_jacobian(chain: Chain, q: np.ndarray, target: np.ndarray,
     return residual(q), np.swapaxes(jac, -1, -2)
 
 
+_DAMPING = (0.0, 1e-6, 1e-4, 1e-2)  # relative to the largest singular value of J
+
+
+def _step_direction(jac: np.ndarray, r: np.ndarray, damping: float) -> np.ndarray:
+    """−J⁺ r (damping 0), or the damped least-squares step −Jᵀ(JJᵀ + μ²I)⁻¹ r, μ = damping·σ_max."""
+    if damping == 0.0:
+        return -np.einsum("bij,bj->bi", np.linalg.pinv(jac, rcond=1e-10), r)
+    sigma = np.linalg.norm(jac, ord=2, axis=(1, 2))
+    mu2 = (damping * sigma) ** 2
+    jjt = np.einsum("bij,bkj->bik", jac, jac) + mu2[:, None, None] * np.eye(jac.shape[1])
+    return -np.einsum("bji,bj->bi", jac, np.linalg.solve(jjt, r[..., None])[..., 0])
+
+
+def _line_search(q: np.ndarray, idx: np.ndarray, delta: np.ndarray, g: np.ndarray, target: np.ndarray,
+                 residual_of, max_halvings: int) -> np.ndarray:
+    """Move each q[idx] by the largest λ·delta (λ = 1, ½, ¼, …) that lowers G; which moved."""
+    lam = np.ones(len(idx))
+    improved = np.zeros(len(idx), dtype=bool)
+    for _ in range(max_halvings):
+        todo = ~improved
+        trial = q[idx[todo]] + lam[todo, None] * delta[todo]
+        r_trial = residual_of(trial, target[idx[todo]])
+        g_trial = np.einsum("...i,...i->...", r_trial, r_trial)
+        better = g_trial < g[idx[todo]]
+        q[idx[todo][better]] = trial[better]
+        improved[np.flatnonzero(todo)[better]] = True
+        if improved.all():
+            break
+        lam[~improved] *= 0.5
+    return improved
+
+
 def solve_ik(chain: Chain, target: np.ndarray, q0: np.ndarray, *, orientation: bool = False,
              tol: float = 1e-11, max_iter: int = 60, max_halvings: int = 30) -> IKResult:
     """Joint values that put the end effector at `target`, by modified Newton–Raphson (5.13–5.15).
@@ -177,8 +209,9 @@ def solve_ik(chain: Chain, target: np.ndarray, q0: np.ndarray, *, orientation: b
     `target` is a world position (..., 3) when `orientation` is False (the foot's orientation is
     free), else a world pose (..., 4, 4). `q0` (..., n) is the starting guess — pass the previous
     frame's solution to follow a trajectory (Fig. 5.4). Each step is δ = −J⁺ r with an SVD
-    pseudo-inverse, scaled by the largest λ in 1, ½, ¼, … that lowers G = Σ r²; a target whose G
-    cannot be lowered any further is reported as not converged rather than raised."""
+    pseudo-inverse, scaled by the largest λ in 1, ½, ¼, … that lowers G = Σ r²; where it lowers
+    nothing (a near-singular pose, such as a leg stretched straight), damped least-squares steps
+    are tried; a target whose G cannot be lowered any further is reported as not converged."""
     target = np.asarray(target, dtype=float)
     q = np.array(q0, dtype=float, copy=True)
     single = q.ndim == 1
@@ -201,21 +234,15 @@ def solve_ik(chain: Chain, target: np.ndarray, q0: np.ndarray, *, orientation: b
     while active.any() and iterations < max_iter:
         iterations += 1
         idx = np.flatnonzero(active)
-        delta = -np.einsum("bij,bj->bi", np.linalg.pinv(jac[idx], rcond=1e-10), r[idx])
-        lam = np.ones(len(idx))
         improved = np.zeros(len(idx), dtype=bool)
-        for _ in range(max_halvings):
-            todo = ~improved
-            trial = q[idx[todo]] + lam[todo, None] * delta[todo]
-            r_trial = residual_of(trial, target[idx[todo]])
-            g_trial = np.einsum("...i,...i->...", r_trial, r_trial)
-            better = g_trial < g[idx[todo]]
-            chosen = idx[todo][better]
-            q[chosen] = trial[better]
-            improved[np.flatnonzero(todo)[better]] = True
-            if improved.all():
+        # The Newton step first; where it lowers nothing (near a singular pose, where J⁺ blows up
+        # a tiny singular value into a huge step), damped least-squares steps, ever more damped.
+        for damping in _DAMPING:
+            todo = np.flatnonzero(~improved)
+            if not len(todo):
                 break
-            lam[~improved] *= 0.5
+            delta = _step_direction(jac[idx[todo]], r[idx[todo]], damping)
+            improved[todo] = _line_search(q, idx[todo], delta, g, target, residual_of, max_halvings)
         # A target whose G no line-search step lowers is as close as this start point gets.
         active[idx[~improved]] = False
         moved = idx[improved]
