@@ -68,7 +68,6 @@ class Product:
         self.variables: list[Variable] = system.variables
         self.moves = moves_of(system)
         kinds = list(dict.fromkeys(m.kind for m in self.moves))
-        index = {m.name: i for i, m in enumerate(system.machines)}
         slot_machine = {m.activity.slot: i for i, m in enumerate(system.machines)}
         # Per kind of move (in order), per machine, per activity code of that machine: the moves
         # whose first participant it is; a drop (no participant) is looked at in every state.
@@ -87,15 +86,18 @@ class Product:
                     free.append(compiled)
             self._groups.append((by_machine, free))
         self._activity_slot = [m.activity.slot for m in system.machines]
-        del index
 
     def _compiled(self, move):
+        """The move as closures. A target is a slot, or (for an array member chosen at run time)
+        a closure giving the slot; its type is the first member's (all members have one)."""
         guards = tuple(compile_expr(g) for g in move.guards)
-        # A target is a slot, or an array member chosen at run time (all members of one type).
-        updates = tuple((compile_target(t), compile_expr(e),
+        updates = tuple((t if isinstance(t, int) else compile_target(t), compile_expr(e),
                          self.variables[t if isinstance(t, int) else t.slots[0]]) for t, e in move.updates)
+        runtime_targets = any(not isinstance(t, int) for t, _ in move.updates)
         values = tuple(compile_expr(v) for v in move.values)
-        return (move, move.activities[1:], guards, updates, values)
+        others = tuple((slot, source) for slot, source, _ in move.activities[1:])
+        moved = tuple((slot, dest) for slot, _, dest in move.activities)
+        return (move, others, guards, updates, runtime_targets, values, moved)
 
     # -- the successor function
 
@@ -106,44 +108,58 @@ class Product:
         """Every step enabled in `state`, in a fixed order (esm.check.moves: local actions by
         machine, handshakes, sync steps, broadcasts, fifo sends and receives, drops), each with its
         next state — or a RuntimeFault for an enabled step that cannot be taken."""
+        apply = self._apply
         for by_machine, free in self._groups:
             for mi, by_source in enumerate(by_machine):
                 for compiled in by_source.get(state[self._activity_slot[mi]], ()):
-                    yield from self._apply(state, compiled)
+                    out = apply(state, compiled)
+                    if out is not None:
+                        yield out
             for compiled in free:
-                yield from self._apply(state, compiled)
+                out = apply(state, compiled)
+                if out is not None:
+                    yield out
 
-    def _apply(self, state: State, compiled) -> Iterator[tuple[Step, State] | RuntimeFault]:
-        move, others, guards, updates, values = compiled
-        for slot, source, _ in others:
+    def _apply(self, state: State, compiled) -> tuple[Step, State] | RuntimeFault | None:
+        """The step a move takes from `state`, its fault, or None when it is not enabled. This is
+        the explorer's inner loop: nothing is built for a move that is not enabled."""
+        move, others, guards, updates, runtime_targets, values, moved = compiled
+        for slot, source in others:
             if state[slot] != source:
-                return
-        step = Step(move.actions, move_kind=move.kind, move_channel=move.channel, place=move.place)
+                return None
         try:
             for guard in guards:
                 if not guard(state):
-                    return
-            codes = tuple(v(state) for v in values)
-            step = Step(move.actions, codes[0] if codes else None, move.kind, move.channel, codes,
-                        move.place)
+                    return None
             new = list(state)
             written: set[int] = set()
             for target, fn, var in updates:
-                value, slot = fn(state), target(state)  # a run-time index: in the state before
+                value = fn(state)
+                slot = target if target.__class__ is int else target(state)  # in the state before
                 if not var.type.lo <= value <= var.type.hi:
-                    yield RuntimeFault(step, _range_message(self.variables[slot], value))
-                    return
-                if slot in written:
-                    yield RuntimeFault(step, f"`{self.variables[slot].name}` is assigned twice in "
-                                       f"{_described(move)}")
-                    return
-                written.add(slot)
+                    return RuntimeFault(self._step(move, state), _range_message(self.variables[slot], value))
+                if runtime_targets:
+                    if slot in written:
+                        return RuntimeFault(self._step(move, state), f"`{self.variables[slot].name}` "
+                                            f"is assigned twice in {_described(move)}")
+                    written.add(slot)
                 new[slot] = value
-            for slot, _, dest in move.activities:
+            for slot, dest in moved:
                 new[slot] = dest
-            yield step, tuple(new)
+            codes = tuple(v(state) for v in values) if values else ()
         except EvalError as exc:
-            yield RuntimeFault(step, f"{exc} in {_described(move)}")
+            return RuntimeFault(self._step(move, state), f"{exc} in {_described(move)}")
+        return Step(move.actions, codes[0] if codes else None, move.kind, move.channel, codes,
+                    move.place), tuple(new)
+
+    @staticmethod
+    def _step(move, state: State) -> Step:
+        """The step of a move that faults: with its message's values where they can be computed."""
+        try:
+            codes = tuple(compile_expr(v)(state) for v in move.values)
+        except EvalError:
+            codes = ()
+        return Step(move.actions, codes[0] if codes else None, move.kind, move.channel, codes, move.place)
 
     def steps(self, state: State) -> list[tuple[Step, State]]:
         """The steps enabled in `state` that can be taken (run-time faults left out)."""
