@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from frontend_helpers import at, dedent
+from frontend_helpers import dedent
 from test_static import the_error
 from test_vexplore import summary
 

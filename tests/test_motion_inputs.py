@@ -222,7 +222,8 @@ def test_the_fallen_figure_stays_in_the_frame(girard_walk):
     (left, right), (bottom, top) = renderer.ax.get_xlim(), renderer.ax.get_ylim()
     for i in range(scene.frames):
         pts = drawn_points(renderer, i)
-        assert left < pts[:, 0].min() and pts[:, 0].max() < right and bottom < pts[:, 1].min(), i
+        assert left < pts[:, 0].min() and pts[:, 0].max() < right, i
+        assert bottom < pts[:, 1].min() and pts[:, 1].max() < top, i
 
 
 def test_support_feet_stand_on_the_ground(quadruped_scene):

@@ -77,10 +77,9 @@ def _merge_updates(stored: list[tuple[int, Expr]], blocks: list[tuple[int, Expr]
                    received: dict[int, Expr]) -> tuple[tuple[int, Expr], ...]:
     """Received values stored, then the update blocks evaluated with them (section 18): an update
     may overwrite a variable just received."""
-    subst = {s: e for s, e in received.items()}
     written = {s for s, _ in blocks}
     out = [(s, e) for s, e in stored if s not in written]
-    out += [(s, map_slots(e, lambda i: subst.get(i))) for s, e in blocks]
+    out += [(s, map_slots(e, received.get)) for s, e in blocks]
     return tuple(out)
 
 
@@ -178,8 +177,7 @@ def _broadcast(system: System, s: Action, combo, receivers) -> Move:
                 stored.append((rf.target, sf.expr))  # type: ignore[arg-type]
             elif rf.kind == "match":
                 guards.append(Binary("=", sf.expr, rf.expr))  # type: ignore[arg-type]
-    participants = [_activity(system, a) for a in actions]
-    # Activities are conditions of the move; a receiver that misses the message is not in them.
+    participants = [_activity(system, a) for a in actions]  # a machine that misses it is not one
     updates = _merge_updates(stored, [u for a in actions for u in a.assignments], dict(stored))
     values = tuple(f.expr for f in fields_of(s) if f.kind == "value")  # type: ignore[misc]
     return Move("broadcast", tuple(actions), tuple(participants), tuple(guards), updates,

@@ -8,13 +8,10 @@ a node is computed in int64 only when its operands are int64 arrays and its inte
 to int64 as soon as its interval fits again (a comparison of two huge products is 0 or 1)."""
 from __future__ import annotations
 
-from typing import Sequence
-
+from ..lang.intervals import Bounds, Interval, abs_interval, hull, interval_of
 from ..lang.model import Cond, Const, Count, Expr, Select, Slot, Unary
 
 INT64_MAX = 2**63 - 1  # int64 arrays hold values within ±INT64_MAX: abs() and negation stay exact
-Interval = tuple[int, int]
-Bounds = Sequence[Interval]  # per state slot: the least and greatest value it can hold
 
 
 def evaluate_many(expr: Expr, states, bounds: Bounds | None = None):
@@ -27,51 +24,11 @@ def evaluate_many(expr: Expr, states, bounds: Bounds | None = None):
 _NUMPY_BINARY = {"=": "equal", "!=": "not_equal", "<": "less", "<=": "less_equal", ">": "greater",
                  ">=": "greater_equal", "+": "add", "-": "subtract", "*": "multiply",
                  "min": "minimum", "max": "maximum"}
-_ARITHMETIC = ("+", "-", "*", "min", "max")
-_BOOLEAN = (0, 1)
 
 
 def fits(interval: Interval) -> bool:
     """Whether every value of `interval` can be held in an int64 array exactly."""
     return -INT64_MAX <= interval[0] and interval[1] <= INT64_MAX
-
-
-def interval_of(op: str, a: Interval, b: Interval) -> Interval:
-    """The values a binary operator can give on operands within `a` and `b` (a superset)."""
-    if op in _NUMPY_BINARY and op not in _ARITHMETIC:
-        return _BOOLEAN
-    if op == "min":
-        return min(a[0], b[0]), min(a[1], b[1])
-    if op == "max":
-        return max(a[0], b[0]), max(a[1], b[1])
-    if op in ("and", "or", "implies"):
-        return _BOOLEAN
-    if op == "+":
-        return a[0] + b[0], a[1] + b[1]
-    if op == "-":
-        return a[0] - b[1], a[1] - b[0]
-    if op == "*":
-        corners = [x * y for x in a for y in b]
-        return min(corners), max(corners)
-    # `/` truncates toward zero, so |a / b| <= |a|; `%` has the sign of a and |a % b| <= |a|.
-    m = max(abs(a[0]), abs(a[1]))
-    if op == "%":
-        m = min(m, max(abs(b[0]), abs(b[1])))
-    return -m, m
-
-
-def abs_interval(a: Interval) -> Interval:
-    """The values of `abs(x)` for x within `a`."""
-    if a[0] >= 0:
-        return a
-    if a[1] <= 0:
-        return -a[1], -a[0]
-    return 0, max(-a[0], a[1])
-
-
-def hull(a: Interval, b: Interval) -> Interval:
-    """The least interval holding both."""
-    return min(a[0], b[0]), max(a[1], b[1])
 
 
 def evaluate_many_checked(expr: Expr, states, bounds: Bounds | None = None):
@@ -111,7 +68,7 @@ def evaluate_many_checked(expr: Expr, states, bounds: Bounds | None = None):
         if isinstance(e, Unary):
             a, err, iv = walk(e.arg)
             if e.op == "not":
-                return (a == 0).astype(np.int64), err, _BOOLEAN
+                return (a == 0).astype(np.int64), err, (0, 1)
             if e.op == "abs":
                 return np.abs(a), err, abs_interval(iv)  # exact for int64: the bound is symmetric
             neg = (-iv[1], -iv[0])

@@ -16,7 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import breadth_first_order, connected_components, shortest_path
+from scipy.sparse.csgraph import (
+    breadth_first_order,
+    connected_components,
+    shortest_path,
+)
 
 from ..lang.model import Property, System, Temporal
 from .liveness import Lasso, as_lasso, conjuncts, step_units

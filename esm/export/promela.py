@@ -25,6 +25,7 @@ import keyword
 import re
 from dataclasses import dataclass, field
 
+from ..lang.intervals import interval
 from ..lang.model import (
     Action,
     Atom,
@@ -505,41 +506,8 @@ def _not(cond: str | None) -> str | None:
 
 
 def _bounds(e: Expr, variables: list[Variable]) -> tuple[int, int]:
-    """Interval bounds of `e` from the variables' types (sound, not always tight)."""
-    if isinstance(e, Const):
-        return e.value, e.value
-    if isinstance(e, Slot):
-        t = variables[e.index].type
-        return t.lo, t.hi
-    if isinstance(e, Count):
-        return 0, len(e.args)
-    if isinstance(e, Unary):
-        lo, hi = _bounds(e.arg, variables)
-        if e.op == "abs":
-            return (lo, hi) if lo >= 0 else (-hi, -lo) if hi <= 0 else (0, max(-lo, hi))
-        return (0, 1) if e.op == "not" else (-hi, -lo)
-    if isinstance(e, (Cond, Select)):
-        parts = [_bounds(x, variables) for x in (e.then, e.other)] if isinstance(e, Cond) else [
-            (variables[s].type.lo, variables[s].type.hi) for s in e.slots]
-        return min(p[0] for p in parts), max(p[1] for p in parts)
-    if e.op not in ("+", "-", "*", "/", "%", "min", "max"):
-        return 0, 1
-    (a, b), (c, d) = _bounds(e.left, variables), _bounds(e.right, variables)
-    if e.op in ("min", "max"):
-        pick = min if e.op == "min" else max
-        return pick(a, c), pick(b, d)
-    if e.op == "+":
-        return a + c, b + d
-    if e.op == "-":
-        return a - d, b - c
-    if e.op == "*":
-        products = [a * c, a * d, b * c, b * d]
-        return min(products), max(products)
-    top = max(abs(a), abs(b))
-    if e.op == "/":
-        return -top, top
-    div = max(abs(c), abs(d))
-    return (-div, div) if a < 0 else (0, div)
+    """The values `e` can take, from the variables' types (esm.lang.intervals)."""
+    return interval(e, [(v.type.lo, v.type.hi) for v in variables])
 
 
 def _target_slots(t) -> set[int]:
@@ -654,7 +622,7 @@ def _move_options(t: "_Translator", system: System, move) -> list[str]:
     product has a run-time error (a guard, a value or an update that cannot be computed, or a
     value outside its type)."""
     at = _all([f"({t.global_names[slot]} == {src})" for slot, src, _ in move.activities])
-    reached, fault_parts, ok_parts = at, [], [at]
+    fault_parts, ok_parts = [], [at]
     for guard in move.guards:
         safe, shown = t.safe(guard, None, None), t.expr(guard, None, None)
         if safe is not None:
@@ -676,7 +644,6 @@ def _move_options(t: "_Translator", system: System, move) -> list[str]:
     fault = _any(fault_parts)
     if fault is not None:
         options.append(f"{fault} -> assert(false)  /* a run-time error of: {what} */")
-    del reached
     return options
 
 
