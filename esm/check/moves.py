@@ -33,6 +33,7 @@ from ..lang.model import (
     Slot,
     System,
     Unary,
+    fields_match,
     map_slots,
 )
 
@@ -143,22 +144,11 @@ def _broadcast_moves(system: System) -> list[Move]:
         sends = [a for m in system.machines for a in m.actions if a.op == "send" and a.channel == name]
         for s in sends:
             receivers = [[a for a in m.actions if a.op == "receive" and a.channel == name
-                          and _fields_fit(s, a)] for m in system.machines if m.name != s.machine]
+                          and fields_match(fields_of(s), fields_of(a))] for m in system.machines if m.name != s.machine]
             receivers = [r for r in receivers if r]
             for combo in itertools.product(*[[None, *r] for r in receivers]):
                 moves.append(_broadcast(system, s, combo, receivers))
     return moves
-
-
-def _fields_fit(s: Action, r: Action) -> bool:
-    if len(fields_of(s)) != len(fields_of(r)):
-        return False
-    for sf, rf in zip(fields_of(s), fields_of(r)):
-        if (sf.kind == "label") != (rf.kind == "label"):
-            return False
-        if sf.kind == "label" and sf.label != rf.label:
-            return False
-    return True
 
 
 def _broadcast(system: System, s: Action, combo, receivers) -> Move:

@@ -287,6 +287,20 @@ class Field:
     target: int | None = None
 
 
+def fields_match(sent: tuple[Field, ...], received: tuple[Field, ...]) -> bool:
+    """A send meets a receive when their fields agree one by one: the same label, or a value of
+    the receiving variable's type, or of the constant's (which must then equal it)."""
+    if len(sent) != len(received):
+        return False
+    for sf, rf in zip(sent, received):
+        if sf.kind == "label" or rf.kind == "label":
+            if not (sf.kind == rf.kind == "label" and sf.label == rf.label):
+                return False
+        elif sf.type is None or rf.type is None or not rf.type.same_as(sf.type):
+            return False
+    return True
+
+
 @dataclass
 class Channel:
     """A declared channel of part two: `fifo` (a queue of `capacity` messages, maybe `lossy`) or

@@ -247,7 +247,7 @@ class Systems:
             for r in by_channel.get(s.channel, []):  # type: ignore[arg-type]
                 if r.machine == s.machine:
                     continue
-                if _matches(s, r, variables):
+                if M.fields_match(s.fields, r.fields):
                     result.append(M.Handshake(s, r))
                     matched.update((id(s), id(r)))
         for s in sends:
@@ -481,20 +481,6 @@ def _owners(actions: list[M.Action]) -> list[str]:
         if a.machine not in seen:
             seen.append(a.machine)
     return seen
-
-
-def _matches(send: M.Action, receive: M.Action, variables: list[M.Variable]) -> bool:
-    """A send meets a receive when their fields agree one by one: the same label, or a value of
-    the receiving variable's type, or of the constant's (which must then equal it)."""
-    if len(send.fields) != len(receive.fields):
-        return False
-    for sf, rf in zip(send.fields, receive.fields):
-        if sf.kind == "label" or rf.kind == "label":
-            if not (sf.kind == rf.kind == "label" and sf.label == rf.label):
-                return False
-        elif sf.type is None or rf.type is None or not rf.type.same_as(sf.type):
-            return False
-    return True
 
 
 def _unmatched_message(a: M.Action, system: M.System) -> str:
