@@ -72,8 +72,9 @@ def test_auto_takes_the_numpy_engine_for_liveness_when_states_pack(capsys, tmp_p
 
 
 def test_numpy_liveness_stops_at_the_memory_limit_of_the_automaton_product(capsys, tmp_path):
-    # The graph (4,096 states, 49,152 edges: 0.6 MiB) fits in 4 MiB; its product with the automaton not.
-    code, data = check_json(capsys, tmp_path, toggles(12, liveness=True), "--max-memory", "4M",
+    # The graph (4,096 states, 49,152 edges: 0.6 MiB) fits in 1 MiB; the search of its product
+    # with the automaton (8,192 nodes at 90 bytes at worst) not.
+    code, data = check_json(capsys, tmp_path, toggles(12, liveness=True), "--max-memory", "1M",
                             "--engine", "numpy")
     assert code == 3 and data["limit"] == "memory" and data["complete"] and not data["ok"]
     assert data["properties"]["p"]["holds"] is True and data["properties"]["q"]["holds"] is None

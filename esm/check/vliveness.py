@@ -1,14 +1,15 @@
 """Linear-time properties over arrays: the semantics of esm/check/liveness.py (which stays the
-oracle), computed on the numpy engine's state graph (`VectorGraph`).
+oracle), computed on the numpy engine's state graph (`VectorGraph`) by compiled kernels
+(esm/check/fairscc.py).
 
-A product node (graph state s, automaton state q) is numbered s·K + q; its edges are made for
-every automaton transition at once with boolean masks (the atoms are evaluated over all states
-at once by vector_eval). The reachable part is found by a breadth-first search in compiled code,
-and renumbered in that search's order, so a smaller number is never farther from the start.
-Strongly connected components come from scipy.sparse.csgraph; fairness is judged for all
-components at once, as (component, unit) matrices. Emerson–Lei's refinement
-for strong fairness cuts every starved component down together, and the components of what is
-left are searched again, until a fair accepting one is found or nothing is left.
+The product with the property's automaton is never stored: a product node (graph state s,
+automaton state q) is the number s·K + q, and its successors are made from the graph's
+compressed rows when the search asks for them. The search is on the fly: it stops at the first
+strongly connected set that holds a fair accepting cycle, so a failing property is usually
+found long before the product is covered; one that holds costs one pass over the reachable
+product, a few bytes per node. Strongly fair units starved in a component are cut out of it
+and what is left is searched again (Emerson–Lei). The lasso's prefix is a shortest path to the
+set found, its cycle a walk inside the set through every acceptance set and fairness goal.
 """
 from __future__ import annotations
 
@@ -16,79 +17,85 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import (
-    breadth_first_order,
-    connected_components,
-    shortest_path,
-)
+from scipy.sparse.csgraph import shortest_path
 
 from ..lang.model import Property, System
+from . import fairscc as kernel
 from .liveness import Lasso, as_lasso, conjuncts, step_units
 from .ltl import Buchi, violation_automaton
 from .product import Step
-from .reference import MemoryBudget, MemoryLimit
+from .reference import MemoryLimit
 from .vector_eval import evaluate_many_checked
 from .vectorised import CHUNK, VectorGraph
 
-# Bytes per product node and edge while the product is built and searched (its arrays, the
-# compressed-row copies scipy makes, the masks), measured with tracemalloc, rounded up.
-NODE_BYTES, EDGE_BYTES = 48, 64
+# Bytes per product node (its region and preorder number; the search's stacks, in the worst
+# case where they hold every node; the lasso's goal and queue) and per unit word of its sets.
+NODE_BYTES, NODE_WORD_BYTES = 66, 24
+SLICE = 1 << 21  # edge visits per call of the compiled search: Ctrl-C is seen between calls
 
 
 def find_violation(system: System, prop: Property, graph: VectorGraph, fairness: dict[str, str],
                    memory: int | None = None) -> Lasso | None:
     """A fair run of `graph` on which `prop` fails, as a lasso; None when the property holds.
-    Raises MemoryLimit when the product would need more than `memory` bytes."""
+    Raises MemoryLimit when the product's search would need more than `memory` bytes."""
     assert prop.ltl is not None
     key = tuple(sorted(fairness.items()))
     base = graph.cache.get(key)
     if base is None:  # the same for every property checked under the same fairness
         base = graph.cache[key] = _Graph(graph, fairness)
-    if memory is not None:
-        memory = max(memory - base.nbytes, 0)
     for part in conjuncts(prop.ltl):
         automaton = violation_automaton(part)
         if not automaton.states or not len(graph.keys):
             continue  # no run violates this part
-        p = _Product(base, automaton, memory)
-        comp = p.fair_component()
-        if comp is not None:
-            path, loop = p.lasso(comp)
+        left = None if memory is None else max(memory - base.nbytes, 0)
+        p = _Product(base, automaton, left)
+        found = p.fair_set()
+        if found is not None:
+            path, loop = p.lasso(found)
             return as_lasso(system, p.trace_path(path), loop)
     return None
 
 
 class _Graph:
-    """The state graph with stuttering self-loops at deadlocks (move -1), and its fairness units:
-    which units each move is a move of, and which units each state enables."""
+    """The state graph as compressed rows (`off`; a state without steps stutters), and its
+    fairness units as bitsets of `words` words: the units of each move (`move_units[m + 1]`,
+    row 0 for stuttering) and those each state enables (`enabled`)."""
 
     def __init__(self, g: VectorGraph, fairness: dict[str, str]):
         self.g = g
         n = len(g.keys)
-        dead = np.flatnonzero(np.bincount(g.source, minlength=n) == 0)
-        self.source = np.concatenate([g.source, dead.astype(g.source.dtype)])
-        self.target = np.concatenate([g.target, dead.astype(g.target.dtype)])
-        self.move = np.concatenate([g.move, np.full(len(dead), -1, dtype=np.int32)])
+        # the graph's edges are in the order of their sources (the search's order)
+        self.off = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(g.source, minlength=n), out=self.off[1:])
         self.units = sorted(fairness)
-        self.strong = np.array([fairness[u] == "strong" for u in self.units], dtype=bool)
+        self.words = max(1, -(-len(self.units) // 64))
+        self.weak, self.strong = self._bits(fairness, "weak"), self._bits(fairness, "strong")
         number = {u: k for k, u in enumerate(self.units)}
-        # moves_units[m + 1, u]: move m (−1: stuttering) is a move of unit u
-        self.moves_units = np.zeros((len(g.moves) + 1, len(self.units)), dtype=bool)
+        self.move_units = np.zeros((len(g.moves) + 1, self.words), dtype=np.uint64)
         for m, move in enumerate(g.moves):
             for u in _units(move):
                 if u in number:
-                    self.moves_units[m + 1, number[u]] = True
-        # enabled[u, s]: state s enables unit u (some step from s is a move of u)
-        self.enabled = np.zeros((len(self.units), n), dtype=bool)
-        for u in range(len(self.units)):
-            self.enabled[u, g.source[self.moves_units[g.move + 1, u]]] = True
+                    self.move_units[m + 1, number[u] // 64] |= np.uint64(1 << (number[u] % 64))
+        self.enabled = np.zeros((n, self.words), dtype=np.uint64)
+        if self.units:
+            kernel.enabled_units(self.off, g.move, self.move_units, self.enabled)
         self._truth: dict = {}
+
+    def _bits(self, fairness: dict[str, str], kind: str) -> np.ndarray:
+        bits = np.zeros(self.words, dtype=np.uint64)
+        for k, u in enumerate(self.units):
+            if fairness[u] == kind:
+                bits[k // 64] |= np.uint64(1 << (k % 64))
+        return bits
+
+    def has_unit(self, bits: np.ndarray, u: int) -> np.ndarray:
+        """Which rows of a bitset array hold unit u."""
+        return ((bits[:, u // 64] >> np.uint64(u % 64)) & np.uint64(1)).astype(bool)
 
     @property
     def nbytes(self) -> int:
         """The bytes of the arrays kept beside the explorer's graph, the atoms' truth included."""
-        return sum(a.nbytes for a in (self.source, self.target, self.move, self.enabled,
-                                      *self._truth.values()))
+        return sum(a.nbytes for a in (self.off, self.enabled, *self._truth.values()))
 
     def truth(self, atom) -> np.ndarray:
         """The atom in every state; false where it cannot be evaluated (as liveness.py says)."""
@@ -107,194 +114,196 @@ def _units(move) -> frozenset[str]:
     return step_units(Step(move.actions))  # the units do not depend on a handshake's value
 
 
-def _unique(keys: np.ndarray, space: int) -> np.ndarray:
-    """The sorted distinct values of `keys`, all in 0..space-1: by marking when the space is
-    not much larger than the keys (linear time), else by np.unique."""
-    if space > 8 * len(keys) + 4096:
-        return np.unique(keys)
-    mark = np.zeros(space, dtype=bool)
-    mark[keys] = True
-    return np.flatnonzero(mark)
-
-
-@dataclass
-class _Goal:
-    """What a cycle must visit: a node in `nodes`, or an edge in `edges` (component-local)."""
-
-    nodes: np.ndarray | None
-    edges: np.ndarray | None
-
-
 class _Product:
-    """The reachable product of the graph with the automaton, nodes numbered in BFS order."""
+    """The product of the graph with the automaton, searched on the fly (esm/check/fairscc.py)."""
 
     def __init__(self, base: _Graph, automaton: Buchi, memory: int | None):
         self.base, self.automaton = base, automaton
         K = self.K = len(automaton.states)
         S = len(base.g.keys)
-        fits = np.ones((K, S), dtype=bool)  # fits[q, s]: q's literals all hold in s
+        self.nodes = S * K
+        need = self.nodes * (NODE_BYTES + NODE_WORD_BYTES * base.words)
+        if memory is not None and need > memory:
+            raise MemoryLimit(f"the search of the product with the property's automaton needs "
+                              f"about {need:,} bytes, more than the {memory:,} left")
+        self.fits = np.ones((K, S), dtype=np.bool_)  # fits[q, s]: q's literals all hold in s
         for q, b in enumerate(automaton.states):
             for a in b.positive:
-                fits[q] &= base.truth(a)
+                self.fits[q] &= base.truth(a)
             for a in b.negative:
-                fits[q] &= ~base.truth(a)
-        transitions = [(q, r) for q, b in enumerate(automaton.states) for r in b.successors]
-        src, dst = base.source, base.target
-        budget = None if memory is None else MemoryBudget(memory, NODE_BYTES, EDGE_BYTES)
-        edges = 0
-        index = np.int32 if S * K + 1 < 2**31 else np.int64  # half the bytes, nearly always
-        root = S * K  # reachability from a root with an edge to each initial node
-        initial = [q for q, st in enumerate(automaton.states) if st.initial and S and fits[q][0]]
-        a, b, moves = [np.full(len(initial), root, dtype=index)], [np.array(initial, dtype=index)], []
-        for q, r in transitions:
-            e = np.flatnonzero(fits[q][src] & fits[r][dst])
-            edges += len(e)
-            if budget is not None and not budget.allows(S * K, edges):  # judged as it grows
-                raise MemoryLimit(f"the product with the property's automaton needs more than "
-                                  f"{memory:,} bytes")
-            a.append(src[e].astype(index) * K + q)
-            b.append(dst[e].astype(index) * K + r)
-            moves.append(base.move[e])
-        a, b = np.concatenate(a), np.concatenate(b)
-        move = np.concatenate(moves) if moves else np.empty(0, np.int32)
-        del moves, fits
-        whole = csr_matrix((np.ones(len(a), dtype=np.float32), (a, b)), shape=(root + 1, root + 1))
-        order, pred = breadth_first_order(whole, root, directed=True, return_predecessors=True)
-        del whole
-        order = order[1:]  # the root aside
-        number = np.full(root + 1, -1, dtype=index)
-        number[order] = np.arange(len(order), dtype=index)
-        self.n = len(order)
-        self.state, self.q = np.divmod(order, K)
-        self.parent = number[pred[order]]  # −1 for initial nodes (their parent is the root)
-        a, b = number[a[len(initial):]], number[b[len(initial):]]
-        del number
-        keep = np.flatnonzero(a >= 0)
-        by_source = keep[np.argsort(a[keep], kind="stable")]
-        self.src, self.dst, self.move = a[by_source], b[by_source], move[by_source]
+                self.fits[q] &= ~base.truth(a)
+        self.aoff = np.cumsum([0] + [len(b.successors) for b in automaton.states], dtype=np.int64)
+        self.adst = np.array([r for b in automaton.states for r in b.successors], dtype=np.int64)
+        assert len(automaton.accepting) <= 64, "acceptance sets are one word"
+        self.acc = np.zeros(K, dtype=np.uint64)
+        for k, accepting in enumerate(automaton.accepting):
+            for q in accepting:
+                self.acc[q] |= np.uint64(1 << k)
+        self.full = np.uint64((1 << len(automaton.accepting)) - 1)
+        self.initial = np.array([q for q, b in enumerate(automaton.states)
+                                 if b.initial and S and self.fits[q, 0]], dtype=np.int64)
+        self.region = np.zeros(self.nodes, dtype=np.int32)
+        self.index = np.full(self.nodes, -1, dtype=np.int64)
 
-    # ------------------------------------------------------------ the fair accepting component
+    def _graph_args(self) -> tuple:
+        b = self.base
+        return b.off, b.g.target, b.g.move, self.fits, self.aoff, self.adst
 
-    def fair_component(self) -> np.ndarray | None:
-        """The nodes of a reachable fair accepting SCC (the nearest to the start), or None."""
-        nodes, edges = np.arange(self.n), np.arange(len(self.src))
-        while len(nodes):
-            inside = np.zeros(self.n, dtype=bool)
-            inside[nodes] = True
-            edges = edges[inside[self.src[edges]] & inside[self.dst[edges]]]  # those left
-            local = np.full(self.n, -1, dtype=self.src.dtype)
-            local[nodes] = np.arange(len(nodes))
-            ls, ld = local[self.src[edges]], local[self.dst[edges]]
-            count, label = connected_components(
-                csr_matrix((np.ones(len(edges)), (ls, ld)), shape=(len(nodes), len(nodes))),
-                directed=True, connection="strong")
-            internal = label[ls] == label[ld]
-            ok = np.zeros(count, dtype=bool)
-            ok[label[ls[internal]]] = True  # a cycle inside
-            for acc in self.automaton.accepting:
-                has = np.zeros(count, dtype=bool)
-                has[label[np.isin(self.q[nodes], list(acc))]] = True
-                ok &= has
-            if not ok.any():
-                return None  # removing nodes cannot help
-            found, nodes = self._judge(nodes, label, count, ok, edges[internal])
-            if found is not None:
-                return found
+    # ------------------------------------------------------------ the fair accepting set
+
+    def fair_set(self) -> np.ndarray | None:
+        """The nodes (sorted) of a strongly connected set of the reachable product that holds a
+        fair accepting cycle, or None. Searched region by region: the reachable product first,
+        then what Emerson–Lei's cut leaves of each starved component, innermost first."""
+        runs = [_Run(self, 0, self.initial, self.nodes)]
+        regions = 0
+        while runs:
+            run = runs[-1]
+            status = run.resume()
+            if status == kernel.FOUND:
+                return np.sort(run.segment())
+            if status == kernel.DONE:
+                runs.pop()
+            elif status == kernel.REFINE:
+                kept = run.segment().copy()
+                regions += 1
+                self.region[kept] = regions
+                self.index[kept] = -1
+                runs.append(_Run(self, regions, kept, len(kept)))
         return None
-
-    def _judge(self, nodes, label, count, ok, internal) -> tuple[np.ndarray | None, np.ndarray]:
-        """Among the candidate components `ok`: a fair one (nearest to the start), else the nodes
-        left by Emerson–Lei's cut of the starved ones (strongly fair units enabled, never moved).
-        Judged for all candidates at once, as (candidate, unit) matrices."""
-        base = self.base
-        rank = np.cumsum(ok) - 1  # candidate number of each candidate component
-        C, F, M = int(ok.sum()), len(base.units), len(base.g.moves) + 1
-        cand = np.flatnonzero(ok[label])  # positions in `nodes` of the candidates' nodes
-        r = rank[label[cand]]
-        first = np.full(C, self.n, dtype=np.int64)
-        np.minimum.at(first, r, nodes[cand])
-        if F == 0:
-            best = int(np.argmin(first))
-            return nodes[cand[r == best]], nodes[:0]
-        comp_of_edge = label[np.searchsorted(nodes, self.src[internal])]
-        internal = internal[ok[comp_of_edge]]
-        comp_of_edge = rank[comp_of_edge[ok[comp_of_edge]]]
-        c, m = np.divmod(_unique(comp_of_edge * M + self.move[internal] + 1, C * M), M)
-        moved = np.zeros((C, F), dtype=bool)
-        i, u = np.nonzero(base.moves_units[m])
-        moved[c[i], u] = True
-        enabled = base.enabled[:, self.state[nodes[cand]]]  # units × candidate nodes
-        counts = np.stack([np.bincount(r, weights=enabled[u], minlength=C) for u in range(F)], axis=1)
-        size = np.bincount(r, minlength=C)
-        idle = ~moved & (counts > 0)
-        starved = idle & base.strong
-        # weak: enabled throughout and never moved; no sub-cycle changes that
-        weak_fail = (idle & ~base.strong & (counts == size[:, None])).any(axis=1)
-        starved_comp = starved.any(axis=1)
-        good = ~starved_comp & ~weak_fail
-        if good.any():
-            best = int(np.argmin(np.where(good, first, self.n)))
-            return nodes[cand[r == best]], nodes[:0]
-        # Emerson–Lei: keep, in each starved component, the nodes enabling none of its starved units.
-        cut = (enabled & starved[r].T).any(axis=0)
-        return None, nodes[cand[starved_comp[r] & ~cut]]
 
     # ------------------------------------------------------------ the lasso
 
-
-    def lasso(self, comp: np.ndarray) -> tuple[list[tuple[int, int | None]], int]:
-        """A product path (node, edge into it) to the component and around a fair accepting cycle
-        in it, and the index where the cycle starts. The prefix is a shortest path."""
-        entry = int(comp.min())  # the component's node nearest to the start
-        prefix = [entry]
-        while self.parent[prefix[-1]] >= 0:
-            prefix.append(int(self.parent[prefix[-1]]))
+    def lasso(self, found: np.ndarray) -> tuple[list[tuple[int, int | None]], int]:
+        """A product path (node, move into it: None for the first, −1 stuttering) to the set
+        `found` and around a fair accepting cycle in it, and the index where the cycle starts.
+        The prefix is a shortest path to the set."""
+        off, tgt, mv, fits, aoff, adst = self._graph_args()
+        inside = np.zeros(self.nodes, dtype=np.bool_)
+        inside[found] = True
+        parent = self.index  # no longer needed by the search
+        parent.fill(-2)
+        entry = kernel.shortest_prefix(self.initial, inside, off, tgt, fits, aoff, adst, parent,
+                                       np.empty(self.nodes, dtype=np.int64))
+        assert entry >= 0, "the fair set is reachable"
+        prefix = [int(entry)]
+        while parent[prefix[-1]] >= 0:
+            prefix.append(int(parent[prefix[-1]]))
         prefix.reverse()
         path: list[tuple[int, int | None]] = [(prefix[0], None)]
-        path += [(b, _edge((self.src, self.dst), a, b)) for a, b in zip(prefix, prefix[1:])]
-        inside = np.zeros(self.n, dtype=bool)
-        inside[comp] = True
-        edges = np.flatnonzero(inside[self.src] & inside[self.dst])
-        local = np.searchsorted(comp, self.src[edges]), np.searchsorted(comp, self.dst[edges])
-        sub = csr_matrix((np.ones(len(edges)), local), shape=(len(comp), len(comp)))
-        goals = self._goals(comp, edges)
-        here = int(np.searchsorted(comp, entry))
-        goals = [g for g in goals if not (g.nodes is not None and g.nodes[here])]
-        cycle: list[tuple[int, int | None]] = []
-        closing = False
+        path += [(b, self._move(a, b)) for a, b in zip(prefix, prefix[1:])]
+        local = kernel.inner_edges(found, inside, off, tgt, mv, fits, aoff, adst)
+        cycle = _Cycle(self, found, *local).around(int(np.searchsorted(found, entry)))
+        return path + cycle, len(path) - 1
+
+    def _move(self, a: int, b: int) -> int:
+        """A move of a product edge a → b (−1: stuttering)."""
+        off, tgt, mv = self.base.off, self.base.g.target, self.base.g.move
+        s, t = a // self.K, b // self.K
+        if off[s] == off[s + 1]:
+            return -1
+        return int(mv[off[s] + int(np.flatnonzero(tgt[off[s]: off[s + 1]] == t)[0])])
+
+    def trace_path(self, path: list[tuple[int, int | None]]) -> list[tuple[tuple[int, ...], object]]:
+        """(graph state, step into it) for each (node, move) of a product path; the step is None
+        for the first node and for stuttering."""
+        g = self.base.g
+        states = g.states([node // self.K for node, _ in path])
+        out = []
+        previous = None
+        for (_, move), state in zip(path, states):
+            out.append((state, None if move is None or move < 0 or previous is None
+                        else g.step(move, previous)))
+            previous = state
+        return out
+
+
+class _Run:
+    """One region's search: the compiled search's stacks (sized for the region; numpy leaves
+    the pages of np.empty unmapped until they are written) and its registers."""
+
+    def __init__(self, p: _Product, region: int, roots: np.ndarray, size: int):
+        self.p = p
+        W = p.base.words
+        self.reg = np.zeros(kernel.REGISTERS, dtype=np.int64)
+        self.reg[kernel.RID] = region
+        self.roots = roots
+        self.stacks = (np.empty(size, np.int64), np.empty(size, np.int64), np.empty(size, np.int64),
+                       np.empty(size, np.int64), np.empty(size, np.int64), np.empty(size, np.uint64),
+                       np.empty(size, np.bool_), np.empty((size, W), np.uint64),
+                       np.empty((size, W), np.uint64), np.empty((size, W), np.uint64))
+
+    def resume(self) -> int:
+        p, b = self.p, self.p.base
+        while True:
+            kernel.search(self.reg, self.roots, *p._graph_args()[:3], p.fits, p.aoff, p.adst, p.acc,
+                          p.full, b.enabled, b.move_units, b.weak, b.strong, p.region, p.index,
+                          *self.stacks, SLICE)
+            if self.reg[kernel.STATUS] != kernel.RUNNING:
+                return int(self.reg[kernel.STATUS])
+
+    def segment(self) -> np.ndarray:
+        """The nodes the last status names (a fair set, or the nodes kept after a cut)."""
+        return self.stacks[2][self.reg[kernel.FROM]: self.reg[kernel.TO]]
+
+
+@dataclass
+class _Goal:
+    """What a cycle must visit: a node in `nodes`, or an edge in `edges` (set-local)."""
+
+    nodes: np.ndarray | None
+    edges: np.ndarray | None
+
+
+class _Cycle:
+    """A walk inside a strongly connected set (its nodes sorted, its edges as local arrays,
+    sources increasing) through every acceptance set and fairness goal, back to its start."""
+
+    def __init__(self, p: _Product, nodes: np.ndarray, src: np.ndarray, dst: np.ndarray,
+                 move: np.ndarray):
+        self.p, self.nodes, self.local, self.move = p, nodes, (src, dst), move
+        self.sub = csr_matrix((np.ones(len(src)), (src, dst)), shape=(len(nodes), len(nodes)))
+
+    def around(self, start: int) -> list[tuple[int, int]]:
+        """(node, move into it) for each step of the cycle from local node `start` back to it."""
+        goals = [g for g in self._goals() if not (g.nodes is not None and g.nodes[start])]
+        cycle: list[tuple[int, int]] = []
+        here, closing = start, False
         while True:
             if not goals:
-                if cycle and here == int(np.searchsorted(comp, entry)):
+                if cycle and here == start:
                     break
-                goals, closing = [_Goal(None, local[1] == np.searchsorted(comp, entry))], True
-            leg = self._leg(sub, here, goals, local, edges)
+                goals, closing = [_Goal(None, self.local[1] == start)], True
+            leg = self._leg(here, goals)
             for node, edge in leg:
                 goals = [g for g in goals if not ((g.nodes is not None and g.nodes[node])
                                                   or (g.edges is not None and g.edges[edge]))]
-            cycle += [(int(comp[node]), int(edges[edge])) for node, edge in leg]
+            cycle += [(int(self.nodes[node]), int(self.move[edge])) for node, edge in leg]
             here = leg[-1][0]
             if closing:
                 break
-        return path + cycle, len(path) - 1
+        return cycle
 
-    def _goals(self, comp: np.ndarray, edges: np.ndarray) -> list[_Goal]:
+    def _goals(self) -> list[_Goal]:
         """Each acceptance set; for each fair unit a move of it (weak fairness: or a state that
-        does not enable it), strong units only where the component enables them."""
-        base = self.base
-        goals = [_Goal(np.isin(self.q[comp], list(acc)), None) for acc in self.automaton.accepting]
-        moves = self.move[edges] + 1
+        does not enable it), strong units only where the set enables them."""
+        p, base = self.p, self.p.base
+        q, state = self.nodes % p.K, self.nodes // p.K
+        goals = [_Goal(np.isin(q, list(acc)), None) for acc in p.automaton.accepting]
+        enabled_rows, moving_rows = base.enabled[state], base.move_units[self.move + 1]
         for u in range(len(base.units)):
-            enabled = base.enabled[u, self.state[comp]]
-            moving = base.moves_units[moves, u]
-            if not base.strong[u]:
+            enabled = base.has_unit(enabled_rows, u)
+            moving = base.has_unit(moving_rows, u)
+            if not base.has_unit(base.strong[None, :], u)[0]:
                 goals.append(_Goal(~enabled, moving))
             elif enabled.any():
                 goals.append(_Goal(None, moving))
         return goals
 
-    def _leg(self, sub, here: int, goals: list[_Goal], local, edges) -> list[tuple[int, int]]:
+    def _leg(self, here: int, goals: list[_Goal]) -> list[tuple[int, int]]:
         """A shortest path (local node, local edge into it) from `here` to the nearest goal."""
-        dist, pred = shortest_path(sub, indices=here, unweighted=True, return_predecessors=True)
+        local = self.local
+        dist, pred = shortest_path(self.sub, indices=here, unweighted=True, return_predecessors=True)
         best, where, via = np.inf, -1, -1
         for g in goals:
             if g.nodes is not None and g.nodes.any():
@@ -307,7 +316,7 @@ class _Product:
                 k = int(np.argmin(d))
                 if d[k] < best:
                     best, where, via = d[k], int(local[1][k]), k
-        assert np.isfinite(best), "no path inside a strongly connected component"
+        assert np.isfinite(best), "no path inside a strongly connected set"
         walk = [where] if via < 0 else [int(local[0][via])]
         while walk[-1] != here:
             walk.append(int(pred[walk[-1]]))
@@ -316,19 +325,6 @@ class _Product:
         if via >= 0:
             leg.append((where, via))
         return leg
-
-    def trace_path(self, path: list[tuple[int, int | None]]) -> list[tuple[tuple[int, ...], object]]:
-        """(graph state, step into it) for each (node, edge) of a product path; the step is None
-        for the first node and for stuttering."""
-        g = self.base.g
-        states = g.states(self.state[[node for node, _ in path]])
-        out = []
-        previous = None
-        for (node, edge), state in zip(path, states):
-            move = -1 if edge is None else int(self.move[edge])
-            out.append((state, None if move < 0 or previous is None else g.step(move, previous)))
-            previous = state
-        return out
 
 
 def _edge(local: tuple[np.ndarray, np.ndarray], a: int, b: int) -> int:

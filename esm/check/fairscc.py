@@ -1,0 +1,232 @@
+"""Compiled kernels (numba) for the fair-cycle search of esm/check/vliveness.py.
+
+The product of the state graph with a Büchi automaton is never stored: product node s·K + q is
+(graph state s, automaton state q), and its successors are made when asked, from the graph's
+compressed rows (`off`, `tgt`, `mv`) and the automaton's (`aoff`, `adst`), keeping those whose
+automaton state's literals hold (`fits[r, t]`). A state without steps stutters (move −1).
+
+`search` is a path-based depth-first search for strongly connected components (Gabow's; the
+on-the-fly emptiness check of Couvreur, 1999): each open component on the roots stack carries
+what its nodes and internal edges gather — the acceptance sets met, the fairness units moved,
+the units enabled somewhere and those not enabled somewhere — so a fair accepting cycle is
+reported as soon as the part of a component found so far holds one: a strongly connected set of
+nodes has a cycle through all its nodes and edges. A completed component whose only fault is a
+strongly fair unit enabled in it and never moved is handed back (status REFINE) with the nodes
+that do not enable such a unit, to be searched again as a region of its own (Emerson–Lei).
+
+The search runs in slices of `budget` edge visits and resumes where it stopped, so that Ctrl-C
+and progress reach Python between slices. Unit sets are bitsets of W 64-bit words."""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# registers of a search (an int64 array kept between slices)
+DTOP, NTOP, RTOP, COUNTER, RID, NEXT_ROOT, STATUS, FROM, TO, STEPS = range(10)
+REGISTERS = 10
+RUNNING, FOUND, DONE, REFINE = 0, 1, 2, 3
+LEFT = -1  # the region of a node whose component is judged (no fair cycle through it)
+
+
+@njit(cache=True, nogil=True)
+def enabled_units(off, mv, mb, en):
+    """en[s] = the units some step from state s is a move of (OR of mb[move + 1])."""
+    for s in range(len(off) - 1):
+        for e in range(off[s], off[s + 1]):
+            for w in range(en.shape[1]):
+                en[s, w] |= mb[mv[e] + 1, w]
+
+
+@njit(cache=True, nogil=True)
+def _fair(j, r_cyc, r_acc, full, r_moved, r_any, r_notall, weak, strong):
+    """Whether open component j holds a fair accepting cycle (weakly fair: a unit moved or
+    somewhere not enabled; strongly fair: moved or nowhere enabled)."""
+    if not r_cyc[j] or (r_acc[j] & full) != full:
+        return False
+    for w in range(weak.shape[0]):
+        if weak[w] & ~(r_notall[j, w] | r_moved[j, w]):
+            return False
+        if strong[w] & r_any[j, w] & ~r_moved[j, w]:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def search(reg, roots, off, tgt, mv, fits, aoff, adst, acc, full, en, mb, weak, strong,
+           region, index, dfs_node, dfs_it, stack, r_pos, r_move, r_acc, r_cyc, r_moved, r_any,
+           r_notall, budget):
+    """Resume the search of region reg[RID] from `roots` for at most `budget` edge visits; sets
+    reg[STATUS]: RUNNING (budget spent), FOUND (stack[FROM:TO] is a strongly connected set
+    holding a fair accepting cycle), DONE (none in the region), REFINE (stack[FROM:TO] are the
+    nodes of a starved component left after the cut: the caller gives them a region of their
+    own and resumes)."""
+    K = fits.shape[0]
+    W = weak.shape[0]
+    rid = reg[RID]
+    dtop, ntop, rtop, counter = reg[DTOP], reg[NTOP], reg[RTOP], reg[COUNTER]
+    if reg[STATUS] == REFINE:  # the caller took the kept nodes: the component is closed
+        ntop = reg[FROM]
+        reg[STATUS] = RUNNING
+    steps = 0
+    status = RUNNING
+    while steps < budget:
+        if dtop == 0:  # the next root not yet searched
+            i = reg[NEXT_ROOT]
+            while i < len(roots) and (index[roots[i]] != -1 or region[roots[i]] != rid):
+                i += 1
+            reg[NEXT_ROOT] = i + 1
+            if i >= len(roots):
+                status = DONE
+                break
+            m, move = roots[i], -1
+        else:
+            n = dfs_node[dtop - 1]
+            s, q = n // K, n % K
+            stutter = off[s] == off[s + 1]
+            na = aoff[q + 1] - aoff[q]
+            total = (1 if stutter else off[s + 1] - off[s]) * na
+            it = dfs_it[dtop - 1]
+            m, move = -1, -1
+            while it < total:
+                k, a = it // na, it % na
+                it += 1
+                steps += 1
+                t, mo = s, np.int64(-1)
+                if not stutter:
+                    t, mo = np.int64(tgt[off[s] + k]), np.int64(mv[off[s] + k])
+                r = adst[aoff[q] + a]
+                if fits[r, t] and region[t * K + r] == rid:
+                    m, move = t * K + r, mo
+                    break
+            dfs_it[dtop - 1] = it
+            if m < 0:  # n is done: close its component if it is the root
+                dtop -= 1
+                j = rtop - 1
+                if stack[r_pos[j]] != n:
+                    continue
+                rtop -= 1
+                pos = r_pos[j]
+                starved = False
+                if r_cyc[j] and (r_acc[j] & full) == full:
+                    weak_ok = True
+                    for w in range(W):
+                        if weak[w] & ~(r_notall[j, w] | r_moved[j, w]):
+                            weak_ok = False
+                        if strong[w] & r_any[j, w] & ~r_moved[j, w]:
+                            starved = True
+                    starved = starved and weak_ok
+                kept = pos
+                for x in range(pos, ntop):
+                    node = stack[x]
+                    keep = starved
+                    if starved:
+                        for w in range(W):
+                            if en[node // K, w] & strong[w] & r_any[j, w] & ~r_moved[j, w]:
+                                keep = False
+                    if keep:
+                        stack[kept] = node
+                        kept += 1
+                    else:
+                        region[node] = LEFT
+                if kept > pos:
+                    reg[FROM], reg[TO] = pos, kept
+                    status = REFINE
+                    break
+                ntop = pos
+                continue
+            if index[m] != -1:  # on the stack (a judged node has left the region): merge
+                im = index[m]
+                while index[stack[r_pos[rtop - 1]]] > im:
+                    j = rtop - 1
+                    r_acc[j - 1] |= r_acc[j]
+                    for w in range(W):
+                        r_moved[j - 1, w] |= r_moved[j, w] | mb[r_move[j] + 1, w]
+                        r_any[j - 1, w] |= r_any[j, w]
+                        r_notall[j - 1, w] |= r_notall[j, w]
+                    rtop -= 1
+                j = rtop - 1
+                r_cyc[j] = True
+                for w in range(W):
+                    r_moved[j, w] |= mb[move + 1, w]
+                if _fair(j, r_cyc, r_acc, full, r_moved, r_any, r_notall, weak, strong):
+                    reg[FROM], reg[TO] = r_pos[j], ntop
+                    status = FOUND
+                    break
+                continue
+        # push m, reached by `move` (−1 for a root: no move)
+        index[m] = counter
+        counter += 1
+        dfs_node[dtop] = m
+        dfs_it[dtop] = 0
+        dtop += 1
+        stack[ntop] = m
+        r_pos[rtop] = ntop
+        ntop += 1
+        r_move[rtop] = move
+        r_acc[rtop] = acc[m % K]
+        r_cyc[rtop] = False
+        for w in range(W):
+            r_moved[rtop, w] = 0
+            r_any[rtop, w] = en[m // K, w]
+            r_notall[rtop, w] = ~en[m // K, w]
+        rtop += 1
+    reg[DTOP], reg[NTOP], reg[RTOP], reg[COUNTER] = dtop, ntop, rtop, counter
+    reg[STATUS] = status
+    reg[STEPS] += steps
+
+
+@njit(cache=True, nogil=True)
+def shortest_prefix(starts, goal, off, tgt, fits, aoff, adst, parent, queue):
+    """A breadth-first search of the product from `starts` to the nearest node with goal[node];
+    parent[node] (all −2 on entry) is filled on the way, −1 at the starts. Returns the node
+    reached, or −1."""
+    K = fits.shape[0]
+    head, tail = 0, 0
+    for x in starts:
+        if parent[x] == -2:
+            parent[x] = -1
+            queue[tail] = x
+            tail += 1
+    while head < tail:
+        n = queue[head]
+        head += 1
+        if goal[n]:
+            return n
+        s, q = n // K, n % K
+        lo, hi = off[s], off[s + 1]
+        for k in range(max(hi - lo, 1)):
+            t = s
+            if lo < hi:
+                t = np.int64(tgt[lo + k])
+            for a in range(aoff[q], aoff[q + 1]):
+                r = adst[a]
+                m = t * K + r
+                if fits[r, t] and parent[m] == -2:
+                    parent[m] = n
+                    queue[tail] = m
+                    tail += 1
+    return -1
+
+
+@njit(cache=True, nogil=True)
+def inner_edges(nodes, inside, off, tgt, mv, fits, aoff, adst):
+    """The product edges between `nodes` (sorted; inside[node] marks them), as positions in
+    `nodes`, sources increasing, with their moves (−1: stuttering)."""
+    K = fits.shape[0]
+    src, dst, mov = [], [], []
+    for i in range(len(nodes)):
+        n = nodes[i]
+        s, q = n // K, n % K
+        lo, hi = off[s], off[s + 1]
+        for k in range(max(hi - lo, 1)):
+            t, mo = s, np.int64(-1)
+            if lo < hi:
+                t, mo = np.int64(tgt[lo + k]), np.int64(mv[lo + k])
+            for a in range(aoff[q], aoff[q + 1]):
+                r = adst[a]
+                m = t * K + r
+                if fits[r, t] and inside[m]:
+                    src.append(i)
+                    dst.append(np.searchsorted(nodes, m))
+                    mov.append(mo)
+    return np.array(src, dtype=np.int64), np.array(dst, dtype=np.int64), np.array(mov, dtype=np.int64)
