@@ -4,7 +4,9 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from esm.check.ltl import accepts, holds_on_lasso, nnf, translate
+import itertools
+
+from esm.check.ltl import accepts, holds_on_lasso, nnf, quotient, translate
 from esm.lang.model import Atom, Const, Slot, Temporal
 
 P, Q, R = (Atom(Slot(i)) for i in range(3))
@@ -86,3 +88,38 @@ def lassos(draw):
 def test_translation_agrees_with_the_semantics(f, lasso):
     word, loop = lasso
     agree(f, word, loop)
+
+
+def letters_read(automaton):
+    """Each state's label for `quotient`: the letters over P, Q, R it reads (None: none)."""
+    every = list(itertools.product((0, 1), repeat=3))
+    labels = []
+    for q in automaton.states:
+        read = tuple(w for w in every if all(holds(a, w) for a in q.positive)
+                     and not any(holds(a, w) for a in q.negative))
+        labels.append(read or None)
+    return labels
+
+
+@settings(max_examples=300, deadline=None)
+@given(formulas(), lassos())
+def test_the_quotient_accepts_the_same_words(f, lasso):
+    """Dead states removed and bisimilar ones merged (what the numpy engine searches with):
+    the same words accepted, for the formula and its negation, never more states."""
+    word, loop = lasso
+    for g in (f, T("not", f)):
+        auto = translate(g)
+        merged, cls = quotient(auto, letters_read(auto))
+        assert accepts(merged, word, loop, holds) == accepts(auto, word, loop, holds), (g, word, loop)
+        assert len(merged.states) <= len(auto.states) and len(cls) == len(auto.states)
+
+
+def test_the_quotient_merges_the_tableaus_copies():
+    # not ((always eventually P) or (eventually always not P)), bench_explore.py's `either`: 10
+    # tableau states, 3 distinct; a formula that always holds, so no word is accepted.
+    f = T("or", T("always", T("eventually", P)), T("eventually", T("always", T("not", P))))
+    auto = translate(T("not", f))
+    merged, _ = quotient(auto, letters_read(auto))
+    assert len(auto.states) > 3 and len(merged.states) <= 3
+    words = [([(1, 0, 0)], 0), ([(0, 0, 0)], 0), ([(1, 0, 0), (0, 0, 0)], 0), ([(1, 0, 0), (0, 0, 0)], 1)]
+    assert not any(accepts(merged, w, loop, holds) for w, loop in words)

@@ -198,6 +198,46 @@ def violation_automaton(f: LtlFormula) -> Buchi:
     return translate(Temporal("not", (f,)))
 
 
+
+def quotient(automaton: Buchi, labels: Sequence[Hashable | None]) -> tuple[Buchi, list[int]]:
+    """The automaton with its dead states removed and its bisimilar states merged, and the
+    state each old one became (−1: removed). `labels[q]` stands for the letters q reads (equal
+    labels: the same letters; None: no letter, a dead state). A state from which every path ends
+    is dead too. Bisimilar states (same label, same acceptance sets, successors in the same
+    classes) accept the same runs, so the merged automaton accepts the same words; the tableau
+    makes many such states (the same literals reached through different obligations)."""
+    n = len(automaton.states)
+    alive = [labels[q] is not None for q in range(n)]
+    changed = True
+    while changed:  # states whose every path ends read no infinite word
+        changed = False
+        for q, st in enumerate(automaton.states):
+            if alive[q] and not any(alive[r] for r in st.successors):
+                alive[q], changed = False, True
+    member = [tuple(q in acc for acc in automaton.accepting) for q in range(n)]
+    cls = _classes([(labels[q], member[q]) if alive[q] else None for q in range(n)])
+    while True:
+        finer = _classes([(cls[q], frozenset(cls[r] for r in automaton.states[q].successors
+                                             if alive[r])) if alive[q] else None for q in range(n)])
+        if max(finer, default=-1) == max(cls, default=-1):
+            break
+        cls = finer
+    first = {c: q for q, c in reversed(list(enumerate(cls))) if c >= 0}
+    states = []
+    for c in range(len(first)):
+        st = automaton.states[first[c]]
+        states.append(BuchiState(st.positive, st.negative,
+                                 sorted({cls[r] for r in st.successors if alive[r]}),
+                                 any(automaton.states[q].initial for q in range(n) if cls[q] == c)))
+    accepting = [frozenset(cls[q] for q in acc if alive[q]) for acc in automaton.accepting]
+    return Buchi(states, accepting), cls
+
+
+def _classes(signatures: list) -> list[int]:
+    """Class numbers for signatures (None: −1), numbered in the order of first appearance."""
+    number: dict = {}
+    return [-1 if sig is None else number.setdefault(sig, len(number)) for sig in signatures]
+
 # ---------------------------------------------------------------- semantics on lassos (for tests)
 
 Letter = Sequence[int]

@@ -22,7 +22,7 @@ from scipy.sparse.csgraph import shortest_path
 from ..lang.model import Property, System
 from . import fairscc as kernel
 from .liveness import Lasso, as_lasso, conjuncts, step_units
-from .ltl import Buchi, violation_automaton
+from .ltl import Buchi, quotient, violation_automaton
 from .product import Step
 from .reference import MemoryLimit
 from .vector_eval import evaluate_many_checked
@@ -118,6 +118,15 @@ class _Product:
     """The product of the graph with the automaton, searched on the fly (esm/check/fairscc.py)."""
 
     def __init__(self, base: _Graph, automaton: Buchi, memory: int | None):
+        fits = np.ones((len(automaton.states), len(base.g.keys)), dtype=np.bool_)
+        for q, b in enumerate(automaton.states):  # fits[q, s]: q's literals all hold in s
+            for a in b.positive:
+                fits[q] &= base.truth(a)
+            for a in b.negative:
+                fits[q] &= ~base.truth(a)
+        # The tableau's states that read the same letters and lead alike are merged: the
+        # product shrinks with the automaton (10 states to 3 on `either` in bench_explore.py).
+        automaton, merged = quotient(automaton, [row.tobytes() if row.any() else None for row in fits])
         self.base, self.automaton = base, automaton
         K = self.K = len(automaton.states)
         S = len(base.g.keys)
@@ -126,12 +135,9 @@ class _Product:
         if memory is not None and need > memory:
             raise MemoryLimit(f"the search of the product with the property's automaton needs "
                               f"about {need:,} bytes, more than the {memory:,} left")
-        self.fits = np.ones((K, S), dtype=np.bool_)  # fits[q, s]: q's literals all hold in s
-        for q, b in enumerate(automaton.states):
-            for a in b.positive:
-                self.fits[q] &= base.truth(a)
-            for a in b.negative:
-                self.fits[q] &= ~base.truth(a)
+        first = {c: q for q, c in reversed(list(enumerate(merged))) if c >= 0}
+        self.fits = fits[[first[c] for c in range(K)]]  # fits[q, s] of the merged states
+        del fits
         self.aoff = np.cumsum([0] + [len(b.successors) for b in automaton.states], dtype=np.int64)
         self.adst = np.array([r for b in automaton.states for r in b.successors], dtype=np.int64)
         assert len(automaton.accepting) <= 64, "acceptance sets are one word"
