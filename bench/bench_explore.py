@@ -8,7 +8,9 @@ the reference interpreter on properties.
 
 Each esm row runs in a child process of its own, so that its peak memory is its own: bytes per
 state is (peak resident memory − resident memory before the search) / states; SPIN's is the
-memory pan reports / its stored states. Seconds are the search's (SPIN's generation and C
+memory pan reports / its stored states. A liveness row first checks N = 3, so that imports and
+compiled kernels are loaded before the clock starts, as pan is compiled before. A failing
+liveness property may be found by a first partial search: its states are that search's. Seconds are the search's (SPIN's generation and C
 compilation are left out). Ratios > 1: esm is faster / smaller. SPIN's safety search uses its
 partial-order reduction (it stores fewer states); liveness counts its product with the claim.
 Prints; asserts nothing but that both of esm's engines agree."""
@@ -88,6 +90,9 @@ def resident() -> int:
 def esm_row(kind: str, n: int, fairness: str, prop: str = "") -> dict:
     """In the child: one esm search, its states, seconds and memory."""
     system = family("philosophers.esm" if kind == "safety" else "philosophers-live.esm", n)
+    if kind != "safety":  # imports and compiled kernels loaded first, as pan is compiled first
+        check(family("philosophers-live.esm", 3), properties=[prop], fairness=fairness,
+              engine="numpy", deadlock=False)
     before = resident()
     start = time.perf_counter()
     if kind == "safety":
@@ -99,7 +104,8 @@ def esm_row(kind: str, n: int, fairness: str, prop: str = "") -> dict:
         ex, verdict = result.exploration, {True: "holds", False: "fails", None: "unknown"}[
             result.verdict(prop).holds]
     seconds = time.perf_counter() - start
-    assert ex.complete, f"{kind} N = {n}: the search stopped at a limit"
+    assert not ex.limit_reached, f"{kind} N = {n}: the search stopped at a limit"
+    assert ex.complete or verdict == "fails", f"{kind} N = {n}: incomplete"  # found early
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     return {"states": ex.states, "seconds": seconds, "memory": peak - before, "verdict": verdict,
             "engine_bytes": ex.bytes_per_state}
@@ -168,7 +174,7 @@ def bench_against_spin(big: bool, first: int = 10, safety_only: bool = False) ->
             for fairness, fair in (("none", False), ("weak", True)):
                 mine = in_child("live", n, fairness, prop)
                 theirs = None if verifier is None else verifier.run(
-                    ["-a", *(["-f"] if fair else []), "-N", prop], 4 * mine["states"])
+                    ["-a", *(["-f"] if fair else []), "-N", prop], 4 * 3**n)  # sized for the whole product
                 row(f"N = {n} {prop} {fairness}", mine, theirs)
         if verifier is not None:
             verifier.__exit__()

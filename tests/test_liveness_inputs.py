@@ -67,7 +67,7 @@ def test_ctrl_c_during_liveness_prints_the_statistics_so_far(tmp_path, capsys, m
 def test_ctrl_c_while_the_numpy_graph_is_made_prints_the_statistics(capsys, monkeypatch):
     from esm.check import vectorised
 
-    def interrupted(search):
+    def interrupted(search, expanded):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(vectorised, "state_graph", interrupted)

@@ -16,6 +16,7 @@ from test_liveness import assert_good_lasso, small_systems
 from test_memory import check_json, toggles
 
 import esm
+from esm.check.report import format_text
 from esm.check.verdicts import check
 from esm.cli.main import main
 
@@ -83,10 +84,45 @@ def test_numpy_liveness_stops_at_the_memory_limit_of_the_automaton_product(capsy
     assert code == 1 and data["properties"]["q"]["holds"] is False
 
 
+EITHER = "property e : (always eventually b0) or (eventually always not b0)\n"  # holds
+
+
 def test_numpy_liveness_gives_up_a_graph_that_does_not_fit(capsys, tmp_path):
+    code, data = check_json(capsys, tmp_path, toggles(14, liveness=True) + EITHER, "--max-memory", "3M",
+                            "--engine", "numpy", "--property", "e")
+    assert code == 3 and data["limit"] == "memory" and data["properties"]["e"]["holds"] is None
+    # A failing one is found in the first 4,096 states, whose graph fits.
     code, data = check_json(capsys, tmp_path, toggles(14, liveness=True), "--max-memory", "3M",
-                            "--engine", "numpy")
-    assert code == 3 and data["limit"] == "memory" and data["properties"]["q"]["holds"] is None
+                            "--engine", "numpy", "--property", "q")
+    assert code == 1 and data["properties"]["q"]["holds"] is False
+
+
+def ring(n: int):
+    text = (SPECS / "philosophers-live.esm").read_text().replace("const N = 3", f"const N = {n}")
+    return esm.loads(text).system()
+
+
+@pytest.mark.parametrize("fairness", ["none", "weak"])
+def test_a_failing_property_is_found_in_a_first_partial_search(fairness):
+    """19,683 states; the starvation lasso lies within the first 4,096 (found before the whole
+    product is explored, as SPIN's nested search stops at its first cycle)."""
+    system = ring(9)
+    result = check(system, engine="numpy", fairness=fairness, deadlock=False, properties=["lefty_eats"])
+    lefty = result.verdict("lefty_eats")
+    assert lefty.holds is False and result.states == 4096 and not result.exploration.complete
+    assert not result.exploration.limit_reached  # stopped once every check had failed
+    assert_good_lasso(system, lefty.violation.trace, result.fairness)
+    assert "16,384 states explored" not in format_text(result) and "4,096 states explored" in format_text(result)
+    # With the deadlock check, the whole product is explored for it; the lasso found first stays.
+    whole = check(system, engine="numpy", fairness=fairness, properties=["lefty_eats"])
+    assert whole.states == 3**9 and whole.exploration.complete and whole.deadlock_free
+    assert whole.verdict("lefty_eats").violation.trace.steps == lefty.violation.trace.steps
+
+
+def test_a_partial_search_never_claims_a_property_holds():
+    system = ring(9)
+    result = check(system, engine="numpy", fairness="strong", deadlock=False, properties=["lefty_eats"])
+    assert result.verdict("lefty_eats").holds is True and result.states == 3**9
 
 
 def test_numpy_lasso_in_the_json_report(tmp_path, capsys):

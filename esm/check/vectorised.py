@@ -413,21 +413,25 @@ class _Store:
 def explore_vectorised(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: bool = True,
                        properties: list[str] | None = None, stop_early: bool = True,
                        on_progress: Callable[[Exploration], None] | None = None,
-                       max_memory: int = DEFAULT_MAX_MEMORY, keep_graph: bool = False) -> Exploration:
+                       max_memory: int = DEFAULT_MAX_MEMORY, keep_graph: bool = False,
+                       partial_graph: bool = False) -> Exploration:
     """Breadth-first exploration as `esm.check.reference.explore` does it (same states, same order, same
     verdicts and traces), level by level over numpy arrays. Raises NotPackable for state spaces
     whose states cannot be packed into 63 bits. `max_memory` bounds the bytes used (estimated;
     it stops the search as `max_states` does, at a different count than the reference's).
-    With `keep_graph`, a complete search also gives its state graph as arrays (`VectorGraph`)."""
+    With `keep_graph`, a complete search also gives its state graph as arrays (`VectorGraph`);
+    with `partial_graph` too, so does one stopped by `max_states`: the graph of the states it
+    expanded (`VectorGraph.expanded`), whose steps all lead to stored states."""
     search = _VectorSearch(system, max_states, deadlock, properties, stop_early, max_memory)
     result = search.run(on_progress)
-    if keep_graph and result.complete:
+    partial = partial_graph and result.limit == "states" and not result.interrupted
+    if keep_graph and (result.complete or partial):
         if result.states * state_bytes(search.packing) + result.transitions * GRAPH_EDGE_BYTES > max_memory:
             result.stop_at_limit("memory")  # the verdicts found stand; the graph is given up
             return result
         try:
             began = time.monotonic()
-            result.graph = state_graph(search)
+            result.graph = state_graph(search, search.processed if partial else search.store.size)
             result.stored_bytes += result.graph.nbytes
             result.seconds += time.monotonic() - began  # the graph is part of the check's time
         except MemoryError:
@@ -448,7 +452,12 @@ class VectorGraph:
     source: np.ndarray
     target: np.ndarray
     move: np.ndarray
+    expanded: int = -1  # states 0..expanded-1 have all their steps here; −1: every state
     cache: dict = field(default_factory=dict)  # what liveness derives from it, by fairness
+
+    def __post_init__(self) -> None:
+        if self.expanded < 0:
+            self.expanded = len(self.keys)
 
     def states(self, indexes) -> list[tuple[int, ...]]:
         """The states at `indexes`, as the tuples the rest of the checker uses."""
@@ -464,24 +473,25 @@ class VectorGraph:
         return sum(a.nbytes for a in (self.keys, self.source, self.target, self.move))
 
 
-def state_graph(search: "_VectorSearch") -> VectorGraph:
-    """The edges of a complete search, by expanding every stored state once more (chunk by chunk)
-    and finding each successor's index by binary search in the sorted keys."""
+def state_graph(search: "_VectorSearch", expanded: int) -> VectorGraph:
+    """The edges of the states 0..expanded-1 of a search (all of whose successors it stored), by
+    expanding them once more (chunk by chunk) and finding each successor's index by binary
+    search in the sorted keys."""
     store, packing = search.store, search.packing
     keys = store.keys[: store.size].copy()
     order = np.argsort(keys, kind="stable")
     ordered = keys[order]
     index = np.int32 if store.size < 2**31 else np.int64
     sources, targets, moves = [], [], []
-    for begin in range(0, store.size, CHUNK):
-        frontier_keys = keys[begin: begin + CHUNK]
+    for begin in range(0, expanded, CHUNK):
+        frontier_keys = keys[begin: min(begin + CHUNK, expanded)]
         ex = _expand(packing.unpack(frontier_keys), frontier_keys, search.moves, packing)
         sources.append((begin + ex.source).astype(index))
         targets.append(order[np.searchsorted(ordered, ex.keys)].astype(index))
         moves.append(ex.move)
     cat = (lambda parts, dtype: np.concatenate(parts) if parts else np.empty(0, dtype))
     return VectorGraph(packing, search.moves, keys, cat(sources, index), cat(targets, index),
-                       cat(moves, np.int32))
+                       cat(moves, np.int32), expanded)
 
 
 class _VectorSearch:

@@ -169,15 +169,16 @@ def check(system: System, *, max_states: int | None = None, deadlock: bool = Tru
         raise InputError(f"unknown fairness `{fairness}` (choose from {', '.join(FAIRNESS)})")
     selected = [p for p in system.properties if properties is None or p.name in properties]
     linear = [p for p in selected if p.kind == "ltl"]
+    early: dict[str, PropertyVerdict] = {}  # linear-time verdicts found by a first, partial search
     _automata_fit(system, linear)
     if por:
         result = _reduced_search(system, engine, linear, fairness)(
             system, max_states=max_states, deadlock=deadlock, properties=properties,
             on_progress=on_progress, max_memory=max_memory, por=True)
     elif linear:
-        result = _linear_engine(system, engine)(
-            system, max_states=max_states, deadlock=deadlock, properties=properties, stop_early=False,
-            keep_graph=True, on_progress=on_progress, max_memory=max_memory)
+        result, early = _linear_search(system, engine, linear, fairness, max_states=max_states,
+                                       deadlock=deadlock, properties=properties,
+                                       on_progress=on_progress, max_memory=max_memory)
     else:
         whole = dict(stop_early=False, keep_graph=True) if system.timed else {}  # for the zeno check
         result = _engine(system, engine, max_memory)(
@@ -190,7 +191,8 @@ def check(system: System, *, max_states: int | None = None, deadlock: bool = Tru
     verdicts = []
     for p in selected:
         if p.kind == "ltl":
-            verdicts.append(_interruptible_verdict(system, p, result, fairness, max_memory))
+            verdicts.append(early.get(p.name) or _timed(result, lambda: _interruptible_verdict(
+                system, p, result, fairness, max_memory)))
             continue
         if p.kind == "bounded":
             size = result.states if result.complete and not por else None  # --por's graph is reduced
@@ -302,24 +304,26 @@ def _automata_fit(system: System, linear: list) -> None:
 
 
 def _interruptible_verdict(system: System, p, result: Exploration, fairness: str | None,
-                           max_memory: int) -> PropertyVerdict:
+                           max_memory: int, partial: bool = False) -> PropertyVerdict:
     """A linear-time verdict; Ctrl-C during its search stops the checking of this and the
     remaining linear-time properties (unknown), and the report is printed as after a search."""
     if result.interrupted:
         return PropertyVerdict(p.name, p.text, None)
     try:
-        return _linear_verdict(system, p, result, fairness, max_memory)
+        return _linear_verdict(system, p, result, fairness, max_memory, partial)
     except KeyboardInterrupt:
         result.interrupted = True
         return PropertyVerdict(p.name, p.text, None)
 
 
 def _linear_verdict(system: System, p, result: Exploration, fairness: str | None,
-                    max_memory: int = DEFAULT_MAX_MEMORY) -> PropertyVerdict:
+                    max_memory: int = DEFAULT_MAX_MEMORY, partial: bool = False) -> PropertyVerdict:
     """A linear-time property needs the whole product: unknown after an incomplete search or a
     run-time error (the faulty steps are missing from the graph), or when its product with the
-    property's automaton does not fit in what `max_memory` leaves beside the graph."""
-    if not result.complete or result.runtime_error is not None or result.graph is None:
+    property's automaton does not fit in what `max_memory` leaves beside the graph. `partial`:
+    the search stopped at its states limit and kept the graph of what it expanded, where only a
+    violation is a verdict."""
+    if (not result.complete and not partial) or result.runtime_error is not None or result.graph is None:
         return PropertyVerdict(p.name, p.text, None)
     from .liveness import fairness_of, find_violation
     from .vectorised import VectorGraph
@@ -347,21 +351,69 @@ def _linear_verdict(system: System, p, result: Exploration, fairness: str | None
 
 
 ENGINES = ("auto", "reference", "numpy")
+PROBES = (1 << 12, 1 << 15)  # the states of the first searches for failing linear-time properties
+
+
+def _linear_search(system: System, engine: str, linear: list, fairness: str | None, *,
+                   max_states: int, max_memory: int, **options) -> tuple[Exploration, dict]:
+    """The search for linear-time properties, which keeps the state graph, and the verdicts
+    found early. On the numpy engine, searches of PROBES states look first for lassos in the
+    part of the product they expanded: a failing property is usually found there, as SPIN's
+    nested search stops at its first cycle. If every check failed in one, that search is the
+    result (stopped once every check had failed); else the whole product is explored for the
+    rest. Timed systems are explored whole at once (the zeno check needs the whole graph)."""
+    explorer, arrays = _linear_engine(system, engine)
+    options.update(stop_early=False, keep_graph=True, max_memory=max_memory)
+    early: dict[str, PropertyVerdict] = {}
+    seconds = 0.0  # of the partial searches
+    for size in PROBES if arrays and not system.timed else ():
+        if max_states <= size:
+            break
+        probe = explorer(system, max_states=size, partial_graph=True, **options)
+        probe.seconds += seconds
+        if probe.complete or probe.interrupted:
+            return probe, early
+        for p in linear:
+            if p.name not in early:
+                verdict = _timed(probe, lambda: _interruptible_verdict(
+                    system, p, probe, fairness, max_memory, partial=True))
+                if probe.interrupted:
+                    return probe, early
+                if verdict.holds is False:
+                    early[p.name] = verdict
+        if len(early) == len(linear) and _all_decided(system, probe, options):
+            probe.limit_reached, probe.limit, probe.graph = False, None, None
+            return probe, early
+        seconds = probe.seconds
+    result = explorer(system, max_states=max_states, **options)
+    result.seconds += seconds
+    return result, early
+
+
+def _all_decided(system: System, probe: Exploration, options: dict) -> bool:
+    """Whether a search decided the deadlock check and every state property asked for (no
+    bounded response: its own search follows the main one)."""
+    names = options.get("properties")
+    asked = [p for p in system.properties if (names is None or p.name in names) and p.kind != "ltl"]
+    return (probe.deadlock is not None or not options.get("deadlock", True)) and all(
+        p.kind in ("invariant", "reachable") and (p.name in probe.violations or p.name in probe.witnesses)
+        for p in asked)
 
 
 def _linear_engine(system: System, name: str):
-    """The explorer for linear-time properties, which keeps the state graph: with `auto` the
-    numpy engine whenever the states pack (its graph is arrays, and the product with the
-    automaton is searched over them, esm/check/vliveness.py), else the reference."""
+    """The explorer for linear-time properties, which keeps the state graph, and whether it is
+    the numpy engine: with `auto` the numpy engine whenever the states pack (its graph is
+    arrays, and the product with the automaton is searched over them, esm/check/vliveness.py),
+    else the reference."""
     if name != "auto":
-        return _engine(system, name)
+        return _engine(system, name), name == "numpy"
     from .vectorised import NotPackable, Packing
 
     try:
         Packing(system.variables)
     except NotPackable as exc:
-        return _explaining(_engine(system, "reference"), f"auto: {exc}")
-    return _explaining(_engine(system, "numpy"), "auto: linear-time properties over arrays")
+        return _explaining(_engine(system, "reference"), f"auto: {exc}"), False
+    return _explaining(_engine(system, "numpy"), "auto: linear-time properties over arrays"), True
 
 
 def _reduced_search(system: System, engine: str, linear: list, fairness: str | None):

@@ -37,7 +37,10 @@ SLICE = 1 << 21  # edge visits per call of the compiled search: Ctrl-C is seen b
 def find_violation(system: System, prop: Property, graph: VectorGraph, fairness: dict[str, str],
                    memory: int | None = None) -> Lasso | None:
     """A fair run of `graph` on which `prop` fails, as a lasso; None when the property holds.
-    Raises MemoryLimit when the product's search would need more than `memory` bytes."""
+    On a partial graph (`graph.expanded`), only the expanded states are searched: a lasso found
+    there is a run of the whole product (its states' steps and enabled units are all known),
+    None says nothing. Raises MemoryLimit when the product's search would need more than
+    `memory` bytes."""
     assert prop.ltl is not None
     key = tuple(sorted(fairness.items()))
     base = graph.cache.get(key)
@@ -124,6 +127,7 @@ class _Product:
                 fits[q] &= base.truth(a)
             for a in b.negative:
                 fits[q] &= ~base.truth(a)
+        fits[:, base.g.expanded:] = False  # a partial graph's unexpanded states: no nodes
         # The tableau's states that read the same letters and lead alike are merged: the
         # product shrinks with the automaton (10 states to 3 on `either` in bench_explore.py).
         automaton, merged = quotient(automaton, [row.tobytes() if row.any() else None for row in fits])
