@@ -2,9 +2,10 @@
 on every spec; then esm against SPIN (when `spin` and `gcc` are on PATH), side by side, on
 safety (the dining philosophers, N = 10…13; 14 and 15 with --big), on the states stored with and
 without partial-order reduction (specs/kofn.esm: esm's --por, SPIN's own), and on liveness (the
-philosophers-live family, N = 8…12, `lefty_eats` without fairness and under weak fairness:
-SPIN's `pan -a` and `pan -a -f` on the exported `ltl` claim); and the numpy evaluator against
-the reference interpreter on properties.
+philosophers-live family, N = 8…12, `lefty_eats` and `either` without fairness and under weak
+fairness: SPIN's `pan -a` and `pan -a -f` on the exported `ltl` claim; with --big, esm alone on
+`either` at N = 14 and 15, 4.8 and 14.3 million states); and the numpy evaluator against the
+reference interpreter on properties.
 
 Each esm row runs in a child process of its own, so that its peak memory is its own: bytes per
 state is (peak resident memory − resident memory before the search) / states; SPIN's is the
@@ -178,11 +179,16 @@ def bench_against_spin(big: bool, first: int = 10, safety_only: bool = False) ->
                 row(f"N = {n} {prop} {fairness}", mine, theirs)
         if verifier is not None:
             verifier.__exit__()
+    if big:  # issue 9's target: liveness on a product of 10 million states within 16 GB
+        print("liveness on big products, esm alone: `either` without fairness (SPIN's pan -a stores "
+              "about 630 bytes per product state: some 18 GB at N = 15)")
+        for n in (14, 15):
+            row(f"N = {n} either none", in_child("live", n, "none", "either"), None)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--big", action="store_true", help="safety up to N = 15 (about 3.2 GB for SPIN)")
+    parser.add_argument("--big", action="store_true", help="safety up to N = 15 (about 3.2 GB for SPIN), liveness at N = 14 and 15 (esm alone, about 5 GB)")
     parser.add_argument("--spin-only", action="store_true", help="only the comparison with SPIN")
     parser.add_argument("--from", dest="first", type=int, default=10, help="the first N of the safety rows")
     parser.add_argument("--safety-only", action="store_true", help="no liveness rows")

@@ -28,9 +28,10 @@ from .reference import MemoryLimit
 from .vector_eval import evaluate_many_checked
 from .vectorised import CHUNK, VectorGraph
 
-# Bytes per product node (its region and preorder number; the search's stacks, in the worst
-# case where they hold every node; the lasso's goal and queue) and per unit word of its sets.
-NODE_BYTES, NODE_WORD_BYTES = 66, 24
+# Bytes per product node with 32-bit node numbers (its region and preorder number; the search's
+# stacks, in the worst case where they hold every node; the lasso's goal and queue; the letters
+# its automaton state reads), and per unit word of its sets.
+NODE_BYTES, NODE_WORD_BYTES = 48, 24
 SLICE = 1 << 21  # edge visits per call of the compiled search: Ctrl-C is seen between calls
 
 
@@ -117,20 +118,50 @@ def _units(move) -> frozenset[str]:
     return step_units(Step(move.actions))  # the units do not depend on a handshake's value
 
 
+class _Letters:
+    """The states of the graph where an automaton state's literals all hold, computed once per
+    set of literals (the tableau repeats them), and labels telling apart the different ones."""
+
+    def __init__(self, base: _Graph):
+        self.base = base
+        self.rows: dict = {}  # (positive, negative) -> the states, as bools
+        self.labels: dict[bytes, int] = {}
+        self.label_of: dict = {}  # (positive, negative) -> its label
+
+    def row(self, state) -> np.ndarray:
+        found = self.rows.get(_literals(state))
+        if found is None:
+            base = self.base
+            found = np.ones(len(base.g.keys), dtype=np.bool_)
+            for a in state.positive:
+                found &= base.truth(a)
+            for a in state.negative:
+                found &= ~base.truth(a)
+            found[base.g.expanded:] = False  # a partial graph's unexpanded states: no nodes
+            self.rows[_literals(state)] = found
+        return found
+
+    def label(self, state) -> int | None:
+        """The same number for states reading the same letters; None for those reading none."""
+        key = _literals(state)
+        if key not in self.label_of:
+            row = self.row(state)
+            self.label_of[key] = self.labels.setdefault(row.tobytes(), len(self.labels)) if row.any() else None
+        return self.label_of[key]
+
+
+def _literals(state) -> tuple[frozenset, frozenset]:
+    return frozenset(state.positive), frozenset(state.negative)
+
+
 class _Product:
     """The product of the graph with the automaton, searched on the fly (esm/check/fairscc.py)."""
 
     def __init__(self, base: _Graph, automaton: Buchi, memory: int | None):
-        fits = np.ones((len(automaton.states), len(base.g.keys)), dtype=np.bool_)
-        for q, b in enumerate(automaton.states):  # fits[q, s]: q's literals all hold in s
-            for a in b.positive:
-                fits[q] &= base.truth(a)
-            for a in b.negative:
-                fits[q] &= ~base.truth(a)
-        fits[:, base.g.expanded:] = False  # a partial graph's unexpanded states: no nodes
+        letters = _Letters(base)
         # The tableau's states that read the same letters and lead alike are merged: the
         # product shrinks with the automaton (10 states to 3 on `either` in bench_explore.py).
-        automaton, merged = quotient(automaton, [row.tobytes() if row.any() else None for row in fits])
+        automaton, merged = quotient(automaton, [letters.label(b) for b in automaton.states])
         self.base, self.automaton = base, automaton
         K = self.K = len(automaton.states)
         S = len(base.g.keys)
@@ -139,9 +170,8 @@ class _Product:
         if memory is not None and need > memory:
             raise MemoryLimit(f"the search of the product with the property's automaton needs "
                               f"about {need:,} bytes, more than the {memory:,} left")
-        first = {c: q for q, c in reversed(list(enumerate(merged))) if c >= 0}
-        self.fits = fits[[first[c] for c in range(K)]]  # fits[q, s] of the merged states
-        del fits
+        # fits[q, s]: the literals of (merged) state q all hold in s
+        self.fits = np.array([letters.row(b) for b in automaton.states], dtype=np.bool_).reshape(K, S)
         self.aoff = np.cumsum([0] + [len(b.successors) for b in automaton.states], dtype=np.int64)
         self.adst = np.array([r for b in automaton.states for r in b.successors], dtype=np.int64)
         assert len(automaton.accepting) <= 64, "acceptance sets are one word"
@@ -152,8 +182,11 @@ class _Product:
         self.full = np.uint64((1 << len(automaton.accepting)) - 1)
         self.initial = np.array([q for q, b in enumerate(automaton.states)
                                  if b.initial and S and self.fits[q, 0]], dtype=np.int64)
+        # node numbers in 32 bits when they fit: the search's arrays are read at random, so
+        # half the bytes is fewer cache misses
+        self.node_type = np.dtype(np.int32 if self.nodes < 2**31 - 1 else np.int64)
         self.region = np.zeros(self.nodes, dtype=np.int32)
-        self.index = np.full(self.nodes, -1, dtype=np.int64)
+        self.index = np.full(self.nodes, -1, dtype=self.node_type)
 
     def _graph_args(self) -> tuple:
         b = self.base
@@ -175,7 +208,7 @@ class _Product:
             if status == kernel.DONE:
                 runs.pop()
             elif status == kernel.REFINE:
-                kept = run.segment().copy()
+                kept = run.segment().astype(np.int64)
                 regions += 1
                 self.region[kept] = regions
                 self.index[kept] = -1
@@ -194,7 +227,7 @@ class _Product:
         parent = self.index  # no longer needed by the search
         parent.fill(-2)
         entry = kernel.shortest_prefix(self.initial, inside, off, tgt, fits, aoff, adst, parent,
-                                       np.empty(self.nodes, dtype=np.int64))
+                                       np.empty(self.nodes, dtype=self.node_type))
         assert entry >= 0, "the fair set is reachable"
         prefix = [int(entry)]
         while parent[prefix[-1]] >= 0:
@@ -238,8 +271,9 @@ class _Run:
         self.reg = np.zeros(kernel.REGISTERS, dtype=np.int64)
         self.reg[kernel.RID] = region
         self.roots = roots
-        self.stacks = (np.empty(size, np.int64), np.empty(size, np.int64), np.empty(size, np.int64),
-                       np.empty(size, np.int64), np.empty(size, np.int64), np.empty(size, np.uint64),
+        node = p.node_type
+        self.stacks = (np.empty(size, node), np.empty(size, np.int64), np.empty(size, node),
+                       np.empty(size, node), np.empty(size, np.int32), np.empty(size, np.uint64),
                        np.empty(size, np.bool_), np.empty((size, W), np.uint64),
                        np.empty((size, W), np.uint64), np.empty((size, W), np.uint64))
 
