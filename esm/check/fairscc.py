@@ -3,7 +3,8 @@
 The product of the state graph with a Büchi automaton is never stored: product node s·K + q is
 (graph state s, automaton state q), and its successors are made when asked, from the graph's
 compressed rows (`off`, `tgt`, `mv`) and the automaton's (`aoff`, `adst`), keeping those whose
-automaton state's literals hold (`fits[r, t]`). A state without steps stutters (move −1).
+automaton state's literals hold (`fits[r, t]`, or a region other than NO_NODE). A state without
+steps stutters (move −1).
 
 `search` is a path-based depth-first search for strongly connected components (Gabow's; the
 on-the-fly emptiness check of Couvreur, 1999): each open component on the roots stack carries
@@ -26,6 +27,7 @@ DTOP, NTOP, RTOP, COUNTER, RID, NEXT_ROOT, STATUS, FROM, TO, STEPS = range(10)
 REGISTERS = 10
 RUNNING, FOUND, DONE, REFINE = 0, 1, 2, 3
 LEFT = -1  # the region of a node whose component is judged (no fair cycle through it)
+NO_NODE = -3  # the region of a number that is no node (its automaton state cannot read its state)
 
 
 @njit(cache=True, nogil=True)
@@ -52,15 +54,16 @@ def _fair(j, r_cyc, r_acc, full, r_moved, r_any, r_notall, weak, strong):
 
 
 @njit(cache=True, nogil=True)
-def search(reg, roots, off, tgt, mv, fits, aoff, adst, acc, full, en, mb, weak, strong,
-           region, index, dfs_node, dfs_it, stack, r_pos, r_move, r_acc, r_cyc, r_moved, r_any,
+def search(reg, roots, off, tgt, mv, K, aoff, adst, acc, full, en, mb, weak, strong,
+           node_info, dfs_node, dfs_it, stack, r_pos, r_move, r_acc, r_cyc, r_moved, r_any,
            r_notall, budget):
     """Resume the search of region reg[RID] from `roots` for at most `budget` edge visits; sets
     reg[STATUS]: RUNNING (budget spent), FOUND (stack[FROM:TO] is a strongly connected set
     holding a fair accepting cycle), DONE (none in the region), REFINE (stack[FROM:TO] are the
     nodes of a starved component left after the cut: the caller gives them a region of their
-    own and resumes)."""
-    K = fits.shape[0]
+    own and resumes). node_info[m] is node m's region (NO_NODE where its automaton state's
+    literals do not hold) and preorder number side by side: one cache line for both, read at
+    random for every edge."""
     W = weak.shape[0]
     rid = reg[RID]
     dtop, ntop, rtop, counter = reg[DTOP], reg[NTOP], reg[RTOP], reg[COUNTER]
@@ -72,7 +75,7 @@ def search(reg, roots, off, tgt, mv, fits, aoff, adst, acc, full, en, mb, weak, 
     while steps < budget:
         if dtop == 0:  # the next root not yet searched
             i = reg[NEXT_ROOT]
-            while i < len(roots) and (index[roots[i]] != -1 or region[roots[i]] != rid):
+            while i < len(roots) and (node_info[roots[i], 1] != -1 or node_info[roots[i], 0] != rid):
                 i += 1
             reg[NEXT_ROOT] = i + 1
             if i >= len(roots):
@@ -95,7 +98,7 @@ def search(reg, roots, off, tgt, mv, fits, aoff, adst, acc, full, en, mb, weak, 
                 if not stutter:
                     t, mo = np.int64(tgt[off[s] + k]), np.int64(mv[off[s] + k])
                 r = adst[aoff[q] + a]
-                if fits[r, t] and region[t * K + r] == rid:
+                if node_info[t * K + r, 0] == rid:
                     m, move = t * K + r, mo
                     break
             dfs_it[dtop - 1] = it
@@ -127,16 +130,16 @@ def search(reg, roots, off, tgt, mv, fits, aoff, adst, acc, full, en, mb, weak, 
                         stack[kept] = node
                         kept += 1
                     else:
-                        region[node] = LEFT
+                        node_info[node, 0] = LEFT
                 if kept > pos:
                     reg[FROM], reg[TO] = pos, kept
                     status = REFINE
                     break
                 ntop = pos
                 continue
-            if index[m] != -1:  # on the stack (a judged node has left the region): merge
-                im = index[m]
-                while index[stack[r_pos[rtop - 1]]] > im:
+            if node_info[m, 1] != -1:  # on the stack (a judged node has left the region): merge
+                im = node_info[m, 1]
+                while node_info[stack[r_pos[rtop - 1]], 1] > im:
                     j = rtop - 1
                     r_acc[j - 1] |= r_acc[j]
                     for w in range(W):
@@ -154,7 +157,7 @@ def search(reg, roots, off, tgt, mv, fits, aoff, adst, acc, full, en, mb, weak, 
                     break
                 continue
         # push m, reached by `move` (−1 for a root: no move)
-        index[m] = counter
+        node_info[m, 1] = counter
         counter += 1
         dfs_node[dtop] = m
         dfs_it[dtop] = 0

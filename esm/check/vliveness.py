@@ -185,8 +185,11 @@ class _Product:
         # node numbers in 32 bits when they fit: the search's arrays are read at random, so
         # half the bytes is fewer cache misses
         self.node_type = np.dtype(np.int32 if self.nodes < 2**31 - 1 else np.int64)
-        self.region = np.zeros(self.nodes, dtype=np.int32)
-        self.index = np.full(self.nodes, -1, dtype=self.node_type)
+        self.node_info = np.empty((self.nodes, 2), dtype=self.node_type)
+        self.region, self.index = self.node_info[:, 0], self.node_info[:, 1]  # views
+        self.region[:] = kernel.NO_NODE
+        self.region[self.fits.T.ravel()] = 0  # node s·K + q is a node where fits[q, s]
+        self.index[:] = -1
 
     def _graph_args(self) -> tuple:
         b = self.base
@@ -224,8 +227,8 @@ class _Product:
         off, tgt, mv, fits, aoff, adst = self._graph_args()
         inside = np.zeros(self.nodes, dtype=np.bool_)
         inside[found] = True
-        parent = self.index  # no longer needed by the search
-        parent.fill(-2)
+        del self.node_info, self.region, self.index  # the search's, no longer needed
+        parent = np.full(self.nodes, -2, dtype=self.node_type)
         entry = kernel.shortest_prefix(self.initial, inside, off, tgt, fits, aoff, adst, parent,
                                        np.empty(self.nodes, dtype=self.node_type))
         assert entry >= 0, "the fair set is reachable"
@@ -280,8 +283,8 @@ class _Run:
     def resume(self) -> int:
         p, b = self.p, self.p.base
         while True:
-            kernel.search(self.reg, self.roots, *p._graph_args()[:3], p.fits, p.aoff, p.adst, p.acc,
-                          p.full, b.enabled, b.move_units, b.weak, b.strong, p.region, p.index,
+            kernel.search(self.reg, self.roots, *p._graph_args()[:3], p.K, p.aoff, p.adst, p.acc,
+                          p.full, b.enabled, b.move_units, b.weak, b.strong, p.node_info,
                           *self.stacks, SLICE)
             if self.reg[kernel.STATUS] != kernel.RUNNING:
                 return int(self.reg[kernel.STATUS])
