@@ -64,6 +64,28 @@ def test_ctrl_c_during_liveness_prints_the_statistics_so_far(tmp_path, capsys, m
     assert all(p["holds"] is None for p in data["properties"].values() if p["kind"] == "ltl")
 
 
+def test_ctrl_c_inside_the_compiled_search_prints_the_statistics(capsys, monkeypatch, tmp_path):
+    """The compiled search runs in slices; Ctrl-C between two is seen (numba code itself
+    cannot be interrupted)."""
+    from esm.check import fairscc
+
+    real, calls = fairscc.search, []
+
+    def sliced(*args):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(*args)
+
+    monkeypatch.setattr(vliveness, "SLICE", 64)
+    monkeypatch.setattr(fairscc, "search", sliced)
+    spec = tmp_path / "ring.esm"
+    spec.write_text((SPECS / "philosophers-live.esm").read_text().replace("const N = 3", "const N = 6"))
+    assert main(["check", "--engine", "numpy", str(spec)]) == EXIT_INTERRUPTED
+    out = capsys.readouterr().out
+    assert len(calls) == 3 and "729 states" in out and "interrupted while checking linear-time" in out
+
+
 def test_ctrl_c_while_the_numpy_graph_is_made_prints_the_statistics(capsys, monkeypatch):
     from esm.check import vectorised
 
