@@ -166,3 +166,18 @@ def test_a_larger_ring_has_the_reference_verdicts(fairness):
     """Five philosophers (243 states): many components, Emerson–Lei cuts over several rounds."""
     text = (SPECS / "philosophers-live.esm").read_text().replace("const N = 3", "const N = 5")
     assert_same_verdicts(esm.loads(text).system(), fairness)
+
+
+def test_the_product_search_reports_progress(monkeypatch):
+    from esm.check import vliveness
+    from esm.cli.check import _progress_line
+
+    monkeypatch.setattr(vliveness, "SLICE", 256)
+    seen = []
+    result = check(ring(6), engine="numpy", properties=["lefty_eats"],
+                   on_progress=lambda ex: seen.append((ex.checking, ex.product_states, _progress_line(ex))))
+    assert result.verdict("lefty_eats").holds is True  # under the file's strong fairness
+    searching = [(n, line) for name, n, line in seen if name == "lefty_eats"]
+    assert len(searching) > 3 and [n for n, _ in searching] == sorted(n for n, _ in searching)
+    assert searching[-1][1].startswith("… checking `lefty_eats`: ") and "of its product" in searching[-1][1]
+    assert not result.exploration.checking  # cleared once checked

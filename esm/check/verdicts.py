@@ -1,6 +1,7 @@
 """Verdicts: run the explorer on a system and say, for each check, whether it holds."""
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Callable, TypeVar
 
@@ -192,7 +193,7 @@ def check(system: System, *, max_states: int | None = None, deadlock: bool = Tru
     for p in selected:
         if p.kind == "ltl":
             verdicts.append(early.get(p.name) or _timed(result, lambda: _interruptible_verdict(
-                system, p, result, fairness, max_memory)))
+                system, p, result, fairness, max_memory, on_progress=on_progress)))
             continue
         if p.kind == "bounded":
             size = result.states if result.complete and not por else None  # --por's graph is reduced
@@ -304,25 +305,27 @@ def _automata_fit(system: System, linear: list) -> None:
 
 
 def _interruptible_verdict(system: System, p, result: Exploration, fairness: str | None,
-                           max_memory: int, partial: bool = False) -> PropertyVerdict:
+                           max_memory: int, partial: bool = False,
+                           on_progress: Callable[[Exploration], None] | None = None) -> PropertyVerdict:
     """A linear-time verdict; Ctrl-C during its search stops the checking of this and the
     remaining linear-time properties (unknown), and the report is printed as after a search."""
     if result.interrupted:
         return PropertyVerdict(p.name, p.text, None)
     try:
-        return _linear_verdict(system, p, result, fairness, max_memory, partial)
+        return _linear_verdict(system, p, result, fairness, max_memory, partial, on_progress)
     except KeyboardInterrupt:
         result.interrupted = True
         return PropertyVerdict(p.name, p.text, None)
 
 
 def _linear_verdict(system: System, p, result: Exploration, fairness: str | None,
-                    max_memory: int = DEFAULT_MAX_MEMORY, partial: bool = False) -> PropertyVerdict:
+                    max_memory: int = DEFAULT_MAX_MEMORY, partial: bool = False,
+                    on_progress: Callable[[Exploration], None] | None = None) -> PropertyVerdict:
     """A linear-time property needs the whole product: unknown after an incomplete search or a
     run-time error (the faulty steps are missing from the graph), or when its product with the
     property's automaton does not fit in what `max_memory` leaves beside the graph. `partial`:
     the search stopped at its states limit and kept the graph of what it expanded, where only a
-    violation is a verdict."""
+    violation is a verdict. `on_progress` is told of the product states searched (numpy engine)."""
     if (not result.complete and not partial) or result.runtime_error is not None or result.graph is None:
         return PropertyVerdict(p.name, p.text, None)
     from .liveness import fairness_of, find_violation
@@ -331,7 +334,12 @@ def _linear_verdict(system: System, p, result: Exploration, fairness: str | None
     if isinstance(result.graph, VectorGraph):
         from . import vliveness
 
-        find_violation = vliveness.find_violation  # noqa: F811 (the same question, over arrays)
+        def searched(nodes: int) -> None:
+            result.checking, result.product_states = p.name, nodes
+            if on_progress is not None:
+                on_progress(result)
+
+        find_violation = functools.partial(vliveness.find_violation, progress=searched)  # noqa: F811
         memory = max(max_memory - result.graph.nbytes, 0)
     else:
         memory = reference_budget(system, max_memory, keep_graph=True).left(
@@ -341,6 +349,8 @@ def _linear_verdict(system: System, p, result: Exploration, fairness: str | None
     except (MemoryLimit, MemoryError) as exc:  # the estimate said so, or the system did
         result.stop_at_limit("memory" if isinstance(exc, MemoryLimit) else "out-of-memory")
         return PropertyVerdict(p.name, p.text, None)
+    finally:
+        result.checking = ""
     if lasso is None:
         return PropertyVerdict(p.name, p.text, True)
     lasso.trace.violation = {"kind": "ltl", "property": p.name, "loop_start": lasso.trace.loop_start,

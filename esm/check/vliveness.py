@@ -14,6 +14,7 @@ set found, its cycle a walk inside the set through every acceptance set and fair
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 from scipy.sparse import csr_matrix
@@ -36,12 +37,13 @@ SLICE = 1 << 21  # edge visits per call of the compiled search: Ctrl-C is seen b
 
 
 def find_violation(system: System, prop: Property, graph: VectorGraph, fairness: dict[str, str],
-                   memory: int | None = None) -> Lasso | None:
+                   memory: int | None = None,
+                   progress: Callable[[int], None] | None = None) -> Lasso | None:
     """A fair run of `graph` on which `prop` fails, as a lasso; None when the property holds.
     On a partial graph (`graph.expanded`), only the expanded states are searched: a lasso found
     there is a run of the whole product (its states' steps and enabled units are all known),
     None says nothing. Raises MemoryLimit when the product's search would need more than
-    `memory` bytes."""
+    `memory` bytes. `progress` is told the product states searched so far, now and then."""
     assert prop.ltl is not None
     key = tuple(sorted(fairness.items()))
     base = graph.cache.get(key)
@@ -53,7 +55,7 @@ def find_violation(system: System, prop: Property, graph: VectorGraph, fairness:
             continue  # no run violates this part
         left = None if memory is None else max(memory - base.nbytes, 0)
         p = _Product(base, automaton, left)
-        found = p.fair_set()
+        found = p.fair_set(progress)
         if found is not None:
             path, loop = p.lasso(found)
             return as_lasso(system, p.trace_path(path), loop)
@@ -197,15 +199,19 @@ class _Product:
 
     # ------------------------------------------------------------ the fair accepting set
 
-    def fair_set(self) -> np.ndarray | None:
+    def fair_set(self, progress: Callable[[int], None] | None = None) -> np.ndarray | None:
         """The nodes (sorted) of a strongly connected set of the reachable product that holds a
         fair accepting cycle, or None. Searched region by region: the reachable product first,
         then what Emerson–Lei's cut leaves of each starved component, innermost first."""
         runs = [_Run(self, 0, self.initial, self.nodes)]
-        regions = 0
+        regions, searched = 0, 0
         while runs:
             run = runs[-1]
+            before = run.reg[kernel.COUNTER]
             status = run.resume()
+            searched += int(run.reg[kernel.COUNTER] - before)
+            if progress is not None:
+                progress(searched)
             if status == kernel.FOUND:
                 return np.sort(run.segment())
             if status == kernel.DONE:
@@ -281,13 +287,12 @@ class _Run:
                        np.empty((size, W), np.uint64), np.empty((size, W), np.uint64))
 
     def resume(self) -> int:
+        """One slice of the search: its status (RUNNING: the slice's budget was spent)."""
         p, b = self.p, self.p.base
-        while True:
-            kernel.search(self.reg, self.roots, *p._graph_args()[:3], p.K, p.aoff, p.adst, p.acc,
-                          p.full, b.enabled, b.move_units, b.weak, b.strong, p.node_info,
-                          *self.stacks, SLICE)
-            if self.reg[kernel.STATUS] != kernel.RUNNING:
-                return int(self.reg[kernel.STATUS])
+        kernel.search(self.reg, self.roots, *p._graph_args()[:3], p.K, p.aoff, p.adst, p.acc,
+                      p.full, b.enabled, b.move_units, b.weak, b.strong, p.node_info,
+                      *self.stacks, SLICE)
+        return int(self.reg[kernel.STATUS])
 
     def segment(self) -> np.ndarray:
         """The nodes the last status names (a fair set, or the nodes kept after a cut)."""
