@@ -339,7 +339,7 @@ def _linear_verdict(system: System, p, result: Exploration, fairness: str | None
             if on_progress is not None:
                 on_progress(result)
 
-        find_violation = functools.partial(vliveness.find_violation, progress=searched)  # noqa: F811
+        find_violation = functools.partial(vliveness.find_violation, progress=searched)
         memory = max(max_memory - result.graph.nbytes, 0)
     else:
         memory = reference_budget(system, max_memory, keep_graph=True).left(

@@ -163,7 +163,7 @@ class _Product:
         letters = _Letters(base)
         # The tableau's states that read the same letters and lead alike are merged: the
         # product shrinks with the automaton (10 states to 3 on `either` in bench_explore.py).
-        automaton, merged = quotient(automaton, [letters.label(b) for b in automaton.states])
+        automaton, _ = quotient(automaton, [letters.label(b) for b in automaton.states])
         self.base, self.automaton = base, automaton
         K = self.K = len(automaton.states)
         S = len(base.g.keys)
