@@ -420,8 +420,11 @@ def test_bad_port_values_exit_2(capsys):
 @pytest.mark.parametrize("signum", [getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP")
                                     if hasattr(signal, n)])
 def test_ctrl_c_stops_the_server_with_exit_130(signum):
+    # A background job of a non-interactive shell starts with SIGINT ignored, and uvicorn then
+    # re-raises an ignored signal: run the server as from a terminal, whoever runs the tests.
     process = subprocess.Popen([sys.executable, "-m", "esm", "simulate", str(ROOT / BIPED), "-q"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     line = process.stdout.readline()
     assert re.match(r"esm simulate: system Biped at http://127\.0\.0\.1:\d+/\?token=[\w-]{16,}$", line)
     process.send_signal(signum)
