@@ -87,16 +87,22 @@ def _cycle_through(graph, untimed, label, start: int) -> list[int]:
 
 def _path_edges(graph, pred, target: int, allowed=None, root: int = 0) -> list[int]:
     """The edges of the breadth-first tree path (predecessors `pred`) from `root` to `target`:
-    per hop the first allowed edge of the graph, in the reference's order."""
+    per hop the first allowed edge of the graph, in the reference's order (the graph's edges are
+    in the order of their sources, so a hop looks only at its source's edges)."""
     import numpy as np
 
     nodes = [target]
     while nodes[-1] != root:
         nodes.append(int(pred[nodes[-1]]))
     nodes.reverse()
-    ok = np.ones(len(graph.source), dtype=bool) if allowed is None else allowed
-    return [int(np.flatnonzero(ok & (graph.source == a) & (graph.target == b))[0])
-            for a, b in zip(nodes, nodes[1:])]
+    edges = []
+    for a, b in zip(nodes, nodes[1:]):
+        lo, hi = np.searchsorted(graph.source, [a, a + 1])
+        hit = graph.target[lo:hi] == b
+        if allowed is not None:
+            hit &= allowed[lo:hi]
+        edges.append(int(lo + np.flatnonzero(hit)[0]))
+    return edges
 
 
 def _cycle(untimed: dict[int, list[tuple[Step, int]]], n: int) -> list[tuple[int, Step, int]] | None:
