@@ -39,7 +39,7 @@ def enabled_units(off, mv, mb, en):
                 en[s, w] |= mb[mv[e] + 1, w]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")  # called at every merge: a call costs more
 def _fair(j, r_cyc, r_acc, full, r_moved, r_any, r_notall, weak, strong):
     """Whether open component j holds a fair accepting cycle (weakly fair: a unit moved or
     somewhere not enabled; strongly fair: moved or nowhere enabled)."""
@@ -55,15 +55,17 @@ def _fair(j, r_cyc, r_acc, full, r_moved, r_any, r_notall, weak, strong):
 
 @njit(cache=True, nogil=True)
 def search(reg, roots, off, tgt, mv, K, aoff, adst, acc, full, en, mb, weak, strong,
-           node_info, dfs_node, dfs_it, stack, r_pos, r_move, r_acc, r_cyc, r_moved, r_any,
-           r_notall, budget):
+           node_info, dfs_node, dfs_s, dfs_e, dfs_a, stack, r_pos, r_move, r_acc, r_cyc, r_moved,
+           r_any, r_notall, budget):
     """Resume the search of region reg[RID] from `roots` for at most `budget` edge visits; sets
     reg[STATUS]: RUNNING (budget spent), FOUND (stack[FROM:TO] is a strongly connected set
     holding a fair accepting cycle), DONE (none in the region), REFINE (stack[FROM:TO] are the
     nodes of a starved component left after the cut: the caller gives them a region of their
     own and resumes). node_info[m] is node m's region (NO_NODE where its automaton state's
     literals do not hold) and preorder number side by side: one cache line for both, read at
-    random for every edge."""
+    random for every edge. A frame of the depth-first stack is a node, its graph state, and where
+    its next successor is looked for (its graph edge, its automaton successor): no division in
+    the inner loop."""
     W = weak.shape[0]
     rid = reg[RID]
     dtop, ntop, rtop, counter = reg[DTOP], reg[NTOP], reg[RTOP], reg[COUNTER]
@@ -82,26 +84,34 @@ def search(reg, roots, off, tgt, mv, K, aoff, adst, acc, full, en, mb, weak, str
                 status = DONE
                 break
             m, move = roots[i], -1
+            sm = m // K
         else:
             n = dfs_node[dtop - 1]
-            s, q = n // K, n % K
-            stutter = off[s] == off[s + 1]
-            na = aoff[q + 1] - aoff[q]
-            total = (1 if stutter else off[s + 1] - off[s]) * na
-            it = dfs_it[dtop - 1]
+            s = dfs_s[dtop - 1]
+            q = n - s * K
+            lo, hi = off[s], off[s + 1]
+            stutter = lo == hi
+            if stutter:
+                hi = lo + 1
+            a_end = aoff[q + 1]
+            e, a = dfs_e[dtop - 1], dfs_a[dtop - 1]
             m, move = -1, -1
-            while it < total:
-                k, a = it // na, it % na
-                it += 1
-                steps += 1
-                t, mo = s, np.int64(-1)
-                if not stutter:
-                    t, mo = np.int64(tgt[off[s] + k]), np.int64(mv[off[s] + k])
-                r = adst[aoff[q] + a]
-                if node_info[t * K + r, 0] == rid:
-                    m, move = t * K + r, mo
+            while e < hi:
+                t = s if stutter else np.int64(tgt[e])
+                while a < a_end:
+                    x = t * K + adst[a]
+                    a += 1
+                    steps += 1
+                    if node_info[x, 0] == rid:
+                        m = x
+                        break
+                if m >= 0:
+                    move = -1 if stutter else np.int64(mv[e])
+                    sm = t
                     break
-            dfs_it[dtop - 1] = it
+                e += 1
+                a = aoff[q]
+            dfs_e[dtop - 1], dfs_a[dtop - 1] = e, a  # where the next look at n's steps begins
             if m < 0:  # n is done: close its component if it is the root
                 dtop -= 1
                 j = rtop - 1
@@ -160,18 +170,20 @@ def search(reg, roots, off, tgt, mv, K, aoff, adst, acc, full, en, mb, weak, str
         node_info[m, 1] = counter
         counter += 1
         dfs_node[dtop] = m
-        dfs_it[dtop] = 0
+        dfs_s[dtop] = sm
+        dfs_e[dtop] = off[sm]
+        dfs_a[dtop] = aoff[m - sm * K]
         dtop += 1
         stack[ntop] = m
         r_pos[rtop] = ntop
         ntop += 1
         r_move[rtop] = move
-        r_acc[rtop] = acc[m % K]
+        r_acc[rtop] = acc[m - sm * K]
         r_cyc[rtop] = False
         for w in range(W):
             r_moved[rtop, w] = 0
-            r_any[rtop, w] = en[m // K, w]
-            r_notall[rtop, w] = ~en[m // K, w]
+            r_any[rtop, w] = en[sm, w]
+            r_notall[rtop, w] = ~en[sm, w]
         rtop += 1
     reg[DTOP], reg[NTOP], reg[RTOP], reg[COUNTER] = dtop, ntop, rtop, counter
     reg[STATUS] = status

@@ -32,7 +32,7 @@ from .vectorised import CHUNK, VectorGraph
 # Bytes per product node with 32-bit node numbers (its region and preorder number; the search's
 # stacks, in the worst case where they hold every node; the lasso's goal and queue; the letters
 # its automaton state reads), and per unit word of its sets.
-NODE_BYTES, NODE_WORD_BYTES = 48, 24
+NODE_BYTES, NODE_WORD_BYTES = 56, 24
 SLICE = 1 << 21  # edge visits per call of the compiled search: Ctrl-C is seen between calls
 
 
@@ -281,7 +281,8 @@ class _Run:
         self.reg[kernel.RID] = region
         self.roots = roots
         node = p.node_type
-        self.stacks = (np.empty(size, node), np.empty(size, np.int64), np.empty(size, node),
+        self.stacks = (np.empty(size, node), np.empty(size, node), np.empty(size, np.int64),
+                       np.empty(size, np.int32), np.empty(size, node),
                        np.empty(size, node), np.empty(size, np.int32), np.empty(size, np.uint64),
                        np.empty(size, np.bool_), np.empty((size, W), np.uint64),
                        np.empty((size, W), np.uint64), np.empty((size, W), np.uint64))
@@ -296,7 +297,7 @@ class _Run:
 
     def segment(self) -> np.ndarray:
         """The nodes the last status names (a fair set, or the nodes kept after a cut)."""
-        return self.stacks[2][self.reg[kernel.FROM]: self.reg[kernel.TO]]
+        return self.stacks[4][self.reg[kernel.FROM]: self.reg[kernel.TO]]
 
 
 @dataclass
