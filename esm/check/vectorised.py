@@ -600,7 +600,9 @@ class _VectorSearch:
         # A state with a faulty step is no deadlock: the run-time error is reported instead.
         dead = np.empty(0, np.int64)
         if self.deadlock and result.deadlock is None:  # else nobody asks (--no-deadlock)
-            dead = np.setdiff1d(np.arange(len(frontier)), np.concatenate([ex.source, ex.fault_state]))
+            moving = np.zeros(len(frontier), dtype=bool)  # a mask, not setdiff1d: no sort
+            moving[ex.source] = moving[ex.fault_state] = True
+            dead = np.flatnonzero(~moving)
             dead = dead[~valid_ends(self.system, frontier[dead], self.packing.bounds)]
         if limit_at is not None:
             dead = dead[dead < ex.source[limit_at]]
