@@ -127,6 +127,22 @@ def test_random_specs_agree_with_the_hash_set(text, options):
     assert summary(vec) == summary(explore(system, **options))
 
 
+@pytest.mark.parametrize("path", SPECS, ids=lambda p: p.stem)
+def test_the_compiled_matching_gives_the_numpy_pairs(path):
+    import numpy as np
+
+    import esm.check.vectorised as V
+
+    system = esm.load(path).system()
+    states = explore(system, keep_graph=True, stop_early=False, deadlock=False, max_states=3000).graph.states
+    packing = V.Packing(system.variables)
+    rows = packing.unpack(packing.pack(np.array(states, dtype=np.int64)))
+    table = V._MoveTable(V._moves(system), packing)
+    table.fanout = 0.5  # the compiled pairs' arrays grow within the call
+    compiled, numpy = table.match(rows, compiled=True), table.match(rows, compiled=False)
+    assert len(compiled[0]) and all((c == n).all() and c.dtype == n.dtype for c, n in zip(compiled, numpy))
+
+
 def test_the_hash_set_grows_and_keeps_first_occurrences():
     import numpy as np
 

@@ -63,6 +63,24 @@ def test_packing_round_trips_and_keeps_states_apart(types, word_values, rnd):
     assert len(np.unique(keys)) == len(distinct)
 
 
+# Sizes about the compiled unpacking's switch from floating-point to integer division, and any.
+SIZES = st.one_of(st.integers(0, 12), st.integers(2**32 - 3, 2**32 + 3), st.integers(0, 2**62))
+
+
+@given(st.lists(st.tuples(st.integers(-(2**62), 2**62), SIZES), min_size=1, max_size=12),
+       st.one_of(st.integers(2, 2**63 - 1), st.just(2**63 - 1)), st.randoms(use_true_random=False))
+def test_compiled_unpacking_gives_the_numpy_rows(types, word_values, rnd):
+    variables = [Variable("M", f"v{i}", RangeType(lo, min(lo + width, 2**62)), lo, "data", i)
+                 for i, (lo, width) in enumerate(types)]
+    with mock.patch.object(V, "WORD_VALUES", word_values):
+        packing = Packing(variables)
+    rows = np.array([[rnd.choice([v.type.lo, v.type.hi, rnd.randint(v.type.lo, v.type.hi)]) for v in variables]
+                     for _ in range(40)], dtype=np.int64)
+    keys = packing.pack(rows)
+    compiled = packing.unpack(keys, compiled=True)
+    assert (compiled == rows).all() and (compiled == packing.unpack(keys)).all()
+
+
 def test_one_word_is_the_plain_mixed_radix_key():
     system = esm.load(Path(__file__).resolve().parents[1] / "specs" / "philosophers.esm").system()
     packing = Packing(system.variables)
@@ -148,6 +166,14 @@ def test_every_spec_in_tiny_words(path):
     with tiny_words():
         assert Packing(system.variables).words > 1
         for options in ({}, {"max_states": 14}, {"stop_early": False}):
+            same_as_reference(system, **options)
+
+
+@pytest.mark.parametrize("path", SPECS, ids=lambda p: p.stem)
+def test_every_spec_in_tiny_words_by_the_compiled_loops(path):
+    system = esm.load(path).system()
+    with tiny_words(), mock.patch.object(V, "HASH_FROM", 0):  # compiled from the first chunk on
+        for options in ({}, {"stop_early": False}):
             same_as_reference(system, **options)
 
 

@@ -121,6 +121,8 @@ class Packing:
         self.word = self.words - 1 - np.array(word, dtype=np.int64)  # word 0 holds the first slots
         self.dtype = np.dtype(np.int64) if self.words == 1 else np.dtype((np.void, 8 * self.words))
         self._slots = [np.flatnonzero(self.word == k) for k in range(self.words)]
+        self._low_first = [slots[::-1].copy() for slots in self._slots]  # for kernels.unpack
+        self.spans = [int(np.prod([sizes[s] for s in slots], dtype=object)) for slots in self._slots]
 
     def pack(self, rows: np.ndarray) -> np.ndarray:
         if self.words == 1:
@@ -130,7 +132,12 @@ class Packing:
             words[:, k] = ((rows[:, slots] - self.lo[slots]) * self.mult[slots]).sum(axis=1)
         return self.keys_of(words)
 
-    def unpack(self, keys: np.ndarray) -> np.ndarray:
+    def unpack(self, keys: np.ndarray, compiled: bool = False) -> np.ndarray:
+        """Rows of values (column-major) from keys; `compiled`: by kernels.unpack, the same rows."""
+        if compiled:
+            from . import kernels
+
+            return kernels.unpack(self.words_of(keys), self._low_first, self.sizes, self.lo, self.spans)
         if self.words == 1:  # column-major: the engine reads rows column by column
             return ((keys[None, :] // self.mult[:, None]) % self.sizes[:, None] + self.lo[:, None]).T
         words = self.words_of(keys)
@@ -304,65 +311,136 @@ class _Expansion:
     fault_move: np.ndarray  # … and those moves
 
 
-def _expand(frontier: np.ndarray, frontier_keys: np.ndarray, moves: list[_Move],
-            packing: Packing) -> _Expansion:
+class _MoveTable:
+    """The moves as the search applies them: each one's constant change of the key (its
+    activities' codes), those whose guards or updates must be evaluated, and for the compiled
+    matching (kernels.match) the moves indexed by their lead participant's activity."""
+
+    def __init__(self, moves: list[_Move], packing: Packing):
+        self.moves, self.packing = moves, packing
+        changes = [packing.delta(1, {slot: dest - src for slot, src, dest in m.activities})[0] for m in moves]
+        self.delta = np.array(changes, dtype=np.int64).reshape((len(moves),) + (() if packing.words == 1 else (packing.words,)))
+        self.evaluated = np.array([bool(m.updates) or any(not (isinstance(g, Const) and g.value != 0) for g in m.guards)
+                                   for m in moves], dtype=bool)
+        self._index: tuple | None = None
+        self.fanout = 4.0  # most pairs per state seen: the compiled matching's first allocation
+
+    def match(self, frontier: np.ndarray, compiled: bool) -> tuple[np.ndarray, np.ndarray]:
+        """The (state, move) pairs of the frontier whose activities hold, by state, then move."""
+        if compiled:
+            from . import kernels
+
+            pairs = kernels.match(np.ascontiguousarray(frontier.T), *self.index(),
+                                  int(self.fanout * len(frontier)) + 16)
+            self.fanout = max(self.fanout, 1.1 * len(pairs[0]) / max(len(frontier), 1))
+            return pairs
+        groups = _ActivityGroups(frontier)
+        sources, ids = [], []
+        for mi, move in enumerate(self.moves):
+            sel = groups.select(move.activities)
+            if len(sel):
+                sources.append(sel)
+                ids.append(mi)
+        if not sources:
+            return np.empty(0, np.int64), np.empty(0, np.int32)
+        order = _by_source(sources, len(frontier))
+        move = np.repeat(np.array(ids, dtype=np.int32), [len(s) for s in sources])
+        return np.concatenate(sources)[order], move[order]
+
+    def index(self) -> tuple:
+        """The arrays kernels.match reads (made once)."""
+        if self._index is None:
+            by_lead: dict[int, dict[int, list[int]]] = {}
+            free = []
+            others: list[list[tuple[int, int]]] = []
+            for mi, move in enumerate(self.moves):
+                acts = move.activities
+                others.append([(slot, src) for slot, src, _ in acts[1:]])
+                if not acts:
+                    free.append(mi)
+                elif 0 <= acts[0][1] - self.packing.lo[acts[0][0]] < self.packing.sizes[acts[0][0]]:
+                    by_lead.setdefault(acts[0][0], {}).setdefault(acts[0][1], []).append(mi)
+            lead = sorted(by_lead)
+            lo = [int(self.packing.lo[s]) for s in lead]
+            codes = [int(self.packing.sizes[s]) for s in lead]
+            base = np.cumsum([0] + codes)
+            lists = [by_lead[s].get(lo[j] + c, []) for j, s in enumerate(lead) for c in range(codes[j])]
+            start = np.cumsum([0] + [len(x) for x in lists])
+            width = sum(max((len(x) for x in by_lead[s].values()), default=0) for s in lead) + len(free)
+            ostart = np.cumsum([0] + [len(o) for o in others])
+            flat = [p for o in others for p in o]
+            i64 = (lambda xs: np.array(xs, dtype=np.int64))
+            self._index = (i64(lead), i64(lo), i64(codes), i64(base[:-1]), i64(start),
+                           np.array([m for x in lists for m in x], dtype=np.int32), i64(ostart),
+                           i64([s for s, _ in flat]), i64([c for _, c in flat]),
+                           np.array(free, dtype=np.int32), max(width, 1))
+        return self._index
+
+
+def _expand(frontier: np.ndarray, frontier_keys: np.ndarray, table: _MoveTable,
+            compiled: bool = False) -> _Expansion:
     """Every enabled move from every frontier state. A successor's key is its source's key plus
     the change of the few slots the move writes, so successors are never packed in full.
-    The packing's bounds are the slots' type ranges, for the exactness of the arithmetic
-    (vector_eval)."""
-    bounds = packing.bounds
-    sources, move_ids, keys, faults, fault_moves = [], [], [], [], []
-    groups = _ActivityGroups(frontier)
-    for mi, move in enumerate(moves):
-        sel = groups.select(move.activities)
-        if len(sel) == 0:
-            continue
-        sub = _Gathered(frontier, sel)
-        enabled = np.ones(len(sel), dtype=bool)
-        error = np.zeros(len(sel), dtype=bool)
-        for guard in move.guards:  # the reference evaluates the second guard only if the first holds
-            if isinstance(guard, Const) and guard.value != 0:
-                continue  # true everywhere, and no error
-            value, err = evaluate_many_checked(guard, sub, bounds)
-            error |= enabled & err
-            enabled &= (value != 0) & ~err
-        constant = {slot: dest - src for slot, src, dest in move.activities}
-        # Without updates every successor's key moves by one constant: no array of changes.
-        delta = packing.delta(len(sel) if move.updates else 1, constant)
-        written: list[np.ndarray] = []
-        for target, expr, var in move.updates:
-            value, err = evaluate_many_checked(expr, sub, bounds)
-            slot, slot_err = _target_slots(target, sub, bounds)
-            bad = enabled & (err | slot_err | (value < var.type.lo) | (value > var.type.hi))
-            for other in written:  # two run-time indexes naming one member: a run-time error
-                bad |= enabled & (slot == other)
-            error |= bad
-            enabled &= ~bad
-            written.append(slot)
-            # Where enabled the value is within its type, so int64 even if computed exactly.
-            old = sub[:, target] if isinstance(target, int) else sub[np.arange(len(sel)), slot]
-            new = np.where(enabled, value, old).astype(np.int64)
-            packing.add(delta, slot, new - old)
-        if error.any():
-            faults.append(sel[error])
-            fault_moves.append(np.full(int(error.sum()), mi, dtype=np.int32))
-        ok = np.flatnonzero(enabled)
-        if len(ok):
-            every = len(ok) == len(sel)
-            chosen = sel if every else sel[ok]
-            sources.append(chosen)
-            move_ids.append(mi)
-            step = delta[0] if not move.updates else (delta if every else delta[ok])
-            keys.append(packing.shift(frontier_keys[chosen], step))
+    `compiled`: the activities are matched by kernels.match (else by numpy, the same pairs)."""
+    packing = table.packing
+    source, move = table.match(frontier, compiled)
+    keys = packing.shift(frontier_keys[source], table.delta[move])
+    faults, fault_moves = [], []
+    picked = np.flatnonzero(table.evaluated[move])
+    if len(picked):  # moves with guards or updates, each over the states where its activities hold
+        enabled = np.ones(len(move), dtype=bool)
+        by_move = picked[np.argsort(move[picked], kind="stable")]
+        for pos in np.split(by_move, np.flatnonzero(np.diff(move[by_move])) + 1):
+            mi = int(move[pos[0]])
+            sel = source[pos]
+            ok, error, change = _evaluate(table.moves[mi], frontier, sel, packing)
+            enabled[pos] = ok
+            if change is not None:
+                keys[pos] = packing.shift(keys[pos], change)
+            if error.any():
+                faults.append(sel[error])
+                fault_moves.append(np.full(int(error.sum()), mi, dtype=np.int32))
+        if not enabled.all():
+            keep = np.flatnonzero(enabled)
+            source, move, keys = source[keep], move[keep], keys[keep]
     fault_state = np.concatenate(faults) if faults else np.empty(0, np.int64)
     fault_move = np.concatenate(fault_moves) if faults else np.empty(0, np.int32)
-    if not sources:
-        return _Expansion(np.empty(0, np.int64), np.empty(0, np.int32), frontier_keys[:0],
-                          fault_state, fault_move)
-    source = np.concatenate(sources)
-    order = _by_source(sources, len(frontier))
-    move = np.repeat(np.array(move_ids, dtype=np.int32), [len(src) for src in sources])
-    return _Expansion(source[order], move[order], np.concatenate(keys)[order], fault_state, fault_move)
+    return _Expansion(source, move, keys, fault_state, fault_move)
+
+
+def _evaluate(move: _Move, frontier: np.ndarray, sel: np.ndarray, packing: Packing):
+    """A move's guards and updates over the frontier states `sel` (its activities hold there):
+    where it is enabled, where it has a run-time fault, and the change of the key its updates
+    make (None without updates). The packing's bounds are the slots' type ranges, for the
+    exactness of the arithmetic (vector_eval)."""
+    bounds = packing.bounds
+    sub = _Gathered(frontier, sel)
+    enabled = np.ones(len(sel), dtype=bool)
+    error = np.zeros(len(sel), dtype=bool)
+    for guard in move.guards:  # the reference evaluates the second guard only if the first holds
+        if isinstance(guard, Const) and guard.value != 0:
+            continue  # true everywhere, and no error
+        value, err = evaluate_many_checked(guard, sub, bounds)
+        error |= enabled & err
+        enabled &= (value != 0) & ~err
+    if not move.updates:
+        return enabled, error, None
+    delta = packing.delta(len(sel), {})
+    written: list[np.ndarray] = []
+    for target, expr, var in move.updates:
+        value, err = evaluate_many_checked(expr, sub, bounds)
+        slot, slot_err = _target_slots(target, sub, bounds)
+        bad = enabled & (err | slot_err | (value < var.type.lo) | (value > var.type.hi))
+        for other in written:  # two run-time indexes naming one member: a run-time error
+            bad |= enabled & (slot == other)
+        error |= bad
+        enabled &= ~bad
+        written.append(slot)
+        # Where enabled the value is within its type, so int64 even if computed exactly.
+        old = sub[:, target] if isinstance(target, int) else sub[np.arange(len(sel)), slot]
+        new = np.where(enabled, value, old).astype(np.int64)
+        packing.add(delta, slot, new - old)
+    return enabled, error, delta
 
 
 def _by_source(sources: list[np.ndarray], states: int) -> np.ndarray:
@@ -475,7 +553,7 @@ def state_graph(search: "_VectorSearch") -> VectorGraph:
     sources, targets, moves = [], [], []
     for begin in range(0, store.size, CHUNK):
         frontier_keys = keys[begin: begin + CHUNK]
-        ex = _expand(packing.unpack(frontier_keys), frontier_keys, search.moves, packing)
+        ex = _expand(packing.unpack(frontier_keys, search.compiled), frontier_keys, search.table, search.compiled)
         sources.append((begin + ex.source).astype(index))
         targets.append(order[np.searchsorted(ordered, ex.keys)].astype(index))
         moves.append(ex.move)
@@ -490,6 +568,8 @@ class _VectorSearch:
         self.system = system
         self.packing = Packing(system.variables)
         self.moves = _moves(system)
+        self.table = _MoveTable(self.moves, self.packing)
+        self.compiled = False  # compiled loops (kernels.py), taken with the hash set for large searches
         self.props = [p for p in system.properties if (properties is None or p.name in properties)
                       and p.kind in STATE_KINDS]
         self.chunking = _Chunking(len(system.variables), max_memory)
@@ -547,11 +627,14 @@ class _VectorSearch:
         result.stored_bytes = store.nbytes + self.visited.nbytes
         return result
 
-    def _choose_visited(self) -> None:
-        """From HASH_FROM states on, one-word keys go to the compiled hash set (esm/check/hashset.py):
-        below, numba's import would cost more than it saves."""
-        if (isinstance(self.visited, _Visited) and self.store.size >= HASH_FROM
-                and self.packing.words == 1 and hashset.available()):
+    def _choose_compiled(self) -> None:
+        """From HASH_FROM states on, when numba imports, the compiled loops (esm/check/kernels.py)
+        and for one-word keys the compiled hash set (esm/check/hashset.py): below, numba's import
+        would cost more than it saves."""
+        if self.compiled or self.store.size < HASH_FROM or not hashset.available():
+            return
+        self.compiled = True
+        if self.packing.words == 1:
             self.visited = hashset.HashVisited(self.store.keys[: self.store.size])
 
     def _decided(self, name: str) -> bool:
@@ -587,11 +670,11 @@ class _VectorSearch:
         """Expand frontier states begin..end-1 exactly as the reference would, state by state and
         move by move; returns True when the reference would have stopped within this chunk."""
         result, store = self.result, self.store
+        self._choose_compiled()
         frontier_keys = store.keys[begin:end]
-        frontier = self.packing.unpack(frontier_keys)
-        ex = _expand(frontier, frontier_keys, self.moves, self.packing)
+        frontier = self.packing.unpack(frontier_keys, self.compiled)
+        ex = _expand(frontier, frontier_keys, self.table, self.compiled)
         self.chunking.observe(len(frontier), len(ex.keys))
-        self._choose_visited()
         fresh = self.visited.fresh(ex.keys)  # new states, by candidate position
         # The reference stops at the first candidate that would be a state beyond max_states.
         room = max(self.cap - store.size, 0)
@@ -608,7 +691,7 @@ class _VectorSearch:
             dead = dead[dead < ex.source[limit_at]]
         # What the reference finds here, and at which frontier state (chunk index) it finds it.
         pending = any(not self._decided(p.name) for p in self.props)
-        violations = self._first_violations(self.packing.unpack(ex.keys[added])) if pending else {}
+        violations = self._first_violations(self.packing.unpack(ex.keys[added], self.compiled)) if pending else {}
         found_at = {name: int(ex.source[added[k]]) for name, k in violations.items()}
         if self.deadlock and result.deadlock is None and len(dead):
             found_at["deadlock"] = int(dead[0])

@@ -1,0 +1,117 @@
+"""Compiled loops (numba) for the numpy engine's large searches: unpacking keys into rows, and
+finding the moves whose activities hold in each frontier state, already in the reference's order.
+
+Imported only when numba imports and the search is large (vectorised.HASH_FROM, as the hash set
+of esm/check/hashset.py): importing numba costs more than it saves on a small space. Each
+function gives exactly the arrays of its numpy counterpart in vectorised.py (tests run both),
+and numba caches the machine code beside this module (`cache=True`), so compiling is paid
+once per machine."""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+FLOAT_SIZES = 2**32  # slot sizes up to this are divided in floating point (exact, see _digits)
+FLOAT_SPAN = 2**62  # … when the word's values stay below this (no int64 overflow in q * size)
+
+
+@njit(cache=True, nogil=True)
+def _digits(values, slots, sizes, lo, out, by_float):
+    """Write the mixed-radix digits of `values` (one word per state, consumed) into rows
+    `out[slot]`, `slots` least significant first.
+
+    Division by a slot's size is the cost of unpacking, and integer division does not pipeline;
+    so where `by_float` says it is exact it is done in float64: a first quotient within 2^11 of
+    the true one (v < 2^62, relative error 3·2^-53), then the remainder, below 2^44 and so exact
+    in a double, divided again, which leaves the quotient off by at most one (the remainder's
+    error, 2^-40, is below the gap 1/size between its quotients), fixed by one step."""
+    n = len(values)
+    for j in range(len(slots)):
+        s = slots[j]
+        size, low = sizes[s], lo[s]
+        row = out[s]
+        if size == 1:
+            for i in range(n):
+                row[i] = low
+        elif not by_float or size > FLOAT_SIZES:
+            for i in range(n):
+                v = values[i]
+                q = v // size
+                row[i] = v - q * size + low
+                values[i] = q
+        else:
+            inv = 1.0 / size
+            for i in range(n):
+                v = values[i]
+                q = np.int64(np.float64(v) * inv)
+                r = v - q * size
+                q2 = np.int64(np.float64(r) * inv)
+                q += q2
+                r -= q2 * size
+                step = np.int64(r >= size) - np.int64(r < 0)
+                row[i] = r - step * size + low
+                values[i] = q + step
+
+
+def unpack(words: np.ndarray, slots: list[np.ndarray], sizes: np.ndarray, lo: np.ndarray,
+           spans: list[int]) -> np.ndarray:
+    """Rows (n, variables), column-major, from keys as an (n, words) int64 array; `slots[k]`
+    are word k's slots least significant first, `spans[k]` how many values word k holds."""
+    out = np.empty((len(sizes), len(words)), dtype=np.int64)
+    for k, word_slots in enumerate(slots):
+        _digits(np.array(words[:, k], dtype=np.int64), word_slots, sizes, lo, out, spans[k] <= FLOAT_SPAN)
+    return out.T
+
+
+@njit(cache=True, nogil=True)
+def match(rows, lead_slot, lead_lo, lead_codes, lead_base, code_start, code_moves,
+          other_start, other_slot, other_code, free, width, guess):
+    """The (state, move) pairs whose activities all hold, by state, then by move: the order of
+    the reference. `rows` is (variables, n). A move is found through its lead participant's
+    (slot, code) (`code_moves[code_start[t]:code_start[t + 1]]` for code t of lead slot j,
+    t = lead_base[j] + code - lead_lo[j]); its other participants are checked one by one;
+    moves with no activity (`free`) hold everywhere. `width` bounds the moves of one state."""
+    n = rows.shape[1]
+    source = np.empty(max(guess, 16), dtype=np.int64)
+    move = np.empty(len(source), dtype=np.int32)
+    found = 0
+    buf = np.empty(width, dtype=np.int32)
+    for i in range(n):
+        count = 0
+        for j in range(len(lead_slot)):
+            c = rows[lead_slot[j], i] - lead_lo[j]
+            if c < 0 or c >= lead_codes[j]:
+                continue
+            t = lead_base[j] + c
+            for e in range(code_start[t], code_start[t + 1]):
+                m = code_moves[e]
+                ok = True
+                for o in range(other_start[m], other_start[m + 1]):
+                    if rows[other_slot[o], i] != other_code[o]:
+                        ok = False
+                        break
+                if ok:
+                    buf[count] = m
+                    count += 1
+        for f in free:
+            buf[count] = f
+            count += 1
+        for a in range(1, count):  # insertion sort: a state has few moves
+            m = buf[a]
+            b = a - 1
+            while b >= 0 and buf[b] > m:
+                buf[b + 1] = buf[b]
+                b -= 1
+            buf[b + 1] = m
+        if found + count > len(source):
+            grown = max(2 * len(source), found + count)
+            source2 = np.empty(grown, dtype=np.int64)
+            move2 = np.empty(grown, dtype=np.int32)
+            source2[:found] = source[:found]
+            move2[:found] = move[:found]
+            source, move = source2, move2
+        for a in range(count):
+            source[found] = i
+            move[found] = buf[a]
+            found += 1
+    return source[:found], move[:found]
