@@ -1,10 +1,10 @@
 """A visited set of one-word keys as an open-addressing hash table, compiled with numba.
 
 The numpy engine's sorted visited set pays `unique` + `searchsorted` + merges for every chunk;
-here each candidate is looked up and inserted in one pass of compiled code, in candidate order,
+here each candidate is looked up and inserted in one pass of compiled code (kernels.insert),
 so the first occurrence of a new key is the one reported, as the sorted set's `unique` does.
 Keys are non-negative (mixed-radix packing), so -1 marks an empty bucket. numba compiles on
-first use and caches the machine code (`cache=True`) beside this module, so the compile cost
+first use and caches the machine code (`cache=True`) beside kernels.py, so the compile cost
 is paid once per machine; the engine takes this set only for large searches (`HASH_FROM`)."""
 from __future__ import annotations
 
@@ -13,40 +13,13 @@ import numpy as np
 EMPTY = -1
 MAX_LOAD = 0.7  # keys per bucket before the table grows (by half): linear probing stays short
 
-_insert = None  # the compiled function, made on first use (importing numba takes a moment)
 
 
-def _compiled():
-    global _insert
-    if _insert is None:
-        from numba import njit
+def _kernels():
+    """The compiled loops (esm/check/kernels.py), imported on first use: numba takes a moment."""
+    from . import kernels
 
-        @njit(cache=True, nogil=True)
-        def insert(table, keys, fresh):
-            """Insert `keys` into `table`; write the positions of those not there before (first
-            occurrences only) into `fresh`, in order; return how many."""
-            size = np.uint64(len(table))
-            found = 0
-            for i in range(len(keys)):
-                k = keys[i]
-                h = (np.uint64(k) * np.uint64(0x9E3779B97F4A7C15)) >> np.uint64(32)  # Fibonacci hashing
-                b = (h * size) >> np.uint64(32)  # into 0..size-1 without a division
-                while True:
-                    held = table[b]
-                    if held == k:
-                        break
-                    if held == -1:
-                        table[b] = k
-                        fresh[found] = i
-                        found += 1
-                        break
-                    b += np.uint64(1)
-                    if b == size:
-                        b = np.uint64(0)
-            return found
-
-        _insert = insert
-    return _insert
+    return kernels
 
 
 def available() -> bool:
@@ -76,7 +49,7 @@ class HashVisited:
         if self.size + len(keys) > MAX_LOAD * len(self.table):
             self._grow(self.size + len(keys))
         out = np.empty(len(keys), dtype=np.int64)
-        found = _compiled()(self.table, np.ascontiguousarray(keys, dtype=np.int64), out)
+        found = _kernels().insert(self.table, np.ascontiguousarray(keys, dtype=np.int64), out)
         self.size += found
         return out[:found]
 
@@ -86,9 +59,8 @@ class HashVisited:
     def _grow(self, need: int) -> None:
         if need > MAX_LOAD * (2**32 - 1):
             raise MemoryError("the hash visited set holds at most 3 billion states")
-        held = self.table[self.table != EMPTY]
-        self.table = np.full(_buckets(need), EMPTY, dtype=np.int64)
-        _compiled()(self.table, held, np.empty(len(held), dtype=np.int64))
+        old, self.table = self.table, np.full(_buckets(need), EMPTY, dtype=np.int64)
+        _kernels().rehash(old, self.table)
 
 
 def _buckets(keys: int) -> int:

@@ -115,3 +115,56 @@ def match(rows, lead_slot, lead_lo, lead_codes, lead_base, code_start, code_move
             move[found] = buf[a]
             found += 1
     return source[:found], move[:found]
+
+
+# ---------------------------------------------------------------- the hash set (hashset.py)
+
+EMPTY = -1  # an empty bucket: keys are non-negative
+GOLDEN = np.uint64(0x9E3779B97F4A7C15)  # Fibonacci hashing
+
+
+@njit(cache=True, nogil=True)
+def _home(k, size):
+    """A key's home bucket: the top 32 bits of its hash scaled to the size (no division)."""
+    return (((np.uint64(k) * GOLDEN) >> np.uint64(32)) * size) >> np.uint64(32)
+
+
+@njit(cache=True, nogil=True)
+def _put(table, k, b, size):
+    """Insert key k, probing linearly from bucket b; whether it was not there."""
+    while True:
+        held = table[b]
+        if held == k:
+            return False
+        if held == EMPTY:
+            table[b] = k
+            return True
+        b += np.uint64(1)
+        if b == size:
+            b = np.uint64(0)
+
+
+@njit(cache=True, nogil=True)
+def insert(table, keys, fresh):
+    """Insert `keys` into `table`, in order; write the positions of those not there before
+    (first occurrences only) into `fresh`, increasing; return how many. (Probing the keys in
+    the order of their home buckets, to sweep a large table once, was slower: the sort costs
+    more than the misses it saves.)"""
+    size = np.uint64(len(table))
+    found = 0
+    for i in range(len(keys)):
+        if _put(table, keys[i], _home(keys[i], size), size):
+            fresh[found] = i
+            found += 1
+    return found
+
+
+@njit(cache=True, nogil=True)
+def rehash(old, table):
+    """Insert the keys of table `old` into the empty `table`, in bucket order (so the new
+    table is written nearly in order too: a bucket is monotone in the hash)."""
+    size = np.uint64(len(table))
+    for b in range(len(old)):
+        k = old[b]
+        if k != EMPTY:
+            _put(table, k, _home(k, size), size)
