@@ -136,11 +136,13 @@ def test_the_compiled_matching_gives_the_numpy_pairs(path):
     system = esm.load(path).system()
     states = explore(system, keep_graph=True, stop_early=False, deadlock=False, max_states=3000).graph.states
     packing = V.Packing(system.variables)
-    rows = packing.unpack(packing.pack(np.array(states, dtype=np.int64)))
+    keys = packing.pack(np.array(states, dtype=np.int64))
+    rows = packing.unpack(keys)
     table = V._MoveTable(V._moves(system), packing)
     table.fanout = 0.5  # the compiled pairs' arrays grow within the call
-    compiled, numpy = table.match(rows, compiled=True), table.match(rows, compiled=False)
-    assert len(compiled[0]) and all((c == n).all() and c.dtype == n.dtype for c, n in zip(compiled, numpy))
+    (source, move, successors), numpy = table.match(rows, keys, compiled=True), table.match(rows, keys, compiled=False)
+    assert len(source) and all((c == n).all() and c.dtype == n.dtype for c, n in zip((source, move), numpy[:2]))
+    assert (successors == keys[source] + table.delta[move]).all()
 
 
 def test_the_hash_set_grows_and_keeps_first_occurrences():

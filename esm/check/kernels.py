@@ -64,19 +64,31 @@ def unpack(words: np.ndarray, slots: list[np.ndarray], sizes: np.ndarray, lo: np
 
 
 @njit(cache=True, nogil=True)
-def match(rows, lead_slot, lead_lo, lead_codes, lead_base, code_start, code_moves,
-          other_start, other_slot, other_code, free, width, guess):
+def match(rows, keys, delta, lead_slot, lead_lo, lead_codes, lead_base, code_start, code_moves,
+          other_start, other_slot, other_code, free, width, ordered, guess):
     """The (state, move) pairs whose activities all hold, by state, then by move: the order of
-    the reference. `rows` is (variables, n). A move is found through its lead participant's
-    (slot, code) (`code_moves[code_start[t]:code_start[t + 1]]` for code t of lead slot j,
-    t = lead_base[j] + code - lead_lo[j]); its other participants are checked one by one;
-    moves with no activity (`free`) hold everywhere. `width` bounds the moves of one state."""
+    the reference; with one-word `keys` (else empty), the successors' keys too (the state's key
+    plus the move's `delta`). `rows` is (variables, n). A move is found through its lead
+    participant's (slot, code) (`code_moves[code_start[t]:code_start[t + 1]]` for code t of
+    lead slot j, t = lead_base[j] + code - lead_lo[j]); its other participants are checked one
+    by one; moves with no activity (`free`) hold everywhere. `width` bounds the moves of one
+    state; `ordered`: the lead slots meet their moves in increasing order, so a state's moves
+    need no sorting."""
     n = rows.shape[1]
-    source = np.empty(max(guess, 16), dtype=np.int64)
-    move = np.empty(len(source), dtype=np.int32)
+    with_keys = len(keys) > 0
+    cap = max(guess, 16)
+    source = np.empty(cap, dtype=np.int64)
+    move = np.empty(cap, dtype=np.int32)
+    succ = np.empty(cap if with_keys else 0, dtype=np.int64)
     found = 0
     buf = np.empty(width, dtype=np.int32)
     for i in range(n):
+        if found + width > cap:  # room for this state's moves
+            cap = max(2 * cap, found + width)
+            source = _grown(source, found, cap)
+            move = _grown(move, found, cap)
+            if with_keys:
+                succ = _grown(succ, found, cap)
         count = 0
         for j in range(len(lead_slot)):
             c = rows[lead_slot[j], i] - lead_lo[j]
@@ -85,36 +97,42 @@ def match(rows, lead_slot, lead_lo, lead_codes, lead_base, code_start, code_move
             t = lead_base[j] + c
             for e in range(code_start[t], code_start[t + 1]):
                 m = code_moves[e]
-                ok = True
+                ok = 1
                 for o in range(other_start[m], other_start[m + 1]):
-                    if rows[other_slot[o], i] != other_code[o]:
-                        ok = False
-                        break
-                if ok:
-                    buf[count] = m
-                    count += 1
+                    ok &= rows[other_slot[o], i] == other_code[o]
+                buf[count] = m
+                count += ok  # without a branch: whether a fork is free is anybody's guess
         for f in free:
             buf[count] = f
             count += 1
-        for a in range(1, count):  # insertion sort: a state has few moves
-            m = buf[a]
-            b = a - 1
-            while b >= 0 and buf[b] > m:
-                buf[b + 1] = buf[b]
-                b -= 1
-            buf[b + 1] = m
-        if found + count > len(source):
-            grown = max(2 * len(source), found + count)
-            source2 = np.empty(grown, dtype=np.int64)
-            move2 = np.empty(grown, dtype=np.int32)
-            source2[:found] = source[:found]
-            move2[:found] = move[:found]
-            source, move = source2, move2
+        if not ordered:
+            _sort_small(buf, count)
         for a in range(count):
             source[found] = i
             move[found] = buf[a]
+            if with_keys:
+                succ[found] = keys[i] + delta[buf[a]]
             found += 1
-    return source[:found], move[:found]
+    return source[:found], move[:found], succ[:found]
+
+
+@njit(cache=True, nogil=True)
+def _grown(array, used, cap):
+    bigger = np.empty(cap, dtype=array.dtype)
+    bigger[:used] = array[:used]
+    return bigger
+
+
+@njit(cache=True, nogil=True)
+def _sort_small(buf, count):
+    """Insertion sort of buf[:count]: a state has few moves."""
+    for a in range(1, count):
+        m = buf[a]
+        b = a - 1
+        while b >= 0 and buf[b] > m:
+            buf[b + 1] = buf[b]
+            b -= 1
+        buf[b + 1] = m
 
 
 # ---------------------------------------------------------------- the hash set (hashset.py)

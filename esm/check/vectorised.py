@@ -325,15 +325,18 @@ class _MoveTable:
         self._index: tuple | None = None
         self.fanout = 4.0  # most pairs per state seen: the compiled matching's first allocation
 
-    def match(self, frontier: np.ndarray, compiled: bool) -> tuple[np.ndarray, np.ndarray]:
-        """The (state, move) pairs of the frontier whose activities hold, by state, then move."""
+    def match(self, frontier: np.ndarray, frontier_keys: np.ndarray, compiled: bool) -> tuple:
+        """The (state, move) pairs of the frontier whose activities hold, by state, then move,
+        and the successors' keys (their activities changed; None where not computed here)."""
         if compiled:
             from . import kernels
 
-            pairs = kernels.match(np.ascontiguousarray(frontier.T), *self.index(),
-                                  int(self.fanout * len(frontier)) + 16)
-            self.fanout = max(self.fanout, 1.1 * len(pairs[0]) / max(len(frontier), 1))
-            return pairs
+            one_word = self.packing.words == 1
+            source, move, keys = kernels.match(
+                np.ascontiguousarray(frontier.T), frontier_keys if one_word else frontier_keys[:0].view(np.int64),
+                self.delta if one_word else self.delta[:0, 0], *self.index(), int(self.fanout * len(frontier)) + 16)
+            self.fanout = max(self.fanout, 1.1 * len(source) / max(len(frontier), 1))
+            return source, move, keys if one_word else None
         groups = _ActivityGroups(frontier)
         sources, ids = [], []
         for mi, move in enumerate(self.moves):
@@ -342,10 +345,10 @@ class _MoveTable:
                 sources.append(sel)
                 ids.append(mi)
         if not sources:
-            return np.empty(0, np.int64), np.empty(0, np.int32)
+            return np.empty(0, np.int64), np.empty(0, np.int32), None
         order = _by_source(sources, len(frontier))
         move = np.repeat(np.array(ids, dtype=np.int32), [len(s) for s in sources])
-        return np.concatenate(sources)[order], move[order]
+        return np.concatenate(sources)[order], move[order], None
 
     def index(self) -> tuple:
         """The arrays kernels.match reads (made once)."""
@@ -367,13 +370,16 @@ class _MoveTable:
             lists = [by_lead[s].get(lo[j] + c, []) for j, s in enumerate(lead) for c in range(codes[j])]
             start = np.cumsum([0] + [len(x) for x in lists])
             width = sum(max((len(x) for x in by_lead[s].values()), default=0) for s in lead) + len(free)
+            spans = [(min(m for x in by_lead[s].values() for m in x), max(m for x in by_lead[s].values() for m in x))
+                     for s in lead]
+            ordered = not free and all(a[1] < b[0] for a, b in zip(spans, spans[1:]))
             ostart = np.cumsum([0] + [len(o) for o in others])
             flat = [p for o in others for p in o]
             i64 = (lambda xs: np.array(xs, dtype=np.int64))
             self._index = (i64(lead), i64(lo), i64(codes), i64(base[:-1]), i64(start),
                            np.array([m for x in lists for m in x], dtype=np.int32), i64(ostart),
                            i64([s for s, _ in flat]), i64([c for _, c in flat]),
-                           np.array(free, dtype=np.int32), max(width, 1))
+                           np.array(free, dtype=np.int32), max(width, 1), ordered)
         return self._index
 
 
@@ -383,10 +389,11 @@ def _expand(frontier: np.ndarray, frontier_keys: np.ndarray, table: _MoveTable,
     the change of the few slots the move writes, so successors are never packed in full.
     `compiled`: the activities are matched by kernels.match (else by numpy, the same pairs)."""
     packing = table.packing
-    source, move = table.match(frontier, compiled)
-    keys = packing.shift(frontier_keys[source], table.delta[move])
+    source, move, keys = table.match(frontier, frontier_keys, compiled)
+    if keys is None:
+        keys = packing.shift(frontier_keys[source], table.delta[move])
     faults, fault_moves = [], []
-    picked = np.flatnonzero(table.evaluated[move])
+    picked = np.flatnonzero(table.evaluated[move]) if table.evaluated.any() else move[:0]
     if len(picked):  # moves with guards or updates, each over the states where its activities hold
         enabled = np.ones(len(move), dtype=bool)
         by_move = picked[np.argsort(move[picked], kind="stable")]
