@@ -9,7 +9,8 @@ the reference interpreter on properties.
 Each esm row runs in a child process of its own, so that its peak memory is its own: bytes per
 state is (peak resident memory − resident memory before the search) / states; SPIN's is the
 memory pan reports / its stored states. Seconds are the search's (SPIN's generation and C
-compilation are left out). Ratios > 1: esm is faster / smaller. SPIN's safety search uses its
+compilation are left out); esm's CPU seconds beside them tell a loaded machine (other jobs on
+the cores) from a slower search. Ratios > 1: esm is faster / smaller. SPIN's safety search uses its
 partial-order reduction (it stores fewer states); liveness counts its product with the claim.
 Prints; asserts nothing but that both of esm's engines agree."""
 from __future__ import annotations
@@ -89,7 +90,7 @@ def esm_row(kind: str, n: int, fairness: str, prop: str = "") -> dict:
     """In the child: one esm search, its states, seconds and memory."""
     system = family("philosophers.esm" if kind == "safety" else "philosophers-live.esm", n)
     before = resident()
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     if kind == "safety":
         ex = explore_vectorised(system, stop_early=False, max_states=NO_COUNT, max_memory=16 << 30)
         verdict = "deadlock" if ex.deadlock else "no deadlock"
@@ -98,10 +99,10 @@ def esm_row(kind: str, n: int, fairness: str, prop: str = "") -> dict:
                        deadlock=False, max_memory=16 << 30)
         ex, verdict = result.exploration, {True: "holds", False: "fails", None: "unknown"}[
             result.verdict(prop).holds]
-    seconds = time.perf_counter() - start
+    seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
     assert ex.complete, f"{kind} N = {n}: the search stopped at a limit"
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    return {"states": ex.states, "seconds": seconds, "memory": peak - before, "verdict": verdict,
+    return {"states": ex.states, "seconds": seconds, "cpu": cpu, "memory": peak - before, "verdict": verdict,
             "engine_bytes": ex.bytes_per_state}
 
 
@@ -112,7 +113,7 @@ def in_child(kind: str, n: int, fairness: str = "none", prop: str = "-") -> dict
 
 
 def row(label: str, mine: dict, theirs: pan.PanRun | None) -> None:
-    line = (f"{label:26} esm {mine['states']:>10,} st {mine['seconds']:7.2f} s "
+    line = (f"{label:26} esm {mine['states']:>10,} st {mine['seconds']:7.2f} s ({mine['cpu']:.2f} s CPU) "
             f"{mine['states'] / mine['seconds']:>10,.0f} st/s {mine['memory'] / mine['states']:6.0f} B/st "
             f"({mine['engine_bytes']:.0f} in arrays) {mine['verdict']:>11}")
     if theirs is not None:
