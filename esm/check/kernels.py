@@ -13,6 +13,7 @@ from numba import njit
 
 FLOAT_SIZES = 2**32  # slot sizes up to this are divided in floating point (exact, see _digits)
 FLOAT_SPAN = 2**62  # … when the word's values stay below this (no int64 overflow in q * size)
+BLOCK = 256  # states matched between two checks of the output's room
 
 
 @njit(cache=True, nogil=True)
@@ -64,16 +65,17 @@ def unpack(words: np.ndarray, slots: list[np.ndarray], sizes: np.ndarray, lo: np
 
 
 @njit(cache=True, nogil=True)
-def match(rows, keys, delta, lead_slot, lead_lo, lead_codes, lead_base, code_start, code_moves,
-          other_start, other_slot, other_code, free, width, ordered, guess):
+def match(rows, keys, delta, lead_slot, lead_lo, lead_codes, lead_base, code_start, record_move,
+          second_slot, second_code, more_start, more_slot, more_code, free, width, ordered, guess):
     """The (state, move) pairs whose activities all hold, by state, then by move: the order of
     the reference; with one-word `keys` (else empty), the successors' keys too (the state's key
     plus the move's `delta`). `rows` is (variables, n). A move is found through its lead
-    participant's (slot, code) (`code_moves[code_start[t]:code_start[t + 1]]` for code t of
-    lead slot j, t = lead_base[j] + code - lead_lo[j]); its other participants are checked one
-    by one; moves with no activity (`free`) hold everywhere. `width` bounds the moves of one
-    state; `ordered`: the lead slots meet their moves in increasing order, so a state's moves
-    need no sorting."""
+    participant's (slot, code): records code_start[t]..code_start[t + 1] - 1 for code t of lead
+    slot j (t = lead_base[j] + code - lead_lo[j]), each a move, its second participant's (slot,
+    code) and the rest's (more_start[e]..); moves with no activity (`free`) hold everywhere
+    (vectorised._match_index makes the arrays). `width` bounds the moves of one state;
+    `ordered`: the lead slots meet their moves in increasing order, so a state's moves are
+    written as found, with no sorting."""
     n = rows.shape[1]
     with_keys = len(keys) > 0
     cap = max(guess, 16)
@@ -82,13 +84,28 @@ def match(rows, keys, delta, lead_slot, lead_lo, lead_codes, lead_base, code_sta
     succ = np.empty(cap if with_keys else 0, dtype=np.int64)
     found = 0
     buf = np.empty(width, dtype=np.int32)
-    for i in range(n):
-        if found + width > cap:  # room for this state's moves
-            cap = max(2 * cap, found + width)
-            source = _grown(source, found, cap)
+    for block in range(0, n, BLOCK):
+        last = min(block + BLOCK, n)
+        if found + (last - block) * width > cap:  # room for the block's moves: checked per
+            cap = max(2 * cap, found + (last - block) * width)  # block, not per state, so that
+            source = _grown(source, found, cap)  # the arrays stay put in the loop below
             move = _grown(move, found, cap)
             if with_keys:
                 succ = _grown(succ, found, cap)
+        found = _match_block(rows, keys, delta, lead_slot, lead_lo, lead_codes, lead_base, code_start,
+                             record_move, second_slot, second_code, more_start, more_slot, more_code,
+                             free, ordered, block, last, source, move, succ, found, buf)
+    return source[:found], move[:found], succ[:found]
+
+
+@njit(cache=True, nogil=True)
+def _match_block(rows, keys, delta, lead_slot, lead_lo, lead_codes, lead_base, code_start, record_move,
+                 second_slot, second_code, more_start, more_slot, more_code, free, ordered,
+                 first, last, source, move, succ, found, buf):
+    """kernels.match over states first..last-1, the arrays having room; the new `found`."""
+    with_keys = len(keys) > 0
+    for i in range(first, last):
+        key = keys[i] if with_keys else 0
         count = 0
         for j in range(len(lead_slot)):
             c = rows[lead_slot[j], i] - lead_lo[j]
@@ -96,24 +113,32 @@ def match(rows, keys, delta, lead_slot, lead_lo, lead_codes, lead_base, code_sta
                 continue
             t = lead_base[j] + c
             for e in range(code_start[t], code_start[t + 1]):
-                m = code_moves[e]
-                ok = 1
-                for o in range(other_start[m], other_start[m + 1]):
-                    ok &= rows[other_slot[o], i] == other_code[o]
-                buf[count] = m
-                count += ok  # without a branch: whether a fork is free is anybody's guess
+                ok = np.int64(rows[second_slot[e], i] == second_code[e])
+                for o in range(more_start[e], more_start[e + 1]):
+                    ok &= np.int64(rows[more_slot[o], i] == more_code[o])
+                m = record_move[e]
+                if ordered:  # written in place, kept (counted) only if it holds: no branch
+                    source[found] = i
+                    move[found] = m
+                    if with_keys:
+                        succ[found] = key + delta[m]
+                    found += ok
+                else:
+                    buf[count] = m
+                    count += ok
+        if ordered:
+            continue
         for f in free:
             buf[count] = f
             count += 1
-        if not ordered:
-            _sort_small(buf, count)
+        _sort_small(buf, count)
         for a in range(count):
             source[found] = i
             move[found] = buf[a]
             if with_keys:
-                succ[found] = keys[i] + delta[buf[a]]
+                succ[found] = key + delta[buf[a]]
             found += 1
-    return source[:found], move[:found], succ[:found]
+    return found
 
 
 @njit(cache=True, nogil=True)

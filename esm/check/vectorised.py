@@ -353,34 +353,41 @@ class _MoveTable:
     def index(self) -> tuple:
         """The arrays kernels.match reads (made once)."""
         if self._index is None:
-            by_lead: dict[int, dict[int, list[int]]] = {}
-            free = []
-            others: list[list[tuple[int, int]]] = []
-            for mi, move in enumerate(self.moves):
-                acts = move.activities
-                others.append([(slot, src) for slot, src, _ in acts[1:]])
-                if not acts:
-                    free.append(mi)
-                elif 0 <= acts[0][1] - self.packing.lo[acts[0][0]] < self.packing.sizes[acts[0][0]]:
-                    by_lead.setdefault(acts[0][0], {}).setdefault(acts[0][1], []).append(mi)
-            lead = sorted(by_lead)
-            lo = [int(self.packing.lo[s]) for s in lead]
-            codes = [int(self.packing.sizes[s]) for s in lead]
-            base = np.cumsum([0] + codes)
-            lists = [by_lead[s].get(lo[j] + c, []) for j, s in enumerate(lead) for c in range(codes[j])]
-            start = np.cumsum([0] + [len(x) for x in lists])
-            width = sum(max((len(x) for x in by_lead[s].values()), default=0) for s in lead) + len(free)
-            spans = [(min(m for x in by_lead[s].values() for m in x), max(m for x in by_lead[s].values() for m in x))
-                     for s in lead]
-            ordered = not free and all(a[1] < b[0] for a, b in zip(spans, spans[1:]))
-            ostart = np.cumsum([0] + [len(o) for o in others])
-            flat = [p for o in others for p in o]
-            i64 = (lambda xs: np.array(xs, dtype=np.int64))
-            self._index = (i64(lead), i64(lo), i64(codes), i64(base[:-1]), i64(start),
-                           np.array([m for x in lists for m in x], dtype=np.int32), i64(ostart),
-                           i64([s for s, _ in flat]), i64([c for _, c in flat]),
-                           np.array(free, dtype=np.int32), max(width, 1), ordered)
+            self._index = _match_index(self.moves, self.packing)
         return self._index
+
+
+def _match_index(moves: list[_Move], packing: Packing) -> tuple:
+    """The moves as kernels.match finds them: by the (slot, code) of their lead (first)
+    participant's activity, one record per move: the move, its second participant's (slot,
+    code) (the lead's own where there is none: a check that always holds) and the range of the
+    rest in `more`; moves without an activity apart (`free`)."""
+    by_lead: dict[int, dict[int, list[int]]] = {}
+    free = []
+    for mi, move in enumerate(moves):
+        acts = move.activities
+        if not acts:
+            free.append(mi)
+        elif 0 <= acts[0][1] - packing.lo[acts[0][0]] < packing.sizes[acts[0][0]]:
+            by_lead.setdefault(acts[0][0], {}).setdefault(acts[0][1], []).append(mi)
+    lead = sorted(by_lead)
+    lo = [int(packing.lo[s]) for s in lead]
+    codes = [int(packing.sizes[s]) for s in lead]
+    records = [m for j, s in enumerate(lead) for c in range(codes[j]) for m in by_lead[s].get(lo[j] + c, [])]
+    start = np.cumsum([0] + [len(by_lead[s].get(lo[j] + c, [])) for j, s in enumerate(lead) for c in range(codes[j])])
+    second = [(moves[m].activities[1] if len(moves[m].activities) > 1 else moves[m].activities[0])[:2]
+              for m in records]  # alone, the lead's own (slot, code): a check that holds
+    rest = [[(slot, src) for slot, src, _ in moves[m].activities[2:]] for m in records]
+    more = [p for r in rest for p in r]
+    # Widest state: the longest list of each lead slot, and every free move.
+    width = sum(max(len(x) for x in by_lead[s].values()) for s in lead) + len(free)
+    spans = [(min(min(x) for x in by_lead[s].values()), max(max(x) for x in by_lead[s].values())) for s in lead]
+    ordered = not free and all(a[1] < b[0] for a, b in zip(spans, spans[1:]))
+    i64 = (lambda xs: np.array(xs, dtype=np.int64))
+    return (i64(lead), i64(lo), i64(codes), i64(np.cumsum([0] + codes)[:-1]), i64(start),
+            np.array(records, dtype=np.int32), i64([s for s, _ in second]), i64([c for _, c in second]),
+            i64(np.cumsum([0] + [len(r) for r in rest])), i64([s for s, _ in more]), i64([c for _, c in more]),
+            np.array(free, dtype=np.int32), max(width, 1), ordered)
 
 
 def _expand(frontier: np.ndarray, frontier_keys: np.ndarray, table: _MoveTable,
