@@ -145,6 +145,23 @@ def test_the_compiled_matching_gives_the_numpy_pairs(path):
     assert (successors == keys[source] + table.delta[move]).all()
 
 
+def test_the_store_grows_in_place_unless_a_view_of_it_is_alive():
+    import numpy as np
+
+    from esm.check.vectorised import _Store
+
+    store = _Store(capacity=4, moves=10)
+    store.append(np.arange(4), np.arange(4) - 1, np.zeros(4, dtype=np.int32))
+    keys = id(store.keys)
+    store.append(np.arange(4, 9), np.arange(5), np.ones(5, dtype=np.int32))
+    assert id(store.keys) == keys and len(store.keys) >= 9  # the same array, resized (realloc)
+    view = store.keys[:3]
+    store.append(np.arange(9, 30), np.arange(21), np.ones(21, dtype=np.int32))
+    assert id(store.keys) != keys and view.tolist() == [0, 1, 2]  # copied: the view stays valid
+    assert store.keys[: store.size].tolist() == list(range(30)) and store.parent[: store.size].tolist() == (
+        list(range(-1, 3)) + list(range(5)) + list(range(21)))
+
+
 def test_the_hash_set_grows_and_keeps_first_occurrences():
     import numpy as np
 

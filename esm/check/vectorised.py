@@ -489,17 +489,28 @@ class _Store:
     def append(self, keys: np.ndarray, parents: np.ndarray, moves: np.ndarray) -> None:
         need = self.size + len(keys)
         if need > len(self.keys):
-            cap = max(need, len(self.keys) * 3 // 2)  # less slack than doubling: bytes per state
+            cap = max(need, len(self.keys) * 9 // 8)  # little slack: bytes per state
             for name in ("keys", "parent", "move"):
-                old = getattr(self, name)
-                dtype = np.int64 if name == "parent" and cap >= 2**31 else old.dtype
-                new = np.empty(cap, dtype=dtype)
-                new[: self.size] = old[: self.size]
-                setattr(self, name, new)
+                self._grow(name, cap)
         self.keys[self.size: need] = keys
         self.parent[self.size: need] = parents
         self.move[self.size: need] = moves
         self.size = need
+
+    def _grow(self, name: str, cap: int) -> None:
+        """Make room for `cap` states in array `name`: in place where nothing else holds the
+        array (realloc, which moves the pages of a large array without copying them), else by
+        a copy."""
+        if not (name == "parent" and cap >= 2**31 and self.parent.dtype != np.int64):
+            try:
+                getattr(self, name).resize(cap, refcheck=True)
+                return
+            except ValueError:  # a view of it is alive (or a tracer holds it)
+                pass
+        old = getattr(self, name)
+        new = np.empty(cap, dtype=np.int64 if name == "parent" and cap >= 2**31 else old.dtype)
+        new[: self.size] = old[: self.size]
+        setattr(self, name, new)
 
 
 def explore_vectorised(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: bool = True,
@@ -685,7 +696,7 @@ class _VectorSearch:
         move by move; returns True when the reference would have stopped within this chunk."""
         result, store = self.result, self.store
         self._choose_compiled()
-        frontier_keys = store.keys[begin:end]
+        frontier_keys = store.keys[begin:end].copy()  # no view: the store can then grow in place
         frontier = self.packing.unpack(frontier_keys, self.compiled)
         ex = _expand(frontier, frontier_keys, self.table, self.compiled)
         self.chunking.observe(len(frontier), len(ex.keys))
