@@ -6,6 +6,9 @@ action over all of its states at once; the candidates are then put back in the o
 reference explorer (`esm.check.reference`) would produce them — by source state, then by action — so
 both engines discover the same states in the same order, report the same first violations and
 rebuild the same shortest traces. The reference stays the oracle: tests compare the two.
+Large searches (HASH_FROM states on, when numba imports) run the hot loops compiled
+(esm/check/kernels.py: unpacking, matching the moves' activities, the hash visited set); the
+numpy code beside each gives the same arrays, and is what runs without numba.
 """
 from __future__ import annotations
 
