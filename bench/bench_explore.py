@@ -11,8 +11,10 @@ Each esm row runs in a child process of its own, so that its peak memory is its 
 state is (peak resident memory − resident memory before the search) / states; SPIN's is the
 memory pan reports / its stored states. A liveness row first checks N = 3, so that imports and
 compiled kernels are loaded before the clock starts, as pan is compiled before. A failing
-liveness property may be found by a first partial search: its states are that search's. Seconds are the search's (SPIN's generation and C
-compilation are left out). Ratios > 1: esm is faster / smaller. SPIN's safety search uses its
+liveness property may be found by a first partial search: its states are that search's.
+Seconds are the search's (SPIN's generation and C compilation are left out); esm's CPU seconds
+beside them tell a loaded machine (other jobs on the cores) from a slower search. Ratios > 1:
+esm is faster / smaller. SPIN's safety search uses its
 partial-order reduction (it stores fewer states); liveness counts its product with the claim.
 Prints; asserts nothing but that both of esm's engines agree."""
 from __future__ import annotations
@@ -95,7 +97,7 @@ def esm_row(kind: str, n: int, fairness: str, prop: str = "") -> dict:
         check(family("philosophers-live.esm", 3), properties=[prop], fairness=fairness,
               engine="numpy", deadlock=False)
     before = resident()
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     if kind == "safety":
         ex = explore_vectorised(system, stop_early=False, max_states=NO_COUNT, max_memory=16 << 30)
         verdict = "deadlock" if ex.deadlock else "no deadlock"
@@ -104,11 +106,11 @@ def esm_row(kind: str, n: int, fairness: str, prop: str = "") -> dict:
                        deadlock=False, max_memory=16 << 30)
         ex, verdict = result.exploration, {True: "holds", False: "fails", None: "unknown"}[
             result.verdict(prop).holds]
-    seconds = time.perf_counter() - start
+    seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
     assert not ex.limit_reached, f"{kind} N = {n}: the search stopped at a limit"
     assert ex.complete or verdict == "fails", f"{kind} N = {n}: incomplete"  # found early
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    return {"states": ex.states, "seconds": seconds, "memory": peak - before, "verdict": verdict,
+    return {"states": ex.states, "seconds": seconds, "cpu": cpu, "memory": peak - before, "verdict": verdict,
             "engine_bytes": ex.bytes_per_state}
 
 
@@ -119,7 +121,7 @@ def in_child(kind: str, n: int, fairness: str = "none", prop: str = "-") -> dict
 
 
 def row(label: str, mine: dict, theirs: pan.PanRun | None) -> None:
-    line = (f"{label:26} esm {mine['states']:>10,} st {mine['seconds']:7.2f} s "
+    line = (f"{label:26} esm {mine['states']:>10,} st {mine['seconds']:7.2f} s ({mine['cpu']:.2f} s CPU) "
             f"{mine['states'] / mine['seconds']:>10,.0f} st/s {mine['memory'] / mine['states']:6.0f} B/st "
             f"({mine['engine_bytes']:.0f} in arrays) {mine['verdict']:>11}")
     if theirs is not None:

@@ -6,6 +6,9 @@ action over all of its states at once; the candidates are then put back in the o
 reference explorer (`esm.check.reference`) would produce them — by source state, then by action — so
 both engines discover the same states in the same order, report the same first violations and
 rebuild the same shortest traces. The reference stays the oracle: tests compare the two.
+Large searches (HASH_FROM states on, when numba imports) run the hot loops compiled
+(esm/check/kernels.py: unpacking, matching the moves' activities, the hash visited set); the
+numpy code beside each gives the same arrays, and is what runs without numba.
 """
 from __future__ import annotations
 
@@ -121,6 +124,8 @@ class Packing:
         self.word = self.words - 1 - np.array(word, dtype=np.int64)  # word 0 holds the first slots
         self.dtype = np.dtype(np.int64) if self.words == 1 else np.dtype((np.void, 8 * self.words))
         self._slots = [np.flatnonzero(self.word == k) for k in range(self.words)]
+        self._low_first = [slots[::-1].copy() for slots in self._slots]  # for kernels.unpack
+        self.spans = [int(np.prod([sizes[s] for s in slots], dtype=object)) for slots in self._slots]
 
     def pack(self, rows: np.ndarray) -> np.ndarray:
         if self.words == 1:
@@ -130,7 +135,12 @@ class Packing:
             words[:, k] = ((rows[:, slots] - self.lo[slots]) * self.mult[slots]).sum(axis=1)
         return self.keys_of(words)
 
-    def unpack(self, keys: np.ndarray) -> np.ndarray:
+    def unpack(self, keys: np.ndarray, compiled: bool = False) -> np.ndarray:
+        """Rows of values (column-major) from keys; `compiled`: by kernels.unpack, the same rows."""
+        if compiled:
+            from . import kernels
+
+            return kernels.unpack(self.words_of(keys), self._low_first, self.sizes, self.lo, self.spans)
         if self.words == 1:  # column-major: the engine reads rows column by column
             return ((keys[None, :] // self.mult[:, None]) % self.sizes[:, None] + self.lo[:, None]).T
         words = self.words_of(keys)
@@ -304,65 +314,150 @@ class _Expansion:
     fault_move: np.ndarray  # … and those moves
 
 
-def _expand(frontier: np.ndarray, frontier_keys: np.ndarray, moves: list[_Move],
-            packing: Packing) -> _Expansion:
+class _MoveTable:
+    """The moves as the search applies them: each one's constant change of the key (its
+    activities' codes), those whose guards or updates must be evaluated, and for the compiled
+    matching (kernels.match) the moves indexed by their lead participant's activity."""
+
+    def __init__(self, moves: list[_Move], packing: Packing):
+        self.moves, self.packing = moves, packing
+        changes = [packing.delta(1, {slot: dest - src for slot, src, dest in m.activities})[0] for m in moves]
+        self.delta = np.array(changes, dtype=np.int64).reshape((len(moves),) + (() if packing.words == 1 else (packing.words,)))
+        self.evaluated = np.array([bool(m.updates) or any(not (isinstance(g, Const) and g.value != 0) for g in m.guards)
+                                   for m in moves], dtype=bool)
+        self._index: tuple | None = None
+        self.fanout = 4.0  # most pairs per state seen: the compiled matching's first allocation
+
+    def match(self, frontier: np.ndarray, frontier_keys: np.ndarray, compiled: bool) -> tuple:
+        """The (state, move) pairs of the frontier whose activities hold, by state, then move,
+        and the successors' keys (their activities changed; None where not computed here)."""
+        if compiled:
+            from . import kernels
+
+            one_word = self.packing.words == 1
+            source, move, keys = kernels.match(
+                np.ascontiguousarray(frontier.T), frontier_keys if one_word else frontier_keys[:0].view(np.int64),
+                self.delta if one_word else self.delta[:0, 0], *self.index(), int(self.fanout * len(frontier)) + 16)
+            self.fanout = max(self.fanout, 1.1 * len(source) / max(len(frontier), 1))
+            return source, move, keys if one_word else None
+        groups = _ActivityGroups(frontier)
+        sources, ids = [], []
+        for mi, move in enumerate(self.moves):
+            sel = groups.select(move.activities)
+            if len(sel):
+                sources.append(sel)
+                ids.append(mi)
+        if not sources:
+            return np.empty(0, np.int64), np.empty(0, np.int32), None
+        order = _by_source(sources, len(frontier))
+        move = np.repeat(np.array(ids, dtype=np.int32), [len(s) for s in sources])
+        return np.concatenate(sources)[order], move[order], None
+
+    def index(self) -> tuple:
+        """The arrays kernels.match reads (made once)."""
+        if self._index is None:
+            self._index = _match_index(self.moves, self.packing)
+        return self._index
+
+
+def _match_index(moves: list[_Move], packing: Packing) -> tuple:
+    """The moves as kernels.match finds them: by the (slot, code) of their lead (first)
+    participant's activity, one record per move: the move, its second participant's (slot,
+    code) (the lead's own where there is none: a check that always holds) and the range of the
+    rest in `more`; moves without an activity apart (`free`)."""
+    by_lead: dict[int, dict[int, list[int]]] = {}
+    free = []
+    for mi, move in enumerate(moves):
+        acts = move.activities
+        if not acts:
+            free.append(mi)
+        elif 0 <= acts[0][1] - packing.lo[acts[0][0]] < packing.sizes[acts[0][0]]:
+            by_lead.setdefault(acts[0][0], {}).setdefault(acts[0][1], []).append(mi)
+    lead = sorted(by_lead)
+    lo = [int(packing.lo[s]) for s in lead]
+    codes = [int(packing.sizes[s]) for s in lead]
+    records = [m for j, s in enumerate(lead) for c in range(codes[j]) for m in by_lead[s].get(lo[j] + c, [])]
+    start = np.cumsum([0] + [len(by_lead[s].get(lo[j] + c, [])) for j, s in enumerate(lead) for c in range(codes[j])])
+    second = [(moves[m].activities[1] if len(moves[m].activities) > 1 else moves[m].activities[0])[:2]
+              for m in records]  # alone, the lead's own (slot, code): a check that holds
+    rest = [[(slot, src) for slot, src, _ in moves[m].activities[2:]] for m in records]
+    more = [p for r in rest for p in r]
+    # Widest state: the longest list of each lead slot, and every free move.
+    width = sum(max(len(x) for x in by_lead[s].values()) for s in lead) + len(free)
+    spans = [(min(min(x) for x in by_lead[s].values()), max(max(x) for x in by_lead[s].values())) for s in lead]
+    ordered = not free and all(a[1] < b[0] for a, b in zip(spans, spans[1:]))
+    i64 = (lambda xs: np.array(xs, dtype=np.int64))
+    return (i64(lead), i64(lo), i64(codes), i64(np.cumsum([0] + codes)[:-1]), i64(start),
+            np.array(records, dtype=np.int32), i64([s for s, _ in second]), i64([c for _, c in second]),
+            i64(np.cumsum([0] + [len(r) for r in rest])), i64([s for s, _ in more]), i64([c for _, c in more]),
+            np.array(free, dtype=np.int32), max(width, 1), ordered)
+
+
+def _expand(frontier: np.ndarray, frontier_keys: np.ndarray, table: _MoveTable,
+            compiled: bool = False) -> _Expansion:
     """Every enabled move from every frontier state. A successor's key is its source's key plus
     the change of the few slots the move writes, so successors are never packed in full.
-    The packing's bounds are the slots' type ranges, for the exactness of the arithmetic
-    (vector_eval)."""
-    bounds = packing.bounds
-    sources, move_ids, keys, faults, fault_moves = [], [], [], [], []
-    groups = _ActivityGroups(frontier)
-    for mi, move in enumerate(moves):
-        sel = groups.select(move.activities)
-        if len(sel) == 0:
-            continue
-        sub = _Gathered(frontier, sel)
-        enabled = np.ones(len(sel), dtype=bool)
-        error = np.zeros(len(sel), dtype=bool)
-        for guard in move.guards:  # the reference evaluates the second guard only if the first holds
-            if isinstance(guard, Const) and guard.value != 0:
-                continue  # true everywhere, and no error
-            value, err = evaluate_many_checked(guard, sub, bounds)
-            error |= enabled & err
-            enabled &= (value != 0) & ~err
-        constant = {slot: dest - src for slot, src, dest in move.activities}
-        # Without updates every successor's key moves by one constant: no array of changes.
-        delta = packing.delta(len(sel) if move.updates else 1, constant)
-        written: list[np.ndarray] = []
-        for target, expr, var in move.updates:
-            value, err = evaluate_many_checked(expr, sub, bounds)
-            slot, slot_err = _target_slots(target, sub, bounds)
-            bad = enabled & (err | slot_err | (value < var.type.lo) | (value > var.type.hi))
-            for other in written:  # two run-time indexes naming one member: a run-time error
-                bad |= enabled & (slot == other)
-            error |= bad
-            enabled &= ~bad
-            written.append(slot)
-            # Where enabled the value is within its type, so int64 even if computed exactly.
-            old = sub[:, target] if isinstance(target, int) else sub[np.arange(len(sel)), slot]
-            new = np.where(enabled, value, old).astype(np.int64)
-            packing.add(delta, slot, new - old)
-        if error.any():
-            faults.append(sel[error])
-            fault_moves.append(np.full(int(error.sum()), mi, dtype=np.int32))
-        ok = np.flatnonzero(enabled)
-        if len(ok):
-            every = len(ok) == len(sel)
-            chosen = sel if every else sel[ok]
-            sources.append(chosen)
-            move_ids.append(mi)
-            step = delta[0] if not move.updates else (delta if every else delta[ok])
-            keys.append(packing.shift(frontier_keys[chosen], step))
+    `compiled`: the activities are matched by kernels.match (else by numpy, the same pairs)."""
+    packing = table.packing
+    source, move, keys = table.match(frontier, frontier_keys, compiled)
+    if keys is None:
+        keys = packing.shift(frontier_keys[source], table.delta[move])
+    faults, fault_moves = [], []
+    picked = np.flatnonzero(table.evaluated[move]) if table.evaluated.any() else move[:0]
+    if len(picked):  # moves with guards or updates, each over the states where its activities hold
+        enabled = np.ones(len(move), dtype=bool)
+        by_move = picked[np.argsort(move[picked], kind="stable")]
+        for pos in np.split(by_move, np.flatnonzero(np.diff(move[by_move])) + 1):
+            mi = int(move[pos[0]])
+            sel = source[pos]
+            ok, error, change = _evaluate(table.moves[mi], frontier, sel, packing)
+            enabled[pos] = ok
+            if change is not None:
+                keys[pos] = packing.shift(keys[pos], change)
+            if error.any():
+                faults.append(sel[error])
+                fault_moves.append(np.full(int(error.sum()), mi, dtype=np.int32))
+        if not enabled.all():
+            keep = np.flatnonzero(enabled)
+            source, move, keys = source[keep], move[keep], keys[keep]
     fault_state = np.concatenate(faults) if faults else np.empty(0, np.int64)
     fault_move = np.concatenate(fault_moves) if faults else np.empty(0, np.int32)
-    if not sources:
-        return _Expansion(np.empty(0, np.int64), np.empty(0, np.int32), frontier_keys[:0],
-                          fault_state, fault_move)
-    source = np.concatenate(sources)
-    order = _by_source(sources, len(frontier))
-    move = np.repeat(np.array(move_ids, dtype=np.int32), [len(src) for src in sources])
-    return _Expansion(source[order], move[order], np.concatenate(keys)[order], fault_state, fault_move)
+    return _Expansion(source, move, keys, fault_state, fault_move)
+
+
+def _evaluate(move: _Move, frontier: np.ndarray, sel: np.ndarray, packing: Packing):
+    """A move's guards and updates over the frontier states `sel` (its activities hold there):
+    where it is enabled, where it has a run-time fault, and the change of the key its updates
+    make (None without updates). The packing's bounds are the slots' type ranges, for the
+    exactness of the arithmetic (vector_eval)."""
+    bounds = packing.bounds
+    sub = _Gathered(frontier, sel)
+    enabled = np.ones(len(sel), dtype=bool)
+    error = np.zeros(len(sel), dtype=bool)
+    for guard in move.guards:  # the reference evaluates the second guard only if the first holds
+        if isinstance(guard, Const) and guard.value != 0:
+            continue  # true everywhere, and no error
+        value, err = evaluate_many_checked(guard, sub, bounds)
+        error |= enabled & err
+        enabled &= (value != 0) & ~err
+    if not move.updates:
+        return enabled, error, None
+    delta = packing.delta(len(sel), {})
+    written: list[np.ndarray] = []
+    for target, expr, var in move.updates:
+        value, err = evaluate_many_checked(expr, sub, bounds)
+        slot, slot_err = _target_slots(target, sub, bounds)
+        bad = enabled & (err | slot_err | (value < var.type.lo) | (value > var.type.hi))
+        for other in written:  # two run-time indexes naming one member: a run-time error
+            bad |= enabled & (slot == other)
+        error |= bad
+        enabled &= ~bad
+        written.append(slot)
+        # Where enabled the value is within its type, so int64 even if computed exactly.
+        old = sub[:, target] if isinstance(target, int) else sub[np.arange(len(sel)), slot]
+        new = np.where(enabled, value, old).astype(np.int64)
+        packing.add(delta, slot, new - old)
+    return enabled, error, delta
 
 
 def _by_source(sources: list[np.ndarray], states: int) -> np.ndarray:
@@ -397,17 +492,28 @@ class _Store:
     def append(self, keys: np.ndarray, parents: np.ndarray, moves: np.ndarray) -> None:
         need = self.size + len(keys)
         if need > len(self.keys):
-            cap = max(need, len(self.keys) * 3 // 2)  # less slack than doubling: bytes per state
+            cap = max(need, len(self.keys) * 9 // 8)  # little slack: bytes per state
             for name in ("keys", "parent", "move"):
-                old = getattr(self, name)
-                dtype = np.int64 if name == "parent" and cap >= 2**31 else old.dtype
-                new = np.empty(cap, dtype=dtype)
-                new[: self.size] = old[: self.size]
-                setattr(self, name, new)
+                self._grow(name, cap)
         self.keys[self.size: need] = keys
         self.parent[self.size: need] = parents
         self.move[self.size: need] = moves
         self.size = need
+
+    def _grow(self, name: str, cap: int) -> None:
+        """Make room for `cap` states in array `name`: in place where nothing else holds the
+        array (realloc, which moves the pages of a large array without copying them), else by
+        a copy."""
+        if not (name == "parent" and cap >= 2**31 and self.parent.dtype != np.int64):
+            try:
+                getattr(self, name).resize(cap, refcheck=True)
+                return
+            except ValueError:  # a view of it is alive (or a tracer holds it)
+                pass
+        old = getattr(self, name)
+        new = np.empty(cap, dtype=np.int64 if name == "parent" and cap >= 2**31 else old.dtype)
+        new[: self.size] = old[: self.size]
+        setattr(self, name, new)
 
 
 def explore_vectorised(system: System, *, max_states: int = DEFAULT_MAX_STATES, deadlock: bool = True,
@@ -485,7 +591,8 @@ def state_graph(search: "_VectorSearch", expanded: int) -> VectorGraph:
     sources, targets, moves = [], [], []
     for begin in range(0, expanded, CHUNK):
         frontier_keys = keys[begin: min(begin + CHUNK, expanded)]
-        ex = _expand(packing.unpack(frontier_keys), frontier_keys, search.moves, packing)
+        ex = _expand(packing.unpack(frontier_keys, search.compiled), frontier_keys, search.table,
+                     search.compiled)
         sources.append((begin + ex.source).astype(index))
         targets.append(order[np.searchsorted(ordered, ex.keys)].astype(index))
         moves.append(ex.move)
@@ -500,6 +607,8 @@ class _VectorSearch:
         self.system = system
         self.packing = Packing(system.variables)
         self.moves = _moves(system)
+        self.table = _MoveTable(self.moves, self.packing)
+        self.compiled = False  # compiled loops (kernels.py), taken with the hash set for large searches
         self.props = [p for p in system.properties if (properties is None or p.name in properties)
                       and p.kind in STATE_KINDS]
         self.chunking = _Chunking(len(system.variables), max_memory)
@@ -557,11 +666,14 @@ class _VectorSearch:
         result.stored_bytes = store.nbytes + self.visited.nbytes
         return result
 
-    def _choose_visited(self) -> None:
-        """From HASH_FROM states on, one-word keys go to the compiled hash set (esm/check/hashset.py):
-        below, numba's import would cost more than it saves."""
-        if (isinstance(self.visited, _Visited) and self.store.size >= HASH_FROM
-                and self.packing.words == 1 and hashset.available()):
+    def _choose_compiled(self) -> None:
+        """From HASH_FROM states on, when numba imports, the compiled loops (esm/check/kernels.py)
+        and for one-word keys the compiled hash set (esm/check/hashset.py): below, numba's import
+        would cost more than it saves."""
+        if self.compiled or self.store.size < HASH_FROM or not hashset.available():
+            return
+        self.compiled = True
+        if self.packing.words == 1:
             self.visited = hashset.HashVisited(self.store.keys[: self.store.size])
 
     def _decided(self, name: str) -> bool:
@@ -597,11 +709,11 @@ class _VectorSearch:
         """Expand frontier states begin..end-1 exactly as the reference would, state by state and
         move by move; returns True when the reference would have stopped within this chunk."""
         result, store = self.result, self.store
-        frontier_keys = store.keys[begin:end]
-        frontier = self.packing.unpack(frontier_keys)
-        ex = _expand(frontier, frontier_keys, self.moves, self.packing)
+        self._choose_compiled()
+        frontier_keys = store.keys[begin:end].copy()  # no view: the store can then grow in place
+        frontier = self.packing.unpack(frontier_keys, self.compiled)
+        ex = _expand(frontier, frontier_keys, self.table, self.compiled)
         self.chunking.observe(len(frontier), len(ex.keys))
-        self._choose_visited()
         fresh = self.visited.fresh(ex.keys)  # new states, by candidate position
         # The reference stops at the first candidate that would be a state beyond max_states.
         room = max(self.cap - store.size, 0)
@@ -610,13 +722,15 @@ class _VectorSearch:
         # A state with a faulty step is no deadlock: the run-time error is reported instead.
         dead = np.empty(0, np.int64)
         if self.deadlock and result.deadlock is None:  # else nobody asks (--no-deadlock)
-            dead = np.setdiff1d(np.arange(len(frontier)), np.concatenate([ex.source, ex.fault_state]))
+            moving = np.zeros(len(frontier), dtype=bool)  # a mask, not setdiff1d: no sort
+            moving[ex.source] = moving[ex.fault_state] = True
+            dead = np.flatnonzero(~moving)
             dead = dead[~valid_ends(self.system, frontier[dead], self.packing.bounds)]
         if limit_at is not None:
             dead = dead[dead < ex.source[limit_at]]
         # What the reference finds here, and at which frontier state (chunk index) it finds it.
         pending = any(not self._decided(p.name) for p in self.props)
-        violations = self._first_violations(self.packing.unpack(ex.keys[added])) if pending else {}
+        violations = self._first_violations(self.packing.unpack(ex.keys[added], self.compiled)) if pending else {}
         found_at = {name: int(ex.source[added[k]]) for name, k in violations.items()}
         if self.deadlock and result.deadlock is None and len(dead):
             found_at["deadlock"] = int(dead[0])
