@@ -165,15 +165,18 @@ def test_the_store_grows_in_place_unless_a_view_of_it_is_alive():
 def test_the_hash_set_grows_and_keeps_first_occurrences():
     import numpy as np
 
-    from esm.check.hashset import HashVisited
+    from esm.check.hashset import FULL, HashVisited
 
     rng = np.random.default_rng(7)
-    keys = rng.integers(0, 5000, size=20000)
-    visited = HashVisited(keys[:10])
-    seen = set(keys[:10].tolist())
-    for begin in range(10, len(keys), 3000):
-        batch = keys[begin: begin + 3000]
+    # Random batches, then few new keys per batch (it expects few), then a batch all new.
+    batches = [rng.integers(0, 5000, size=3000) for _ in range(7)] + [rng.integers(0, 300, size=50)] * 5
+    batches.append(np.arange(10**6, 10**6 + 40000))
+    visited = HashVisited(batches[0][:10])
+    seen = set(batches[0][:10].tolist())
+    for batch in batches:
+        before = len(visited.table)
         fresh = visited.fresh(batch)
         expected = [i for i, k in enumerate(batch.tolist()) if not (k in seen or seen.add(k))]
         assert fresh.tolist() == expected
-    assert visited.size == len(seen) and len(visited.table) >= visited.size / 0.7
+        assert visited.size == len(seen) and visited.size <= FULL * len(visited.table)
+    assert len(visited.table) > before  # the all-new batch made it grow, though it expected few

@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 EMPTY = -1
-MAX_LOAD = 0.6  # keys per bucket before the table grows (by half): at 0.7 probing took a third longer
+MAX_LOAD = 0.55  # keys per bucket before the table grows (by half): at 0.7 probing took a third longer
+FULL = 0.9  # keys per bucket never passed, even by a call that finds more new keys than expected
 
 
 
@@ -37,6 +38,7 @@ class HashVisited:
     def __init__(self, keys: np.ndarray):
         self.size = 0
         self.table = np.full(_buckets(len(keys)), EMPTY, dtype=np.int64)
+        self.last_new = len(keys)  # keys the last `fresh` found new
         self.fresh(keys)
 
     @property
@@ -46,11 +48,17 @@ class HashVisited:
     def fresh(self, keys: np.ndarray) -> np.ndarray:
         """The positions in `keys` of the first occurrences of keys not in the set (increasing),
         all of them inserted."""
-        if self.size + len(keys) > MAX_LOAD * len(self.table):
-            self._grow(self.size + len(keys))
+        # Grow when the new keys to expect (twice the last call's: a BFS level's chunks find
+        # alike numbers) would pass MAX_LOAD, or when all the candidates, were they new, would
+        # pass FULL (linear probing must meet an empty bucket). Growing as if every candidate
+        # were new left a third of the table empty for nothing.
+        expected = self.size + min(len(keys), 2 * self.last_new)
+        if expected > MAX_LOAD * len(self.table) or self.size + len(keys) > FULL * len(self.table):
+            self._grow(max(expected, int((self.size + len(keys)) * MAX_LOAD / FULL) + 1))
         out = np.empty(len(keys), dtype=np.int64)
         found = _kernels().insert(self.table, np.ascontiguousarray(keys, dtype=np.int64), out)
         self.size += found
+        self.last_new = found
         return out[:found]
 
     def keep(self, keys: np.ndarray) -> None:
@@ -58,7 +66,7 @@ class HashVisited:
 
     def _grow(self, need: int) -> None:
         if need > MAX_LOAD * (2**32 - 1):
-            raise MemoryError("the hash visited set holds at most 3 billion states")
+            raise MemoryError("the hash visited set holds at most 2.5 billion states")
         old, self.table = self.table, np.full(_buckets(need), EMPTY, dtype=np.int64)
         _kernels().rehash(old, self.table)
 
