@@ -40,6 +40,7 @@ class HashVisited:
         self.table = np.full(_buckets(len(keys)), EMPTY, dtype=np.int64)
         self.last_new = len(keys)  # keys the last `fresh` found new
         self.fresh(keys)
+        self.last_new = 0  # those were the search's so far, not a chunk's
 
     @property
     def nbytes(self) -> int:
