@@ -3,14 +3,14 @@
 The numpy engine's sorted visited set pays `unique` + `searchsorted` + merges for every chunk;
 here each candidate is looked up and inserted in one pass of compiled code (kernels.insert),
 so the first occurrence of a new key is the one reported, as the sorted set's `unique` does.
-Keys are non-negative (mixed-radix packing), so -1 marks an empty bucket. numba compiles on
-first use and caches the machine code (`cache=True`) beside kernels.py, so the compile cost
-is paid once per machine; the engine takes this set only for large searches (`HASH_FROM`)."""
+Keys are non-negative (mixed-radix packing); a bucket holds its key + 1, 0 when empty. numba
+compiles on first use and caches the machine code (`cache=True`) beside kernels.py, so the
+compile cost is paid once per machine; the engine takes this set only for large searches
+(`HASH_FROM`)."""
 from __future__ import annotations
 
 import numpy as np
 
-EMPTY = -1
 MAX_LOAD = 0.55  # keys per bucket before the table grows (by half): at 0.7 probing took a third longer
 FULL = 0.9  # keys per bucket never passed, even by a call that finds more new keys than expected
 
@@ -37,7 +37,7 @@ class HashVisited:
 
     def __init__(self, keys: np.ndarray):
         self.size = 0
-        self.table = np.full(_buckets(len(keys)), EMPTY, dtype=np.int64)
+        self.table = np.zeros(_buckets(len(keys)), dtype=np.int64)  # empty (kernels.EMPTY)
         self.last_new = len(keys)  # keys the last `fresh` found new
         self.fresh(keys)
         self.last_new = 0  # those were the search's so far, not a chunk's
@@ -68,7 +68,7 @@ class HashVisited:
     def _grow(self, need: int) -> None:
         if need > MAX_LOAD * (2**32 - 1):
             raise MemoryError("the hash visited set holds at most 2.5 billion states")
-        old, self.table = self.table, np.full(_buckets(need), EMPTY, dtype=np.int64)
+        old, self.table = self.table, np.zeros(_buckets(need), dtype=np.int64)
         _kernels().rehash(old, self.table)
 
 

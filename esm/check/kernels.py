@@ -162,19 +162,21 @@ def _sort_small(buf, count):
 
 # ---------------------------------------------------------------- the hash set (hashset.py)
 
-EMPTY = -1  # an empty bucket: keys are non-negative
+EMPTY = 0  # an empty bucket: a bucket holds its key + 1 (keys are ≥ 0 and < 2^63 - 1), so a
+# table starts as np.zeros, pages the kernel hands out zeroed (no pass filling them)
 GOLDEN = np.uint64(0x9E3779B97F4A7C15)  # Fibonacci hashing
 
 
 @njit(cache=True, nogil=True)
 def _home(k, size):
-    """A key's home bucket: the top 32 bits of its hash scaled to the size (no division)."""
+    """The home bucket of k (a key + 1): the top 32 bits of its hash scaled to the size (no
+    division)."""
     return (((np.uint64(k) * GOLDEN) >> np.uint64(32)) * size) >> np.uint64(32)
 
 
 @njit(cache=True, nogil=True)
 def _put(table, k, b, size):
-    """Insert key k, probing linearly from bucket b; whether it was not there."""
+    """Put k (a key + 1) in the table, probing linearly from bucket b; whether it was not there."""
     while True:
         held = table[b]
         if held == k:
@@ -196,7 +198,8 @@ def insert(table, keys, fresh):
     size = np.uint64(len(table))
     found = 0
     for i in range(len(keys)):
-        if _put(table, keys[i], _home(keys[i], size), size):
+        held = keys[i] + 1
+        if _put(table, held, _home(held, size), size):
             fresh[found] = i
             found += 1
     return found

@@ -738,8 +738,9 @@ class _VectorSearch:
         result.transitions += cut
         kept = fresh[fresh < cut]
         first_new = store.size
-        store.append(ex.keys[kept], begin + ex.source[kept], ex.move[kept])
-        self.visited.keep(ex.keys[kept])
+        kept_keys = ex.keys[kept]
+        store.append(kept_keys, begin + ex.source[kept], ex.move[kept])
+        self.visited.keep(kept_keys)
         self._record_fault(ex, begin, fault_bound)
         if "deadlock" in found_at and (stop_after is None or found_at["deadlock"] <= stop_after):
             result.deadlock = Violation(
