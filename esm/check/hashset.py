@@ -3,15 +3,16 @@
 The numpy engine's sorted visited set pays `unique` + `searchsorted` + merges for every chunk;
 here each candidate is looked up and inserted in one pass of compiled code (kernels.insert),
 so the first occurrence of a new key is the one reported, as the sorted set's `unique` does.
-Keys are non-negative (mixed-radix packing), so -1 marks an empty bucket. numba compiles on
-first use and caches the machine code (`cache=True`) beside kernels.py, so the compile cost
-is paid once per machine; the engine takes this set only for large searches (`HASH_FROM`)."""
+Keys are non-negative (mixed-radix packing); a bucket holds its key + 1, 0 when empty. numba
+compiles on first use and caches the machine code (`cache=True`) beside kernels.py, so the
+compile cost is paid once per machine; the engine takes this set only for large searches
+(`HASH_FROM`)."""
 from __future__ import annotations
 
 import numpy as np
 
-EMPTY = -1
-MAX_LOAD = 0.6  # keys per bucket before the table grows (by half): at 0.7 probing took a third longer
+MAX_LOAD = 0.55  # keys per bucket before the table grows (by half): at 0.7 probing took a third longer
+FULL = 0.9  # keys per bucket never passed, even by a call that finds more new keys than expected
 
 
 
@@ -36,8 +37,10 @@ class HashVisited:
 
     def __init__(self, keys: np.ndarray):
         self.size = 0
-        self.table = np.full(_buckets(len(keys)), EMPTY, dtype=np.int64)
+        self.table = np.zeros(_buckets(len(keys)), dtype=np.int64)  # empty (kernels.EMPTY)
+        self.last_new = len(keys)  # keys the last `fresh` found new
         self.fresh(keys)
+        self.last_new = 0  # those were the search's so far, not a chunk's
 
     @property
     def nbytes(self) -> int:
@@ -46,11 +49,17 @@ class HashVisited:
     def fresh(self, keys: np.ndarray) -> np.ndarray:
         """The positions in `keys` of the first occurrences of keys not in the set (increasing),
         all of them inserted."""
-        if self.size + len(keys) > MAX_LOAD * len(self.table):
-            self._grow(self.size + len(keys))
+        # Grow when the new keys to expect (twice the last call's: a BFS level's chunks find
+        # alike numbers) would pass MAX_LOAD, or when all the candidates, were they new, would
+        # pass FULL (linear probing must meet an empty bucket). Growing as if every candidate
+        # were new left a third of the table empty for nothing.
+        expected = self.size + min(len(keys), 2 * self.last_new)
+        if expected > MAX_LOAD * len(self.table) or self.size + len(keys) > FULL * len(self.table):
+            self._grow(max(expected, int((self.size + len(keys)) * MAX_LOAD / FULL) + 1))
         out = np.empty(len(keys), dtype=np.int64)
         found = _kernels().insert(self.table, np.ascontiguousarray(keys, dtype=np.int64), out)
         self.size += found
+        self.last_new = found
         return out[:found]
 
     def keep(self, keys: np.ndarray) -> None:
@@ -58,8 +67,8 @@ class HashVisited:
 
     def _grow(self, need: int) -> None:
         if need > MAX_LOAD * (2**32 - 1):
-            raise MemoryError("the hash visited set holds at most 3 billion states")
-        old, self.table = self.table, np.full(_buckets(need), EMPTY, dtype=np.int64)
+            raise MemoryError("the hash visited set holds at most 2.5 billion states")
+        old, self.table = self.table, np.zeros(_buckets(need), dtype=np.int64)
         _kernels().rehash(old, self.table)
 
 
