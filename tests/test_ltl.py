@@ -123,3 +123,12 @@ def test_the_quotient_merges_the_tableaus_copies():
     assert len(auto.states) > 3 and len(merged.states) <= 3
     words = [([(1, 0, 0)], 0), ([(0, 0, 0)], 0), ([(1, 0, 0), (0, 0, 0)], 0), ([(1, 0, 0), (0, 0, 0)], 1)]
     assert not any(accepts(merged, w, loop, holds) for w, loop in words)
+
+
+def test_the_quotient_drops_states_reading_no_letter():
+    auto = translate(T("and", P, T("next", T("and", Q, T("not", Q)))))  # its second letter: none
+    merged, cls = quotient(auto, letters_read(auto))
+    assert auto.states and merged.states == [] and all(c == -1 for c in cls)  # and so no first
+    auto = translate(T("until", P, Q))
+    dead = [None] + letters_read(auto)[1:]  # a state said to read nothing is removed
+    assert len(quotient(auto, dead)[0].states) < len(quotient(auto, letters_read(auto))[0].states)

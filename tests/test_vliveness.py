@@ -74,7 +74,7 @@ def test_auto_takes_the_numpy_engine_for_liveness_when_states_pack(capsys, tmp_p
 
 def test_numpy_liveness_stops_at_the_memory_limit_of_the_automaton_product(capsys, tmp_path):
     # The graph (4,096 states, 49,152 edges: 0.6 MiB) fits in 1 MiB; the search of its product
-    # with the automaton (8,192 nodes at 90 bytes at worst) not.
+    # with the automaton (8,192 nodes at about 80 bytes at worst) not.
     code, data = check_json(capsys, tmp_path, toggles(12, liveness=True), "--max-memory", "1M",
                             "--engine", "numpy")
     assert code == 3 and data["limit"] == "memory" and data["complete"] and not data["ok"]
@@ -181,3 +181,141 @@ def test_the_product_search_reports_progress(monkeypatch):
     assert len(searching) > 3 and [n for n, _ in searching] == sorted(n for n, _ in searching)
     assert searching[-1][1].startswith("… checking `lefty_eats`: ") and "of its product" in searching[-1][1]
     assert not result.exploration.checking  # cleared once checked
+
+
+# Found in review: a violation that only Emerson–Lei's cut uncovers (the reachable product's
+# component starves V, and B's moves must not cut the nodes that enable it), and one needing
+# two nested cuts (regions 0 -> 1 -> 2).
+CUT = """esm A {
+  activity a : {a0, a1, a2} = a0
+  channels c
+  events e
+  actions {
+    a0 -> a1
+    a1 -> a0
+    a1 -> a2 : c!e
+  }
+}
+esm B {
+  activity b : {b0, b1} = b0
+  actions {
+    b0 -> b1
+    b1 -> b0
+  }
+}
+esm V {
+  activity v : {v0, v1} = v0
+  channels c
+  events e
+  actions {
+    v0 -> v1 : c?e
+  }
+}
+system S = A || B || V
+fair strong V, B
+property done : eventually A@a2
+"""
+NESTED = """esm A {
+  activity a : {a0, a1, a2} = a0
+  channels c, d
+  events e
+  actions {
+    a0 -> a1
+    a1 -> a0 : d!e
+    a1 -> a2 : c!e
+  }
+}
+esm V {
+  activity v : {v0, v1} = v0
+  channels c
+  events e
+  actions {
+    v0 -> v1 : c?e
+  }
+}
+esm W {
+  activity w : {w0, w1, w2} = w0
+  channels d, f
+  events e
+  actions {
+    w0 -> w1 : d?e
+    w1 -> w0 : d?e
+    w0 -> w2 : f?e
+    w1 -> w2 : f?e
+  }
+}
+esm B {
+  activity b : {b0, b1, b2} = b0
+  channels f
+  events e
+  actions {
+    b0 -> b1
+    b1 -> b0
+    b1 -> b2 : f!e
+  }
+}
+esm C {
+  activity k : {c0, c1} = c0
+  actions {
+    c0 -> c1
+    c1 -> c0
+  }
+}
+system S = A || V || W || B || C
+fair strong V, W
+property done : eventually (A@a2 or B@b2)
+"""
+
+
+@pytest.mark.parametrize("text", [CUT, NESTED], ids=["one cut", "two nested cuts"])
+def test_a_violation_found_only_after_emerson_lei_cuts(text):
+    system = esm.loads(text).system()
+    assert check(system, engine="reference").verdict("done").holds is False
+    assert_same_verdicts(system, None)
+
+
+def test_the_automaton_searched_is_the_quotient():
+    from esm.check import vliveness
+    from esm.check.liveness import fairness_of
+    from esm.check.ltl import violation_automaton
+    from esm.check.vectorised import explore_vectorised
+
+    system = esm.loads((SPECS / "philosophers-live.esm").read_text() + (
+        "property either : (always eventually Lefty@Eating) or (eventually always not Lefty@Eating)\n")).system()
+    graph = explore_vectorised(system, keep_graph=True, stop_early=False).graph
+    tableau = violation_automaton(next(p for p in system.properties if p.name == "either").ltl)
+    product = vliveness._Product(vliveness._Graph(graph, fairness_of(system, "none")), tableau, None)
+    assert len(tableau.states) == 10 and product.K == 3  # dead states dropped, copies merged
+
+
+RUNTIME = """esm A {
+  activity a : {a0, a1} = a0
+  actions { a0 -> a1
+            a1 -> a0 }
+}
+esm C {
+  activity c : {Go} = Go
+  data x : 0..5000 = 0
+  actions { Go -> Go : { x := x + 1 } }
+}
+property back : always eventually C.x = 0
+"""
+
+
+def test_a_run_time_error_makes_an_early_violation_unknown_as_in_the_reference():
+    system = esm.loads(RUNTIME).system()
+    for engine in ("numpy", "reference"):
+        result = check(system, engine=engine, fairness="none")
+        assert result.verdict("back").holds is None and result.exploration.runtime_error is not None
+
+
+def test_a_search_stopped_by_max_states_still_finds_a_failing_property():
+    # x wraps around instead of failing: 10,000 states; the lasso lies within the first 4,096.
+    system = esm.loads(RUNTIME.replace("x := x + 1", "x := (x + 1) % 5000")).system()
+    for cap in (4096, 4097, 9000):
+        result = check(system, engine="numpy", fairness="none", deadlock=False, max_states=cap)
+        assert result.verdict("back").holds is False, cap
+        assert_good_lasso(system, result.verdict("back").violation.trace, result.fairness)
+    held = check(system, engine="numpy", fairness="strong", deadlock=False, max_states=4096,
+                 properties=["back"])
+    assert held.exploration.limit_reached and held.verdict("back").holds is None  # not said to hold

@@ -23,8 +23,8 @@ import numpy as np
 from numba import njit
 
 # registers of a search (an int64 array kept between slices)
-DTOP, NTOP, RTOP, COUNTER, RID, NEXT_ROOT, STATUS, FROM, TO, STEPS = range(10)
-REGISTERS = 10
+DTOP, NTOP, RTOP, COUNTER, RID, NEXT_ROOT, STATUS, FROM, TO = range(9)
+REGISTERS = 9
 RUNNING, FOUND, DONE, REFINE = 0, 1, 2, 3
 LEFT = -1  # the region of a node whose component is judged (no fair cycle through it)
 NO_NODE = -3  # the region of a number that is no node (its automaton state cannot read its state)
@@ -187,7 +187,6 @@ def search(reg, roots, off, tgt, mv, K, aoff, adst, acc, full, en, mb, weak, str
         rtop += 1
     reg[DTOP], reg[NTOP], reg[RTOP], reg[COUNTER] = dtop, ntop, rtop, counter
     reg[STATUS] = status
-    reg[STEPS] += steps
 
 
 @njit(cache=True, nogil=True)

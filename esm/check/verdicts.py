@@ -193,7 +193,8 @@ def check(system: System, *, max_states: int | None = None, deadlock: bool = Tru
     for p in selected:
         if p.kind == "ltl":
             verdicts.append(early.get(p.name) or _timed(result, lambda: _interruptible_verdict(
-                system, p, result, fairness, max_memory, on_progress=on_progress)))
+                system, p, result, fairness, max_memory, partial=not result.complete,
+                on_progress=on_progress)))
             continue
         if p.kind == "bounded":
             size = result.states if result.complete and not por else None  # --por's graph is reduced
@@ -352,7 +353,7 @@ def _linear_verdict(system: System, p, result: Exploration, fairness: str | None
     finally:
         result.checking = ""
     if lasso is None:
-        return PropertyVerdict(p.name, p.text, True)
+        return PropertyVerdict(p.name, p.text, None if partial else True)
     lasso.trace.violation = {"kind": "ltl", "property": p.name, "loop_start": lasso.trace.loop_start,
                              "stutter": lasso.stutter}
     shape = "a deadlock" if lasso.stutter else "a cycle"
@@ -371,7 +372,9 @@ def _linear_search(system: System, engine: str, linear: list, fairness: str | No
     part of the product they expanded: a failing property is usually found there, as SPIN's
     nested search stops at its first cycle. If every check failed in one, that search is the
     result (stopped once every check had failed); else the whole product is explored for the
-    rest. Timed systems are explored whole at once (the zeno check needs the whole graph)."""
+    rest, and a search stopped there by `max_states` still has its failing properties judged
+    on the part it expanded. Timed systems are explored whole at once (the zeno check needs the
+    whole graph). A run-time error makes the verdicts found early unknown, as the reference's."""
     explorer, arrays = _linear_engine(system, engine)
     options.update(stop_early=False, keep_graph=True, max_memory=max_memory)
     early: dict[str, PropertyVerdict] = {}
@@ -382,7 +385,7 @@ def _linear_search(system: System, engine: str, linear: list, fairness: str | No
         probe = explorer(system, max_states=size, partial_graph=True, **options)
         probe.seconds += seconds
         if probe.complete or probe.interrupted:
-            return probe, early
+            return probe, _unless_faulty(probe, early)
         for p in linear:
             if p.name not in early:
                 verdict = _timed(probe, lambda: _interruptible_verdict(
@@ -395,9 +398,17 @@ def _linear_search(system: System, engine: str, linear: list, fairness: str | No
             probe.limit_reached, probe.limit, probe.graph = False, None, None
             return probe, early
         seconds = probe.seconds
+    if arrays:
+        options["partial_graph"] = True
     result = explorer(system, max_states=max_states, **options)
     result.seconds += seconds
-    return result, early
+    return result, _unless_faulty(result, early)
+
+
+def _unless_faulty(result: Exploration, early: dict) -> dict:
+    """The verdicts found early, none after a run-time error (the faulty steps are missing from
+    every graph searched, so its verdicts are unknown, as the reference's)."""
+    return {} if result.runtime_error is not None else early
 
 
 def _all_decided(system: System, probe: Exploration, options: dict) -> bool:

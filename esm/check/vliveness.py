@@ -29,10 +29,6 @@ from .reference import MemoryLimit
 from .vector_eval import evaluate_many_checked
 from .vectorised import CHUNK, VectorGraph
 
-# Bytes per product node with 32-bit node numbers (its region and preorder number; the search's
-# stacks, in the worst case where they hold every node; the lasso's goal and queue; the letters
-# its automaton state reads), and per unit word of its sets.
-NODE_BYTES, NODE_WORD_BYTES = 56, 24
 SLICE = 1 << 21  # edge visits per call of the compiled search: Ctrl-C is seen between calls
 
 
@@ -168,10 +164,15 @@ class _Product:
         K = self.K = len(automaton.states)
         S = len(base.g.keys)
         self.nodes = S * K
-        need = self.nodes * (NODE_BYTES + NODE_WORD_BYTES * base.words)
-        if memory is not None and need > memory:
-            raise MemoryLimit(f"the search of the product with the property's automaton needs "
-                              f"about {need:,} bytes, more than the {memory:,} left")
+        # node numbers in 32 bits when they fit: the search's arrays are read at random, so
+        # half the bytes is fewer cache misses
+        self.node_type = np.dtype(np.int32 if self.nodes < 2**31 - 1 else np.int64)
+        # Per node: its region and preorder number, the region-0 search's stacks (in the worst
+        # case, where they hold every node), its letters (and their transposed copy), the
+        # lasso's goal, parent and queue; the inner regions' stacks are counted as they come.
+        self.memory = memory
+        self.in_use = self.nodes * (2 * self.node_type.itemsize + 2 + 1 + 2 * self.node_type.itemsize)
+        self._reserve(_Run.bytes(self, self.nodes))
         # fits[q, s]: the literals of (merged) state q all hold in s
         self.fits = np.array([letters.row(b) for b in automaton.states], dtype=np.bool_).reshape(K, S)
         self.aoff = np.cumsum([0] + [len(b.successors) for b in automaton.states], dtype=np.int64)
@@ -184,14 +185,18 @@ class _Product:
         self.full = np.uint64((1 << len(automaton.accepting)) - 1)
         self.initial = np.array([q for q, b in enumerate(automaton.states)
                                  if b.initial and S and self.fits[q, 0]], dtype=np.int64)
-        # node numbers in 32 bits when they fit: the search's arrays are read at random, so
-        # half the bytes is fewer cache misses
-        self.node_type = np.dtype(np.int32 if self.nodes < 2**31 - 1 else np.int64)
         self.node_info = np.empty((self.nodes, 2), dtype=self.node_type)
         self.region, self.index = self.node_info[:, 0], self.node_info[:, 1]  # views
         self.region[:] = kernel.NO_NODE
         self.region[self.fits.T.ravel()] = 0  # node s·K + q is a node where fits[q, s]
         self.index[:] = -1
+
+    def _reserve(self, nbytes: int) -> None:
+        """Count `nbytes` more in use; MemoryLimit past the bytes allowed."""
+        self.in_use += nbytes
+        if self.memory is not None and self.in_use > self.memory:
+            raise MemoryLimit(f"the search of the product with the property's automaton needs "
+                              f"about {self.in_use:,} bytes, more than the {self.memory:,} left")
 
     def _graph_args(self) -> tuple:
         b = self.base
@@ -215,12 +220,15 @@ class _Product:
             if status == kernel.FOUND:
                 return np.sort(run.segment())
             if status == kernel.DONE:
-                runs.pop()
+                done = runs.pop()
+                if runs:  # an inner region's stacks are given back
+                    self.in_use -= _Run.bytes(self, len(done.roots))
             elif status == kernel.REFINE:
                 kept = run.segment().astype(np.int64)
                 regions += 1
                 self.region[kept] = regions
                 self.index[kept] = -1
+                self._reserve(_Run.bytes(self, len(kept)))
                 runs.append(_Run(self, regions, kept, len(kept)))
         return None
 
@@ -276,16 +284,25 @@ class _Run:
 
     def __init__(self, p: _Product, region: int, roots: np.ndarray, size: int):
         self.p = p
-        W = p.base.words
         self.reg = np.zeros(kernel.REGISTERS, dtype=np.int64)
         self.reg[kernel.RID] = region
         self.roots = roots
-        node = p.node_type
-        self.stacks = (np.empty(size, node), np.empty(size, node), np.empty(size, np.int64),
-                       np.empty(size, np.int32), np.empty(size, node),
-                       np.empty(size, node), np.empty(size, np.int32), np.empty(size, np.uint64),
-                       np.empty(size, np.bool_), np.empty((size, W), np.uint64),
-                       np.empty((size, W), np.uint64), np.empty((size, W), np.uint64))
+        self.stacks = tuple(np.empty((size, *shape), dtype) for dtype, shape in _Run.layout(p))
+
+    @staticmethod
+    def layout(p: _Product) -> list[tuple[np.dtype, tuple[int, ...]]]:
+        """The stacks' element types and shapes per node (esm/check/fairscc.search's order):
+        the depth-first frames (node, state, edge, automaton successor), the node stack, and
+        the roots' stack position, entering move, acceptance, cycle flag and unit bitsets."""
+        node, words = p.node_type, (p.base.words,)
+        return [(node, ()), (node, ()), (np.dtype(np.int64), ()), (np.dtype(np.int32), ()), (node, ()),
+                (node, ()), (np.dtype(np.int32), ()), (np.dtype(np.uint64), ()), (np.dtype(np.bool_), ()),
+                (np.dtype(np.uint64), words), (np.dtype(np.uint64), words), (np.dtype(np.uint64), words)]
+
+    @staticmethod
+    def bytes(p: _Product, size: int) -> int:
+        """What a run's stacks take for a region of `size` nodes, at most."""
+        return size * sum(dtype.itemsize * int(np.prod(shape)) for dtype, shape in _Run.layout(p))
 
     def resume(self) -> int:
         """One slice of the search: its status (RUNNING: the slice's budget was spent)."""
