@@ -186,6 +186,15 @@ def test_the_product_search_reports_progress(monkeypatch):
 # Found in review: a violation that only Emerson–Lei's cut uncovers (the reachable product's
 # component starves V, and B's moves must not cut the nodes that enable it), and one needing
 # two nested cuts (regions 0 -> 1 -> 2).
+V_WAITS = """esm V {
+  activity v : {v0, v1} = v0
+  channels c
+  events e
+  actions {
+    v0 -> v1 : c?e
+  }
+}
+"""  # strongly fair in both: waits for A's handshake on c
 CUT = """esm A {
   activity a : {a0, a1, a2} = a0
   channels c
@@ -203,15 +212,7 @@ esm B {
     b1 -> b0
   }
 }
-esm V {
-  activity v : {v0, v1} = v0
-  channels c
-  events e
-  actions {
-    v0 -> v1 : c?e
-  }
-}
-system S = A || B || V
+""" + V_WAITS + """system S = A || B || V
 fair strong V, B
 property done : eventually A@a2
 """
@@ -225,15 +226,7 @@ NESTED = """esm A {
     a1 -> a2 : c!e
   }
 }
-esm V {
-  activity v : {v0, v1} = v0
-  channels c
-  events e
-  actions {
-    v0 -> v1 : c?e
-  }
-}
-esm W {
+""" + V_WAITS + """esm W {
   activity w : {w0, w1, w2} = w0
   channels d, f
   events e
