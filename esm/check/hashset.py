@@ -62,6 +62,18 @@ class HashVisited:
         self.last_new = found
         return out[:found]
 
+    def numbering(self, keys: np.ndarray, dtype: np.dtype):
+        """A function giving keys of the set their positions in `keys` (every key of the set,
+        once each): a hash lookup per key, where a sorted copy would take a binary search."""
+        values = np.empty(len(self.table), dtype=dtype)
+        _kernels().number_buckets(self.table, np.ascontiguousarray(keys, dtype=np.int64), values)
+
+        def numbers(found: np.ndarray) -> np.ndarray:
+            out = np.empty(len(found), dtype=dtype)
+            _kernels().numbers_of(self.table, values, np.ascontiguousarray(found, dtype=np.int64), out)
+            return out
+        return numbers
+
     def keep(self, keys: np.ndarray) -> None:
         """Nothing: `fresh` inserted them already (the sorted set's interface)."""
 

@@ -214,3 +214,30 @@ def rehash(old, table):
         k = old[b]
         if k != EMPTY:
             _put(table, k, _home(k, size), size)
+
+
+@njit(cache=True, nogil=True)
+def number_buckets(table, keys, values):
+    """values[b] = i for the bucket b that holds keys[i] (every key is in the table)."""
+    size = np.uint64(len(table))
+    for i in range(len(keys)):
+        values[_find(table, keys[i] + 1, size)] = i
+
+
+@njit(cache=True, nogil=True)
+def numbers_of(table, values, keys, out):
+    """out[i] = the number number_buckets gave keys[i] (every key is in the table)."""
+    size = np.uint64(len(table))
+    for i in range(len(keys)):
+        out[i] = values[_find(table, keys[i] + 1, size)]
+
+
+@njit(cache=True, nogil=True)
+def _find(table, k, size):
+    """The bucket holding k (a key + 1, in the table)."""
+    b = _home(k, size)
+    while table[b] != k:
+        b += np.uint64(1)
+        if b == size:
+            b = np.uint64(0)
+    return b

@@ -581,24 +581,36 @@ class VectorGraph:
 
 def state_graph(search: "_VectorSearch", expanded: int) -> VectorGraph:
     """The edges of the states 0..expanded-1 of a search (all of whose successors it stored), by
-    expanding them once more (chunk by chunk) and finding each successor's index by binary
-    search in the sorted keys."""
+    expanding them once more (chunk by chunk) and numbering each successor: by the compiled
+    hash set where the search had one, else by binary search in the sorted keys. The edges are
+    written in place (their count is the search's transitions, at most)."""
     store, packing = search.store, search.packing
     keys = store.keys[: store.size].copy()
-    order = np.argsort(keys, kind="stable")
-    ordered = keys[order]
-    index = np.int32 if store.size < 2**31 else np.int64
-    sources, targets, moves = [], [], []
+    index = np.dtype(np.int32 if store.size < 2**31 else np.int64)
+    if isinstance(search.visited, hashset.HashVisited):
+        number = search.visited.numbering(keys, index)
+    else:
+        order = np.argsort(keys, kind="stable")
+        ordered = keys[order]
+
+        def number(found: np.ndarray) -> np.ndarray:
+            return order[np.searchsorted(ordered, found)].astype(index)
+    room = search.result.transitions
+    source, target, move = np.empty(room, index), np.empty(room, index), np.empty(room, np.int32)
+    at = 0
     for begin in range(0, expanded, CHUNK):
         frontier_keys = keys[begin: min(begin + CHUNK, expanded)]
         ex = _expand(packing.unpack(frontier_keys, search.compiled), frontier_keys, search.table,
                      search.compiled)
-        sources.append((begin + ex.source).astype(index))
-        targets.append(order[np.searchsorted(ordered, ex.keys)].astype(index))
-        moves.append(ex.move)
-    cat = (lambda parts, dtype: np.concatenate(parts) if parts else np.empty(0, dtype))
-    return VectorGraph(packing, search.moves, keys, cat(sources, index), cat(targets, index),
-                       cat(moves, np.int32), expanded)
+        end = at + len(ex.keys)
+        if end > room:  # not expected (the search counted every step), but never a wrong graph
+            room = max(end, 2 * room)
+            source, target, move = (np.resize(a, room) for a in (source, target, move))
+        source[at:end], target[at:end], move[at:end] = begin + ex.source, number(ex.keys), ex.move
+        at = end
+    return VectorGraph(packing, search.moves, keys, source[:at].copy() if at < room else source,
+                       target[:at].copy() if at < room else target,
+                       move[:at].copy() if at < room else move, expanded)
 
 
 class _VectorSearch:
