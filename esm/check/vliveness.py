@@ -101,15 +101,24 @@ class _Graph:
 
     def truth(self, atom) -> np.ndarray:
         """The atom in every state; false where it cannot be evaluated (as liveness.py says)."""
-        found = self._truth.get(atom)
-        if found is None:
-            parts = []
-            for begin in range(0, len(self.g.keys), CHUNK):
-                rows = self.g.packing.unpack(self.g.keys[begin: begin + CHUNK])
-                value, err = evaluate_many_checked(atom, rows, self.g.packing.bounds)
-                parts.append(np.asarray(value != 0, dtype=bool) & ~err)
-            found = self._truth[atom] = np.concatenate(parts) if parts else np.zeros(0, bool)
-        return found
+        if atom not in self._truth:
+            self.evaluate([atom])
+        return self._truth[atom]
+
+    def evaluate(self, atoms) -> None:
+        """The truth of every atom of `atoms` not yet known, unpacking the states once for all."""
+        todo = list(dict.fromkeys(a for a in atoms if a not in self._truth))
+        if not todo:
+            return
+        parts: dict = {a: [] for a in todo}
+        g = self.g
+        for begin in range(0, len(g.keys), CHUNK):
+            rows = g.packing.unpack(g.keys[begin: begin + CHUNK], compiled=True)
+            for a in todo:
+                value, err = evaluate_many_checked(a, rows, g.packing.bounds)
+                parts[a].append(np.asarray(value != 0, dtype=bool) & ~err)
+        for a in todo:
+            self._truth[a] = np.concatenate(parts[a]) if parts[a] else np.zeros(0, bool)
 
 
 def _units(move) -> frozenset[str]:
@@ -156,6 +165,7 @@ class _Product:
     """The product of the graph with the automaton, searched on the fly (esm/check/fairscc.py)."""
 
     def __init__(self, base: _Graph, automaton: Buchi, memory: int | None):
+        base.evaluate(automaton.atoms())
         letters = _Letters(base)
         # The tableau's states that read the same letters and lead alike are merged: the
         # product shrinks with the automaton (10 states to 3 on `either` in bench_explore.py).
