@@ -157,16 +157,18 @@ def bench_reduction(spin: bool) -> None:
         print(line, flush=True)
 
 
-def bench_against_spin(big: bool, first: int = 10, safety_only: bool = False) -> None:
+def bench_against_spin(big: bool, first: int = 10, safety_only: bool = False,
+                       liveness_only: bool = False) -> None:
     spin = pan.available()
     if not spin:
         print("(spin or gcc not on PATH: esm alone)")
-    print("safety: full exploration of the dining philosophers, deadlocks and invariants checked")
-    for n in range(first, 16 if big else 14):
-        mine = in_child("safety", n)
-        row(f"philosophers N = {n}", mine, pan.safety(family("philosophers.esm", n), mine["states"])
-            if spin else None)
-    bench_reduction(spin)
+    if not liveness_only:
+        print("safety: full exploration of the dining philosophers, deadlocks and invariants checked")
+        for n in range(first, 16 if big else 14):
+            mine = in_child("safety", n)
+            row(f"philosophers N = {n}", mine, pan.safety(family("philosophers.esm", n), mine["states"])
+                if spin else None)
+        bench_reduction(spin)
     if safety_only:
         return
     print("liveness: philosophers-live, `lefty_eats` (always eventually Lefty@Eating: fails, SPIN"
@@ -194,6 +196,7 @@ def main() -> None:
     parser.add_argument("--spin-only", action="store_true", help="only the comparison with SPIN")
     parser.add_argument("--from", dest="first", type=int, default=10, help="the first N of the safety rows")
     parser.add_argument("--safety-only", action="store_true", help="no liveness rows")
+    parser.add_argument("--liveness-only", action="store_true", help="only the liveness rows")
     parser.add_argument("--row", nargs=4, help=argparse.SUPPRESS)  # the child's job
     args = parser.parse_args()
     if args.row:
@@ -206,7 +209,7 @@ def main() -> None:
         for n in (7, 9, 11):
             bench_system(f"philosophers, N = {n}", family("philosophers.esm", n))
         bench_properties("hexapod-tripod", esm.load(ROOT / "specs" / "hexapod-tripod.esm").system())
-    bench_against_spin(args.big, args.first, args.safety_only)
+    bench_against_spin(args.big, args.first, args.safety_only, args.liveness_only)
 
 
 if __name__ == "__main__":
