@@ -68,8 +68,12 @@ def test_random_valid_specs_have_the_reference_verdicts(src, shape, fairness):
 
 
 def test_auto_takes_the_numpy_engine_for_liveness_when_states_pack(capsys, tmp_path):
-    code, data = check_json(capsys, tmp_path, toggles(6, liveness=True))
+    code, data = check_json(capsys, tmp_path, toggles(12, liveness=True))
     assert code == 1 and data["engine"] == "numpy" and data["properties"]["q"]["holds"] is False
+    # A small product is quicker on the reference engine than numba is to load.
+    code, data = check_json(capsys, tmp_path, toggles(11, liveness=True))
+    assert code == 1 and data["engine"] == "reference" and data["engine_reason"] == "auto: 2,048 states in all"
+    assert data["properties"]["q"]["holds"] is False
 
 
 def test_numpy_liveness_stops_at_the_memory_limit_of_the_automaton_product(capsys, tmp_path):

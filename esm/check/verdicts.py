@@ -363,6 +363,7 @@ def _linear_verdict(system: System, p, result: Exploration, fairness: str | None
 
 ENGINES = ("auto", "reference", "numpy")
 PROBES = (1 << 12, 1 << 15)  # the states of the first searches for failing linear-time properties
+SMALL_STATES = 2048  # under `auto`, products this small are checked by the reference engine
 
 
 def _linear_search(system: System, engine: str, linear: list, fairness: str | None, *,
@@ -374,7 +375,9 @@ def _linear_search(system: System, engine: str, linear: list, fairness: str | No
     result (stopped once every check had failed); else the whole product is explored for the
     rest, and a search stopped there by `max_states` still has its failing properties judged
     on the part it expanded. Timed systems are explored whole at once (the zeno check needs the
-    whole graph). A run-time error makes the verdicts found early unknown, as the reference's."""
+    whole graph). A run-time error makes the verdicts found early unknown, as the reference's.
+    Under `auto`, a product of at most SMALL_STATES states is checked by the reference engine:
+    its pure-Python search is done before numba's would be loaded (half a second)."""
     explorer, arrays = _linear_engine(system, engine)
     options.update(stop_early=False, keep_graph=True, max_memory=max_memory)
     early: dict[str, PropertyVerdict] = {}
@@ -384,6 +387,12 @@ def _linear_search(system: System, engine: str, linear: list, fairness: str | No
             break
         probe = explorer(system, max_states=size, partial_graph=True, **options)
         probe.seconds += seconds
+        if probe.complete and engine == "auto" and probe.states <= SMALL_STATES:
+            # so small that the reference is quicker than loading the compiled search
+            small = _explaining(explore, f"auto: {count(probe.states, 'state')} in all")(
+                system, max_states=max_states, **options)
+            small.seconds += probe.seconds
+            return small, {}
         if probe.complete or probe.interrupted:
             return probe, _unless_faulty(probe, early)
         for p in linear:
