@@ -17,8 +17,6 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import shortest_path
 
 from ..lang.model import Property, System
 from . import fairscc as kernel
@@ -341,6 +339,8 @@ class _Cycle:
 
     def __init__(self, p: _Product, nodes: np.ndarray, src: np.ndarray, dst: np.ndarray,
                  move: np.ndarray):
+        from scipy.sparse import csr_matrix  # here: a property that holds never needs scipy
+
         self.p, self.nodes, self.local, self.move = p, nodes, (src, dst), move
         self.sub = csr_matrix((np.ones(len(src)), (src, dst)), shape=(len(nodes), len(nodes)))
 
@@ -382,6 +382,8 @@ class _Cycle:
 
     def _leg(self, here: int, goals: list[_Goal]) -> list[tuple[int, int]]:
         """A shortest path (local node, local edge into it) from `here` to the nearest goal."""
+        from scipy.sparse.csgraph import shortest_path
+
         local = self.local
         dist, pred = shortest_path(self.sub, indices=here, unweighted=True, return_predecessors=True)
         best, where, via = np.inf, -1, -1
