@@ -171,6 +171,7 @@ def _pose_residual_and_jacobian(chain: Chain, q: np.ndarray, target: np.ndarray,
 
 
 _DAMPING = (0.0, 1e-6, 1e-4, 1e-2)  # relative to the largest singular value of J
+STALL = 1e-6  # the least relative decrease of G that a line-search step must make
 
 
 def _step_direction(jac: np.ndarray, r: np.ndarray, damping: float) -> np.ndarray:
@@ -193,7 +194,9 @@ def _line_search(q: np.ndarray, idx: np.ndarray, delta: np.ndarray, g: np.ndarra
         trial = q[idx[todo]] + lam[todo, None] * delta[todo]
         r_trial = residual_of(trial, target[idx[todo]])
         g_trial = np.einsum("...i,...i->...", r_trial, r_trial)
-        better = g_trial < g[idx[todo]]
+        # A step must lower G by a part in a million to count: on a target out of reach, G creeps
+        # towards its minimum by ever smaller steps that would otherwise run every iteration.
+        better = g_trial < g[idx[todo]] * (1.0 - STALL)
         q[idx[todo][better]] = trial[better]
         improved[np.flatnonzero(todo)[better]] = True
         if improved.all():
