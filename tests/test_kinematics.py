@@ -89,6 +89,13 @@ def test_ik_reports_an_unreachable_target_instead_of_raising():
     assert result.residual == pytest.approx(1.0 - 0.7, abs=1e-2)
 
 
+def test_ik_stops_on_an_unreachable_target_once_it_stops_improving():
+    # Before, G crept towards its minimum by tiny steps for all 60 iterations (the simulator's
+    # figure lagged a second per click); now it stops once no step lowers G by 1e-6 of itself.
+    result = solve_ik(PLANAR, [0.0, 1.2, 0.0], [1.0, 0.5])  # 0.5 beyond the stretched leg
+    assert result.iterations < 45 and result.residual == pytest.approx(0.5, abs=1e-3)
+
+
 def test_ik_batch_mixes_reachable_and_unreachable():
     targets = np.array([[0.3, 0.2, 0.0], [2.0, 0.0, 0.0], [0.0, 0.5, 0.0]])
     result = solve_ik(PLANAR, targets, np.tile([0.5, -0.5], (3, 1)))
