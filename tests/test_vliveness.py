@@ -190,6 +190,12 @@ def test_the_product_search_reports_progress(monkeypatch):
 # Found in review: a violation that only Emerson–Lei's cut uncovers (the reachable product's
 # component starves V, and B's moves must not cut the nodes that enable it), and one needing
 # two nested cuts (regions 0 -> 1 -> 2).
+def toggler(machine: str, prefix: str) -> str:
+    """A machine that toggles between two activities forever, on its own."""
+    return (f"esm {machine} {{\n  activity {prefix} : {{{prefix}0, {prefix}1}} = {prefix}0\n"
+            f"  actions {{\n    {prefix}0 -> {prefix}1\n    {prefix}1 -> {prefix}0\n  }}\n}}\n")
+
+
 V_WAITS = """esm V {
   activity v : {v0, v1} = v0
   channels c
@@ -209,14 +215,7 @@ CUT = """esm A {
     a1 -> a2 : c!e
   }
 }
-esm B {
-  activity b : {b0, b1} = b0
-  actions {
-    b0 -> b1
-    b1 -> b0
-  }
-}
-""" + V_WAITS + """system S = A || B || V
+""" + toggler("B", "b") + """""" + V_WAITS + """system S = A || B || V
 fair strong V, B
 property done : eventually A@a2
 """
@@ -251,14 +250,7 @@ esm B {
     b1 -> b2 : f!e
   }
 }
-esm C {
-  activity k : {c0, c1} = c0
-  actions {
-    c0 -> c1
-    c1 -> c0
-  }
-}
-system S = A || V || W || B || C
+""" + toggler("C", "c") + """system S = A || V || W || B || C
 fair strong V, W
 property done : eventually (A@a2 or B@b2)
 """
