@@ -308,3 +308,13 @@ def test_a_search_stopped_by_max_states_still_finds_a_failing_property():
     held = check(system, engine="numpy", fairness="strong", deadlock=False, max_states=4096,
                  properties=["back"])
     assert held.exploration.limit_reached and held.verdict("back").holds is None  # not said to hold
+
+
+@pytest.mark.parametrize("engine", ["reference", "numpy"])
+def test_a_search_stopped_by_max_states_claims_no_false_violation(engine):
+    """Found by a new user: the reference engine's graph of a stopped search showed the states
+    past the limit as deadlocks, and a property that holds was said to fail (a stuttering lasso)."""
+    system = ring(4)  # lefty_eats holds under the file's strong fairness
+    for cap in (5, 40, 80):
+        result = check(system, engine=engine, deadlock=False, properties=["lefty_eats"], max_states=cap)
+        assert result.verdict("lefty_eats").holds is None and result.exploration.limit_reached, cap

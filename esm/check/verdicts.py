@@ -326,11 +326,15 @@ def _linear_verdict(system: System, p, result: Exploration, fairness: str | None
     run-time error (the faulty steps are missing from the graph), or when its product with the
     property's automaton does not fit in what `max_memory` leaves beside the graph. `partial`:
     the search stopped at its states limit and kept the graph of what it expanded, where only a
-    violation is a verdict. `on_progress` is told of the product states searched (numpy engine)."""
-    if (not result.complete and not partial) or result.runtime_error is not None or result.graph is None:
-        return PropertyVerdict(p.name, p.text, None)
+    violation is a verdict: only the numpy engine's graph says which states were expanded (the
+    reference's would show the states past the limit as deadlocks). `on_progress` is told of
+    the product states searched (numpy engine)."""
     from .liveness import fairness_of, find_violation
     from .vectorised import VectorGraph
+
+    partial = partial and isinstance(result.graph, VectorGraph)
+    if (not result.complete and not partial) or result.runtime_error is not None or result.graph is None:
+        return PropertyVerdict(p.name, p.text, None)
 
     if isinstance(result.graph, VectorGraph):
         from . import vliveness
