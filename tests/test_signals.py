@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 from frontend_helpers import COUNTER
 
+from esm.base.errors import is_interrupt
 from esm.cli import main
 from esm.cli.exits import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_VIOLATION
 
@@ -121,3 +122,20 @@ def test_an_error_into_a_closed_pipe_keeps_its_exit_code(tmp_path, argv, code):
     finally:
         os.close(write_end)
     assert done.returncode == code
+
+
+def test_ctrl_c_taken_inside_compiled_code_is_an_interrupt_not_a_bug(capsys, monkeypatch):
+    """numba code that calls back into Python can take SIGINT there; its caller then sees a
+    SystemError caused by the KeyboardInterrupt (found by a new user: exit 70, no statistics)."""
+    from esm.check import vectorised
+
+    def compiled_match(*args, **kwargs):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as exc:
+            raise SystemError("CPUDispatcher(<function match>) returned a result with an exception set") from exc
+
+    monkeypatch.setattr(vectorised, "state_graph", lambda *a: compiled_match())
+    assert main(["check", "--engine", "numpy", str(ROOT / "specs" / "philosophers-live.esm")]) == EXIT_INTERRUPTED
+    assert "interrupted while checking linear-time properties" in capsys.readouterr().out
+    assert is_interrupt(SystemError("x")) is False

@@ -160,3 +160,16 @@ class Diagnostics:
 
 def _order(d: Diagnostic) -> tuple:
     return (d.pos.line, d.pos.column, d.severity != "error")
+
+
+def is_interrupt(exc: BaseException | None) -> bool:
+    """Whether `exc` is Ctrl-C: a KeyboardInterrupt, or an error raised because of one. Compiled
+    code (numba) that calls back into Python for a moment can take the signal there, and its
+    caller then sees a SystemError whose cause is the KeyboardInterrupt."""
+    for _ in range(8):  # a short chain: the interrupt is at most a few causes down
+        if exc is None:
+            return False
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        exc = exc.__cause__ or exc.__context__
+    return False

@@ -18,6 +18,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..base.errors import is_interrupt
 from ..base.text import count
 from ..lang.evaluate import evaluate
 from ..lang.model import Action, Const, Expr, System, Variable
@@ -542,8 +543,10 @@ def explore_vectorised(system: System, *, max_states: int = DEFAULT_MAX_STATES, 
             result.seconds += time.monotonic() - began  # the graph is part of the check's time
         except MemoryError:
             result.stop_at_limit("out-of-memory")
-        except KeyboardInterrupt:  # Ctrl-C while the edges are made: the statistics stand
-            result.interrupted = True
+        except (KeyboardInterrupt, SystemError) as exc:  # Ctrl-C while the edges are made
+            if not is_interrupt(exc):
+                raise
+            result.interrupted = True  # the statistics stand
     return result
 
 
@@ -667,7 +670,9 @@ class _VectorSearch:
                 if stop:
                     break
                 frontier_start, level = level_end, level + 1
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, SystemError) as exc:  # Ctrl-C, maybe inside compiled code
+            if not is_interrupt(exc):
+                raise
             result.interrupted = True
         except MemoryError:  # the estimate was short: stop as at the bound, with what was found
             result.stop_at_limit("out-of-memory")

@@ -314,7 +314,11 @@ def _interruptible_verdict(system: System, p, result: Exploration, fairness: str
         return PropertyVerdict(p.name, p.text, None)
     try:
         return _linear_verdict(system, p, result, fairness, max_memory, partial, on_progress)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemError) as exc:  # Ctrl-C, maybe inside compiled code
+        from ..base.errors import is_interrupt
+
+        if not is_interrupt(exc):
+            raise
         result.interrupted = True
         return PropertyVerdict(p.name, p.text, None)
 

@@ -17,7 +17,7 @@ import signal
 import sys
 from typing import Callable, Iterator, Sequence
 
-from ..base.errors import EsmError, SpecError
+from ..base.errors import EsmError, SpecError, is_interrupt
 from .exits import EXIT_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK
 
 # Each subcommand module exposes `register(subparsers)`, which adds its parser and sets
@@ -88,6 +88,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         _complain("esm: interrupted")
         return EXIT_INTERRUPTED
     except Exception as exc:  # a bug of ours: one clear line, the traceback only on request
+        if is_interrupt(exc):  # Ctrl-C taken inside compiled code: not a bug
+            _complain("esm: interrupted")
+            return EXIT_INTERRUPTED
         if os.environ.get("ESM_DEBUG"):
             raise
         print(f"esm: internal error: {type(exc).__name__}: {exc}\n"
