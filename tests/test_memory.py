@@ -139,12 +139,15 @@ def test_sizes_are_read_as_people_write_them(text, size):
     assert _size(text) == size
 
 
-@pytest.mark.parametrize("text", ["", "G", "lots", "0", "-5M", "1.5x"])
+@pytest.mark.parametrize("text", ["", "G", "lots", "0", "-5M", "1.5x", "512"])
 def test_bad_sizes_are_input_errors(capsys, tmp_path, text):
     spec = tmp_path / "s.esm"
     spec.write_text(toggles(2))
     assert main(["check", str(spec), "--max-memory", text]) == 2
-    assert "--max-memory" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--max-memory" in err
+    if text == "512":  # a SPIN user's megabytes (MEMLIM): a hint, not 512 bytes
+        assert "give a unit: 512M or 512G (or 512B for bytes)" in err
 
 
 def test_a_memory_error_while_reporting_is_exit_3_too(capsys, tmp_path, monkeypatch):

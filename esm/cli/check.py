@@ -72,6 +72,9 @@ def _size(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a size such as 512M or 4G, got {text!r}") from None
     if n < 1:
         raise argparse.ArgumentTypeError("must be at least 1 byte")
+    if not unit and raw == number and n < 1000:  # `512`: surely not bytes (SPIN's MEMLIM is in MB)
+        raise argparse.ArgumentTypeError(f"{text} bytes is too little to check anything; give a unit: "
+                                         f"{text}M or {text}G (or {n}B for bytes)")
     return n
 
 
