@@ -35,7 +35,8 @@ def test_a_property_too_large_for_its_automaton_is_refused_before_the_search(tmp
     err = capsys.readouterr().err
     assert f"{spec}:8:1: error: property `p` is too large to check: its automaton's tableau needs more than" in err
     assert "property p : (eventually always" in err and "\n    ^~~" in err
-    assert "hint: the automaton doubles with each temporal operator joined by `and`/`or`: split a conjunction" in err
+    assert ("hint: the automaton doubles with each temporal operator an `or` joins, and a disjunction "
+            "cannot be split into properties: check fewer disjuncts at once") in err
     assert "Traceback" not in err
 
 

@@ -300,9 +300,20 @@ def _automata_fit(system: System, linear: list) -> None:
             except TableauTooLarge as exc:
                 raise SpecError([Diagnostic(
                     "error", f"property `{p.name}` is too large to check: {exc}", p.pos,
-                    "the automaton doubles with each temporal operator joined by `and`/`or`: split "
-                    "a conjunction into one property per conjunct, or check fewer operators at once",
-                    system.filename)]) from None
+                    _too_large_hint(part), system.filename)]) from None
+
+
+def _too_large_hint(part) -> str:
+    """What to do with a property whose tableau blows up: a conjunction splits into properties
+    (each conjunct is checked with its own automaton); a disjunction does not."""
+    from ..lang.model import Temporal
+
+    if isinstance(part, Temporal) and part.op == "or":
+        return ("the automaton doubles with each temporal operator an `or` joins, and a disjunction "
+                "cannot be split into properties: check fewer disjuncts at once, or state it with "
+                "fewer temporal operators")
+    return ("the automaton doubles with each temporal operator joined by `and`/`or`: split a "
+            "conjunction into one property per conjunct, or check fewer operators at once")
 
 
 def _interruptible_verdict(system: System, p, result: Exploration, fairness: str | None,
