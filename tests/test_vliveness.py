@@ -296,6 +296,14 @@ def test_a_run_time_error_makes_an_early_violation_unknown_as_in_the_reference()
     for engine in ("numpy", "reference"):
         result = check(system, engine=engine, fairness="none")
         assert result.verdict("back").holds is None and result.exploration.runtime_error is not None
+        assert "unknown (run-time error)" in format_text(result)  # not "search incomplete"
+
+
+def test_the_json_says_when_the_search_stopped_once_every_check_had_failed(capsys, tmp_path):
+    code, data = check_json(capsys, tmp_path, toggles(14, liveness=True), "--property", "q", "--no-deadlock")
+    assert code == 1 and data["stopped_early"] and not data["complete"] and data["states"] == 4096
+    code, data = check_json(capsys, tmp_path, toggles(4, liveness=True))
+    assert not data["stopped_early"] and data["complete"]
 
 
 def test_a_search_stopped_by_max_states_still_finds_a_failing_property():

@@ -42,12 +42,20 @@ class _Style:
         return self._wrap("2", text)
 
 
-def _verdict_word(holds: bool | None, style: _Style) -> str:
+def _verdict_word(holds: bool | None, style: _Style, why: str = "search incomplete") -> str:
     if holds is True:
         return style.good("holds")
     if holds is False:
         return style.bad("FAILS")
-    return "unknown (search incomplete)"
+    return f"unknown ({why})"
+
+
+def _unknown_why(ex) -> str:
+    """Why a verdict is unknown: the search stopped, or (after a complete one) a run-time error
+    left the faulty steps out of the graph."""
+    if ex.complete and ex.runtime_error is not None:
+        return "run-time error"
+    return "interrupted" if ex.interrupted else "search incomplete"
 
 
 def format_text(result: CheckResult, stream: TextIO | None = None) -> str:
@@ -59,7 +67,8 @@ def format_text(result: CheckResult, stream: TextIO | None = None) -> str:
              f"{count(len(result.system.variables), 'variable')}" + _time_text(result.system)]
     width = max([len(p.name) for p in result.properties] + [8])
     for p in result.properties:
-        lines.append(f"  property {p.name:<{width}}  {_verdict_word(p.holds, style)}   {style.dim(p.text)}")
+        lines.append(f"  property {p.name:<{width}}  {_verdict_word(p.holds, style, _unknown_why(ex))}   "
+                     f"{style.dim(p.text)}")
     if result.deadlock_checked:
         free = result.deadlock_free
         word = (style.good("none") if free else style.bad("FOUND") if free is False
@@ -316,6 +325,7 @@ def to_json_dict(result: CheckResult, spec_file: str | None = None) -> dict[str,
         "engine": ex.engine,
         "engine_reason": ex.engine_reason,
         "complete": ex.complete,
+        "stopped_early": not ex.complete and not ex.limit_reached and not ex.interrupted,
         "limit_reached": ex.limit_reached,
         "limit": ex.limit,
         "interrupted": ex.interrupted,
