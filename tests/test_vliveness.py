@@ -181,10 +181,14 @@ def test_the_product_search_reports_progress(monkeypatch):
     result = check(ring(6), engine="numpy", properties=["lefty_eats"],
                    on_progress=lambda ex: seen.append((ex.checking, ex.product_states, _progress_line(ex))))
     assert result.verdict("lefty_eats").holds is True  # under the file's strong fairness
-    searching = [(n, line) for name, n, line in seen if name == "lefty_eats"]
+    searching = [(n, line) for name, n, line in seen if name == "`lefty_eats`"]
     assert len(searching) > 3 and [n for n, _ in searching] == sorted(n for n, _ in searching)
     assert searching[-1][1].startswith("… checking `lefty_eats`: ") and "of its product" in searching[-1][1]
     assert not result.exploration.checking  # cleared once checked
+    seen.clear()  # a conjunction: each conjunct has its own automaton, and its own count
+    check(ring(6), engine="numpy", properties=["everyone_eats"],
+          on_progress=lambda ex: seen.append((ex.checking, ex.product_states, _progress_line(ex))))
+    assert any(line.startswith("… checking `everyone_eats` (conjunct 2 of 6): ") for _, _, line in seen)
 
 
 # Found in review: a violation that only Emerson–Lei's cut uncovers (the reachable product's

@@ -111,7 +111,7 @@ class Exploration:
     stored_bytes: int = 0  # what the stored states take (the engine's arrays, or its estimate)
     limit_check: str = ""  # the check after the search that a limit stopped ("" the search itself)
     limit_states: int = 0  # the states that check had stored then
-    checking: str = ""  # the linear-time property whose product is being searched, for progress
+    checking: str = ""  # the linear-time property (and conjunct) whose product is searched, for progress
     product_states: int = 0  # … and the product states searched so far
 
     def stop_at_limit(self, limit: str) -> None:

@@ -354,8 +354,9 @@ def _linear_verdict(system: System, p, result: Exploration, fairness: str | None
     if isinstance(result.graph, VectorGraph):
         from . import vliveness
 
-        def searched(nodes: int) -> None:
-            result.checking, result.product_states = p.name, nodes
+        def searched(nodes: int, part: int = 1, parts: int = 1) -> None:
+            result.checking = f"`{p.name}`" + (f" (conjunct {part} of {parts})" if parts > 1 else "")
+            result.product_states = nodes
             if on_progress is not None:
                 on_progress(result)
 

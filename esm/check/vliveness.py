@@ -13,6 +13,7 @@ set found, its cycle a walk inside the set through every acceptance set and fair
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Callable
 
@@ -32,24 +33,27 @@ SLICE = 1 << 21  # edge visits per call of the compiled search: Ctrl-C is seen b
 
 def find_violation(system: System, prop: Property, graph: VectorGraph, fairness: dict[str, str],
                    memory: int | None = None,
-                   progress: Callable[[int], None] | None = None) -> Lasso | None:
+                   progress: Callable[..., None] | None = None) -> Lasso | None:
     """A fair run of `graph` on which `prop` fails, as a lasso; None when the property holds.
     On a partial graph (`graph.expanded`), only the expanded states are searched: a lasso found
     there is a run of the whole product (its states' steps and enabled units are all known),
     None says nothing. Raises MemoryLimit when the product's search would need more than
-    `memory` bytes. `progress` is told the product states searched so far, now and then."""
+    `memory` bytes. `progress(searched, part=k, parts=n)` is told now and then the product states
+    searched so far in the k-th of the n conjuncts (each is searched with its own automaton)."""
     assert prop.ltl is not None
     key = tuple(sorted(fairness.items()))
     base = graph.cache.get(key)
     if base is None:  # the same for every property checked under the same fairness
         base = graph.cache[key] = _Graph(graph, fairness)
-    for part in conjuncts(prop.ltl):
+    parts = conjuncts(prop.ltl)
+    for k, part in enumerate(parts, start=1):
         automaton = violation_automaton(part)
         if not automaton.states or not len(graph.keys):
             continue  # no run violates this part
         left = None if memory is None else max(memory - base.nbytes, 0)
         p = _Product(base, automaton, left)
-        found = p.fair_set(progress)
+        found = p.fair_set(None if progress is None else
+                           functools.partial(progress, part=k, parts=len(parts)))
         if found is not None:
             path, loop = p.lasso(found)
             return as_lasso(system, p.trace_path(path), loop)

@@ -134,7 +134,7 @@ OUT_OF_MEMORY = ("esm: error: out of memory while checking; lower --max-memory (
 
 def _progress_line(ex: Exploration) -> str:
     if ex.checking:
-        return (f"… checking `{ex.checking}`: {count(ex.product_states, 'state')} of its product with "
+        return (f"… checking {ex.checking}: {count(ex.product_states, 'state')} of its product with "
                 f"the property's automaton searched")
     return (f"… {count(ex.states, 'state')}, {count(ex.transitions, 'transition')}, depth {ex.depth}, "
             f"{ex.states_per_second:,.0f} states/s")
