@@ -172,6 +172,16 @@ def test_a_larger_ring_has_the_reference_verdicts(fairness):
     assert_same_verdicts(esm.loads(text).system(), fairness)
 
 
+def test_the_reference_product_search_reports_progress():
+    from esm.cli.check import _progress_line
+
+    seen = []
+    result = check(ring(8), engine="reference", properties=["lefty_eats"],
+                   on_progress=lambda ex: seen.append(_progress_line(ex)))
+    assert result.verdict("lefty_eats").holds is True
+    assert any(line.startswith("… checking `lefty_eats`: ") for line in seen)
+
+
 def test_the_product_search_reports_progress(monkeypatch):
     from esm.check import vliveness
     from esm.cli.check import _progress_line

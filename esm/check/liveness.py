@@ -18,6 +18,7 @@ Conventions (docs/language.md, "Linear-time properties"):
 """
 from __future__ import annotations
 
+import functools
 from collections import deque
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable, Hashable, Iterable
@@ -58,7 +59,8 @@ class _Product:
     Raises MemoryLimit when it would not fit in `memory` bytes."""
 
     def __init__(self, system: System, graph: StateGraph, automaton: Buchi, fair: dict[str, str],
-                 memory: int | None = None):
+                 memory: int | None = None, progress: Callable[[int], None] | None = None):
+        self.progress = progress
         self.budget = None if memory is None else MemoryBudget(memory, NODE_BYTES, EDGE_BYTES)
         self.graph = graph
         self.automaton = automaton
@@ -116,6 +118,8 @@ class _Product:
                 raise MemoryLimit(f"the product with the property's automaton needs more than "
                                   f"{self.budget.limit:,} bytes")
             i = todo.popleft()
+            if self.progress is not None and i % 4096 == 0:
+                self.progress(len(self.nodes))
             s, q = self.nodes[i]
             successors = self.automaton.states[q].successors
             for step, t in self.out[s]:
@@ -263,12 +267,16 @@ def _lasso(p: _Product, comp: set[int]) -> tuple[list[tuple[int, _Edge | None]],
 
 
 def find_violation(system: System, prop: Property, graph: StateGraph,
-                   fairness: dict[str, str], memory: int | None = None) -> Lasso | None:
+                   fairness: dict[str, str], memory: int | None = None,
+                   progress: Callable[..., None] | None = None) -> Lasso | None:
     """A fair run of `graph` on which `prop` fails, as a lasso; None when the property holds.
-    Raises MemoryLimit when the search would need more than `memory` bytes."""
+    Raises MemoryLimit when the search would need more than `memory` bytes. `progress(nodes,
+    part=k, parts=n)` is told now and then the product nodes made for the k-th of n conjuncts."""
     assert prop.ltl is not None
-    for part in conjuncts(prop.ltl):  # the runs violating A and B are those violating A or B
-        p = _Product(system, graph, violation_automaton(part), fairness, memory)
+    parts = conjuncts(prop.ltl)
+    for k, part in enumerate(parts, start=1):  # the runs violating A and B: those violating A or B
+        told = None if progress is None else functools.partial(progress, part=k, parts=len(parts))
+        p = _Product(system, graph, violation_automaton(part), fairness, memory, told)
         comp = _fair_component(p, set(range(len(p.nodes))))
         if comp is not None:
             path, loop = _lasso(p, comp)

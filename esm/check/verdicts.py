@@ -1,7 +1,6 @@
 """Verdicts: run the explorer on a system and say, for each check, whether it holds."""
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass, field
 from typing import Callable, TypeVar
 
@@ -343,7 +342,7 @@ def _linear_verdict(system: System, p, result: Exploration, fairness: str | None
     the search stopped at its states limit and kept the graph of what it expanded, where only a
     violation is a verdict: only the numpy engine's graph says which states were expanded (the
     reference's would show the states past the limit as deadlocks). `on_progress` is told of
-    the product states searched (numpy engine)."""
+    the product states searched."""
     from .liveness import fairness_of, find_violation
     from .vectorised import VectorGraph
 
@@ -351,22 +350,23 @@ def _linear_verdict(system: System, p, result: Exploration, fairness: str | None
     if (not result.complete and not partial) or result.runtime_error is not None or result.graph is None:
         return PropertyVerdict(p.name, p.text, None)
 
+    def searched(nodes: int, part: int = 1, parts: int = 1) -> None:
+        result.checking = f"`{p.name}`" + (f" (conjunct {part} of {parts})" if parts > 1 else "")
+        result.product_states = nodes
+        if on_progress is not None:
+            on_progress(result)
+
     if isinstance(result.graph, VectorGraph):
         from . import vliveness
 
-        def searched(nodes: int, part: int = 1, parts: int = 1) -> None:
-            result.checking = f"`{p.name}`" + (f" (conjunct {part} of {parts})" if parts > 1 else "")
-            result.product_states = nodes
-            if on_progress is not None:
-                on_progress(result)
-
-        find_violation = functools.partial(vliveness.find_violation, progress=searched)
+        find_violation = vliveness.find_violation  # the same question, over arrays
         memory = max(max_memory - result.graph.nbytes, 0)
     else:
         memory = reference_budget(system, max_memory, keep_graph=True).left(
             len(result.graph.states), len(result.graph.edges))
     try:
-        lasso = find_violation(system, p, result.graph, fairness_of(system, fairness), memory)
+        lasso = find_violation(system, p, result.graph, fairness_of(system, fairness), memory,
+                               progress=searched)
     except (MemoryLimit, MemoryError) as exc:  # the estimate said so, or the system did
         result.stop_at_limit("memory" if isinstance(exc, MemoryLimit) else "out-of-memory")
         return PropertyVerdict(p.name, p.text, None)
