@@ -399,6 +399,9 @@ BAD = [
      "`inf` may only stand as the upper bound of `within [l, inf]`", "within [0, inf]"),
     ("timeunit 1 min\nesm P { activity a : {S, T} = S\n actions { S -> T } }\n",
      "unknown time unit `min`", "`ms` or `s`"),
+    # … but `inf` as a name is (a new user's `property inf`)
+    ("esm P { activity a : {S, T} = S\n actions { S -> T } }\nproperty inf : always P@S\n",
+     "`inf` is a reserved word (the unbounded end of `within [l, inf]`)", "choose another name"),
     # a wrong `timeunit` is the one root error, not also every `eventually within`
     *((f"timeunit {tick}\nesm P {{ activity a : {{S, T}} = S\n actions {{ S -> T within [1, 2] }} }}\n"
        "property p : always (P@S -> eventually within 3 P@T)\n", message, "timeunit 10 ms")

@@ -716,15 +716,17 @@ def _keyword_error(tok: Token, source: str, filename: str) -> Diagnostic:
     if _BEFORE_UNIT.search(source[: tok.start_pos or 0]):
         return Diagnostic("error", f"unknown time unit `{tok.value}`", _pos(tok),
                           "write `ms` or `s`: `timeunit 10 ms`", filename)
-    if tok.value == "inf":
+    if tok.value == "inf" and _IN_BOUNDS.search(source[: tok.start_pos or 0]):
         return Diagnostic("error", "`inf` may only stand as the upper bound of `within [l, inf]`",
                           _pos(tok), "a lower bound is a number of ticks or a constant: "
                           "`within [0, inf]`", filename)
-    return Diagnostic("error", f"`{tok.value}` is a reserved word", _pos(tok), "choose another name",
-                      filename)
+    meaning = " (the unbounded end of `within [l, inf]`)" if tok.value == "inf" else ""
+    return Diagnostic("error", f"`{tok.value}` is a reserved word{meaning}", _pos(tok),
+                      "choose another name", filename)
 
 
 _BEFORE_UNIT = re.compile(r"\btimeunit\s+\d+\s+$")  # the unit of `timeunit N unit` comes next
+_IN_BOUNDS = re.compile(r"\bwithin\s*\[[^\]]*$")  # inside the brackets of `within [l, u]`
 
 
 def _depth_error(spec: S.SpecFile, filename: str) -> Diagnostic | None:
