@@ -82,6 +82,7 @@ def test_runtime_error_exit_1(capsys, write):
     code, out, _ = run(capsys, write(OVERFLOW))
     assert code == EXIT_VIOLATION
     assert "run-time error" in out and "value 3 is outside the type 0..2 of A.y" in out
+    assert "shortest trace, 2 steps, then the step that fails:" in out  # the table's last row
     code, data = run_json(capsys, write(OVERFLOW))
     rt = data["runtime_error"]
     assert rt["kind"] == "runtime" and len(rt["trace"]) == 2

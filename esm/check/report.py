@@ -108,8 +108,9 @@ def format_text(result: CheckResult, stream: TextIO | None = None) -> str:
                          + ("then the deadlocked state forever (stuttering):" if cycle == 0
                             else f"then a cycle of {_steps(cycle)}, repeated forever:"))
         else:
+            failing = ", then the step that fails" if v.kind == "runtime" else ""
             lines.append(style.bad(f"{v.message}") + f" — {'shortest ' if v.shortest else ''}trace, "
-                         f"{_steps(len(v.trace))}:")
+                         f"{_steps(len(v.trace))}{failing}:")
         lines.append(format_trace(v.trace))
     if result.zeno is not None:
         z = result.zeno
