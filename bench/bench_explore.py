@@ -9,8 +9,9 @@ reference interpreter on properties.
 
 Each esm row runs in a child process of its own, so that its peak memory is its own: bytes per
 state is (peak resident memory − resident memory before the search) / states; SPIN's is the
-memory pan reports / its stored states. A liveness row first checks N = 3, so that imports and
-compiled kernels are loaded before the clock starts, as pan is compiled before. A failing
+memory pan reports / its stored states. A row first checks a small ring (N = 11 for safety,
+3 for liveness), so that imports and compiled kernels are loaded before the clock starts, as
+pan is compiled before (loading them takes 0.3–1 s, varying from run to run). A failing
 liveness property may be found by a first partial search: its states are that search's.
 Seconds are the search's (SPIN's generation and C compilation are left out); esm's CPU seconds
 beside them tell a loaded machine (other jobs on the cores) from a slower search. Ratios > 1:
@@ -93,7 +94,10 @@ def resident() -> int:
 def esm_row(kind: str, n: int, fairness: str, prop: str = "") -> dict:
     """In the child: one esm search, its states, seconds and memory."""
     system = family("philosophers.esm" if kind == "safety" else "philosophers-live.esm", n)
-    if kind != "safety":  # imports and compiled kernels loaded first, as pan is compiled first
+    # imports and compiled kernels loaded first, as pan is compiled first
+    if kind == "safety":  # the compiled loops are taken from 131,072 states on
+        explore_vectorised(family("philosophers.esm", 11), stop_early=False, max_states=NO_COUNT)
+    else:
         check(family("philosophers-live.esm", 3), properties=[prop], fairness=fairness,
               engine="numpy", deadlock=False)
     before = resident()
