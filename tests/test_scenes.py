@@ -140,11 +140,7 @@ event = "reach_right"
     ('name = "p"', 'name = "p"\nlength = = 3', "length", "not valid TOML"),
 ])
 def test_bad_scene_files_are_positioned(old, new, fragment, message):
-    text = PENDULUM.replace(old, new)
-    errors = errors_of(text)
-    assert any(message in e.message for e in errors), [e.message for e in errors]
-    hit = next(e for e in errors if message in e.message)
-    assert hit.pos.line == line_of(text, fragment)
+    hit = positioned_error(PENDULUM.replace(old, new), message, fragment)
     if "pendulm" in new:
         assert "pendulum" in (hit.hint or "")
 
@@ -156,10 +152,16 @@ def test_bad_scene_files_are_positioned(old, new, fragment, message):
     ('event = "reach_right"', 'event = "bang"', "event", "is not an event"),
 ])
 def test_bindings_are_checked_against_the_spec(old, new, fragment, message):
-    text = PENDULUM.replace(old, new)
-    errors = errors_of(text, bind="pendulum-clock")
+    positioned_error(PENDULUM.replace(old, new), message, fragment, bind="pendulum-clock")
+
+
+def positioned_error(text: str, message: str, fragment: str, bind: str | None = None):
+    """The error of `text` saying `message`, asserted to be at the line of `fragment`."""
+    errors = errors_of(text, bind=bind)
+    assert any(message in e.message for e in errors), [e.message for e in errors]
     hit = next(e for e in errors if message in e.message)
     assert hit.pos.line == line_of(text, fragment)
+    return hit
 
 
 def test_a_step_too_coarse_for_the_damper_is_an_error_at_the_step():

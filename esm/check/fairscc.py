@@ -40,17 +40,24 @@ def enabled_units(off, mv, mb, en):
 
 
 @njit(cache=True, nogil=True, inline="always")  # called at every merge: a call costs more
-def _fair(j, r_cyc, r_acc, full, r_moved, r_any, r_notall, weak, strong):
-    """Whether open component j holds a fair accepting cycle (weakly fair: a unit moved or
-    somewhere not enabled; strongly fair: moved or nowhere enabled)."""
+def _weakly_fair_accepting(j, r_cyc, r_acc, full, r_moved, r_notall, weak):
+    """Whether open component j has a cycle through every acceptance set on which every weakly
+    fair unit moves or is somewhere not enabled."""
     if not r_cyc[j] or (r_acc[j] & full) != full:
         return False
     for w in range(weak.shape[0]):
         if weak[w] & ~(r_notall[j, w] | r_moved[j, w]):
             return False
-        if strong[w] & r_any[j, w] & ~r_moved[j, w]:
-            return False
     return True
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _starves(j, r_moved, r_any, strong):
+    """Whether open component j enables a strongly fair unit somewhere and never moves it."""
+    for w in range(strong.shape[0]):
+        if strong[w] & r_any[j, w] & ~r_moved[j, w]:
+            return True
+    return False
 
 
 @njit(cache=True, nogil=True)
@@ -119,15 +126,9 @@ def search(reg, roots, off, tgt, mv, K, aoff, adst, acc, full, en, mb, weak, str
                     continue
                 rtop -= 1
                 pos = r_pos[j]
-                starved = False
-                if r_cyc[j] and (r_acc[j] & full) == full:
-                    weak_ok = True
-                    for w in range(W):
-                        if weak[w] & ~(r_notall[j, w] | r_moved[j, w]):
-                            weak_ok = False
-                        if strong[w] & r_any[j, w] & ~r_moved[j, w]:
-                            starved = True
-                    starved = starved and weak_ok
+                # fair but for strong starvation: cut the nodes that enable a starved unit
+                starved = (_weakly_fair_accepting(j, r_cyc, r_acc, full, r_moved, r_notall, weak)
+                           and _starves(j, r_moved, r_any, strong))
                 kept = pos
                 for x in range(pos, ntop):
                     node = stack[x]
@@ -161,7 +162,8 @@ def search(reg, roots, off, tgt, mv, K, aoff, adst, acc, full, en, mb, weak, str
                 r_cyc[j] = True
                 for w in range(W):
                     r_moved[j, w] |= mb[move + 1, w]
-                if _fair(j, r_cyc, r_acc, full, r_moved, r_any, r_notall, weak, strong):
+                if (_weakly_fair_accepting(j, r_cyc, r_acc, full, r_moved, r_notall, weak)
+                        and not _starves(j, r_moved, r_any, strong)):
                     reg[FROM], reg[TO] = r_pos[j], ntop
                     status = FOUND
                     break

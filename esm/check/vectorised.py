@@ -611,9 +611,8 @@ def state_graph(search: "_VectorSearch", expanded: int) -> VectorGraph:
             source, target, move = (np.resize(a, room) for a in (source, target, move))
         source[at:end], target[at:end], move[at:end] = begin + ex.source, number(ex.keys), ex.move
         at = end
-    return VectorGraph(packing, search.moves, keys, source[:at].copy() if at < room else source,
-                       target[:at].copy() if at < room else target,
-                       move[:at].copy() if at < room else move, expanded)
+    source, target, move = (a[:at].copy() if at < room else a for a in (source, target, move))
+    return VectorGraph(packing, search.moves, keys, source, target, move, expanded)
 
 
 class _VectorSearch:

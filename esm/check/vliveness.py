@@ -74,6 +74,7 @@ class _Graph:
         self.units = sorted(fairness)
         self.words = max(1, -(-len(self.units) // 64))
         self.weak, self.strong = self._bits(fairness, "weak"), self._bits(fairness, "strong")
+        self.strong_unit = [fairness[u] == "strong" for u in self.units]
         number = {u: k for k, u in enumerate(self.units)}
         self.move_units = np.zeros((len(g.moves) + 1, self.words), dtype=np.uint64)
         for m, move in enumerate(g.moves):
@@ -183,7 +184,9 @@ class _Product:
         # case, where they hold every node), its letters (and their transposed copy), the
         # lasso's goal, parent and queue; the inner regions' stacks are counted as they come.
         self.memory = memory
-        self.in_use = self.nodes * (2 * self.node_type.itemsize + 2 + 1 + 2 * self.node_type.itemsize)
+        number = self.node_type.itemsize
+        fits_and_copy, goal = 2, 1
+        self.in_use = self.nodes * (2 * number + fits_and_copy + goal + 2 * number)  # … parent, queue
         self._reserve(_Run.bytes(self, self.nodes))
         # fits[q, s]: the literals of (merged) state q all hold in s
         self.fits = np.array([letters.row(b) for b in automaton.states], dtype=np.bool_).reshape(K, S)
@@ -378,7 +381,7 @@ class _Cycle:
         for u in range(len(base.units)):
             enabled = base.has_unit(enabled_rows, u)
             moving = base.has_unit(moving_rows, u)
-            if not base.has_unit(base.strong[None, :], u)[0]:
+            if not base.strong_unit[u]:
                 goals.append(_Goal(~enabled, moving))
             elif enabled.any():
                 goals.append(_Goal(None, moving))
