@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from esm.actors.damper import MAX_NUMERICAL_DECAY, Damper
@@ -42,6 +42,8 @@ def test_pendulum_lengths_and_energy_hold_in_every_frame():
 @settings(max_examples=60, deadline=None)
 @given(amplitude=st.floats(0.01, 1.5), phase=st.floats(-7, 7), after=st.floats(0, 50),
        where=st.sampled_from(["right", "left", "amplitude", "bottom"]))
+# An extreme inside the grid's first step (found from a fresh clone): the grid starts at `after`.
+@example(amplitude=1.0, phase=-1e-5, after=0.0, where="right")
 def test_next_time_is_the_first_later_instant_at_the_place(amplitude, phase, after, where):
     p = Pendulum(1.0, 0.1, 9.81, amplitude, phase)
     t = p.next_time(after, where)
@@ -52,9 +54,11 @@ def test_next_time_is_the_first_later_instant_at_the_place(amplitude, phase, aft
     assert min(abs(theta - e) for e in expected) < 1e-7
     # Nothing earlier: on a fine grid, the first sign change of θ' (an extreme) or θ (the bottom)
     # after `after` at the right place is within a grid step of t.
-    grid = after + np.linspace(0, p.period * 1.01, 40001)[1:]
+    grid = after + np.linspace(0, p.period * 1.01, 40001)
     signal = p.angle(grid) if where == "bottom" else p.angular_velocity(grid)
     changes = np.flatnonzero(np.sign(signal[1:]) != np.sign(signal[:-1]))
+    if signal[0] == 0:  # at the place at `after` itself: t is strictly later, so not that instant
+        changes = changes[changes > 0]
     wanted = [i for i in changes if where in ("bottom", "amplitude")
               or (where == "right") == (p.angle(grid[i]) > 0)]
     assert abs(grid[wanted[0]] - t) <= 2 * (grid[1] - grid[0])
