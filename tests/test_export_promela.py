@@ -27,7 +27,6 @@ from esm.cli import main
 from esm.export.promela import to_promela
 
 ROOT = Path(__file__).resolve().parent.parent
-SPECS = sorted((ROOT / "specs").glob("*.esm"))
 SPIN, GCC = shutil.which("spin"), shutil.which("gcc")
 pytestmark = pytest.mark.skipif(
     SPIN is None or GCC is None,
@@ -97,12 +96,7 @@ def _agree(system, workdir: Path) -> None:
         assert pan.claim_fails(claim) == fails, (p.name, pml)
 
 
-@pytest.mark.parametrize("path", SPECS, ids=[p.stem for p in SPECS])
-def test_spin_finds_esms_product_in_the_export_of_every_spec(path, tmp_path):
-    for name, system in esm.load(path).systems.items():
-        workdir = tmp_path / name
-        workdir.mkdir()
-        _agree(system, workdir)
+# Every spec of specs/ and examples/ through _agree: the seam matrix, tests/test_seams.py.
 
 
 def test_weak_fairness_is_spins_f(tmp_path):
