@@ -17,6 +17,7 @@ import pytest
 import esm
 from esm.check.product import Product
 from esm.check.reference import explore
+from esm.check.trace import is_step
 from esm.lang.evaluate import compile_expr
 
 SPECS = Path(__file__).resolve().parent.parent / "specs"
@@ -104,7 +105,7 @@ def _assert_replays(system, trace):
     assert trace.initial == product.initial()
     state = trace.initial
     for n, (step, nxt) in enumerate(trace.steps, start=1):
-        assert (step, nxt) in product.steps(state), f"step {n} of the trace is not a product step"
+        assert is_step(product, state, step, nxt), f"step {n} of the trace is not a product step"
         state = nxt
 
 
@@ -139,7 +140,7 @@ def test_counts_verdicts_and_shortest_traces(name):
         if p.kind == "bounded":
             assert verdict.holds is (want is None)
             if want is not None:
-                assert len(verdict.violation.trace) == want
+                assert verdict.violation.trace.path_length == want
                 _assert_replays(system, verdict.violation.trace)
             continue
         formula = compile_expr(p.formula)
@@ -153,7 +154,7 @@ def test_counts_verdicts_and_shortest_traces(name):
             continue
         assert verdict.holds is False
         trace = verdict.violation.trace
-        assert len(trace) == want == min(bad)            # shortest
+        assert trace.path_length == want == min(bad)     # shortest, each tick counted
         assert not formula(trace.states[-1])
         assert all(formula(s) for s in trace.states[:-1])
         _assert_replays(system, trace)
@@ -165,7 +166,7 @@ def test_counts_verdicts_and_shortest_traces(name):
     else:
         assert result.deadlock_free is False
         trace = result.deadlock.trace
-        assert len(trace) == deadlock_len == min(dead)
+        assert trace.path_length == deadlock_len == min(dead)
         assert Product(system).steps(trace.states[-1]) == []
         _assert_replays(system, trace)
     fails = [w for w in props.values() if w is not None and not isinstance(w, tuple)
@@ -181,7 +182,7 @@ def _assert_shortest_witness(system, verdict, want, formula, full, dist):
         return
     assert verdict.holds is True and verdict.violation is None
     trace = verdict.witness.trace
-    assert len(trace) == want == min(good)
+    assert trace.path_length == want == min(good)
     assert formula(trace.states[-1]) and not any(formula(s) for s in trace.states[:-1])
     assert trace.violation == {"kind": "witness", "property": verdict.name}
     _assert_replays(system, trace)

@@ -25,6 +25,7 @@ import esm
 from esm.base.errors import SpecError
 from esm.check.product import Product
 from esm.check.reference import explore
+from esm.check.trace import is_step, load_trace
 from esm.check.vectorised import explore_vectorised
 from esm.check.zeno import find_zeno, find_zeno_arrays
 from esm.lang.evaluate import EvalError, compile_expr
@@ -248,13 +249,21 @@ def test_bounded_response_agrees_with_a_fixpoint_over_the_brute_force_graph(text
             trace = verdict.violation.trace
             _assert_replays(system, trace)
             assert trace.times is not None and len(trace.times) == len(trace)
+            assert all(a[0].kind != "tick" or b[0].kind != "tick"  # runs of ticks are folded
+                       for a, b in zip(trace.steps, trace.steps[1:]))
+            if trace.loop_start is not None:  # Q never comes on a cycle that lets time pass
+                assert trace.states[-1] == trace.states[trace.loop_start]
+                assert any(step.kind == "tick" for step, _ in trace.steps[trace.loop_start:])
+                assert verdict.violation.shortest is False
 
 
 def _assert_replays(system, trace):
+    """Each step is one of the product from the state before; a folded run of ticks (`repeat`)
+    ends where that many ticks lead."""
     product = Product(system)
     state = trace.initial
     for step, nxt in trace.steps:
-        assert (step, nxt) in product.steps(state)
+        assert is_step(product, state, step, nxt)
         state = nxt
 
 
@@ -287,8 +296,9 @@ def test_a_timed_action_waits_its_lower_bound_and_meets_its_upper_bound():
         ((1, 0, 0), "tick", (1, 0, 1)), ((1, 0, 1), "tick", (1, 0, 1)),  # capped at 1
         ((1, 0, 1), "local", (0, 0, 0))}
     trace = esm.loads(ONE).check().verdict("back_off").violation.trace
-    assert [step.kind for step, _ in trace.steps] == ["tick", "tick", "local", "tick", "tick", "tick", "tick"]
-    assert trace.times == pytest.approx([0.01, 0.02, 0.02, 0.03, 0.04, 0.05, 0.06])
+    # 2 ticks, press, 4 ticks: each run of ticks is one step
+    assert [(step.kind, step.repeat) for step, _ in trace.steps] == [("tick", 2), ("local", 1), ("tick", 4)]
+    assert trace.times == pytest.approx([0.02, 0.02, 0.06])
 
 
 def test_an_untimed_spec_has_no_tick_and_no_timer():
@@ -575,16 +585,16 @@ def test_the_trace_table_shows_the_time_and_folds_runs_of_ticks():
     spec = _with_const("railroad.esm", "LOWERING", 4)
     text = spec.check().report()
     rows = [line.split() for line in text.splitlines() if line.startswith("  ")]
-    assert ["2", "0.1", "s", "tick", "—"] in rows                 # a lone tick is a step
-    assert ["4–7", "0.2–0.5", "s", "tick", "×", "4", "—"] in rows  # four in a row, one line
-    assert rows[-1][:4] == ["8", "0.5", "s", "Train"]
+    assert ["2", "0.1", "s", "tick", "—"] in rows                # a lone tick is a step
+    assert ["4", "0.2–0.5", "s", "4", "ticks", "—"] in rows      # four in a row, one step
+    assert rows[-1][:4] == ["5", "0.5", "s", "Train"]
     assert "timer(" not in text  # timers are in the JSON states, not in the table
 
 
 def test_a_handshake_whose_bounds_do_not_meet_is_a_time_lock_reported_as_a_deadlock():
     result = handshake("[0, 2]", "[3, 5]").check()
     assert result.deadlock is not None
-    assert [step.kind for step, _ in result.deadlock.trace.steps] == ["tick", "tick"]
+    assert [(step.kind, step.repeat) for step, _ in result.deadlock.trace.steps] == [("tick", 2)]
 
 
 ARRAYS = """
@@ -670,23 +680,108 @@ property answer : always (X@S -> eventually within 10000 Y@B)
 
 
 def test_a_huge_bound_is_decided_by_a_cycle_of_ticks_not_by_counting_to_it():
-    """The lamp may stay on for ever: past the product's 7 states the monitor stops counting
-    (a cycle of ticks without Q repeats), and the counterexample repeats it to tick N + 1."""
+    """The lamp may stay on for ever: past the states met the monitor stops counting (a cycle of
+    ticks without Q repeats), and the counterexample's last step is the ticks to N + 1, folded."""
     from esm.check.bounded import check_bounded
 
-    spec = esm.loads(LAMP, "lamp.esm")
+    spec = esm.loads(LAMP.replace("1000000", "1000000000000"), "lamp.esm")
     system = spec.system()
-    outcome = check_bounded(system, system.properties[0], 10**9, product_states=7)
-    assert outcome.holds is False and outcome.states <= 7 * 9
+    # a handful of monitor states, whatever N (counting to N needed N of them)
+    outcome = check_bounded(system, system.properties[0], max_states=100)
+    assert outcome.holds is False and outcome.states <= 7 * 9 and not outcome.shortest
     trace = outcome.trace
     _assert_replays(system, trace)
-    assert len(trace) == 1_000_004 and trace.steps[-1][0].kind == "tick"
-    on = trace.states.index(next(s for s in trace.states if s[0] == 1))
-    assert all(s[0] == 1 for s in trace.states[on:])  # on, never off again
-    assert sum(step.kind == "tick" for step, _ in trace.steps[on:]) == 1_000_001
+    assert [(step.kind, step.repeat) for step, _ in trace.steps] == [
+        ("tick", 2), ("local", 1), ("tick", 10**12 + 1)]  # on, never off again for N + 1 ticks
+    assert all(s[0] == 1 for s in trace.states[2:]) and trace.ticks == 10**12 + 3
     result = spec.check()
     assert result.verdict("back_off").holds is False and result.states == 7
-    assert "— trace, 1,000,004 steps:" in result.report()  # not "shortest": a cycle was repeated
+    text = result.report()
+    assert "— trace, 3 steps (1,000,000,000,004 with each tick counted):" in text  # not "shortest"
+    assert re.search(r"\n  3 +0\.03–1e\+10 s +1,000,000,000,001 ticks +—", text)
+
+
+# Q never comes on X's cycle, which needs an action between two ticks: no run of ticks reaches
+# N + 1, so the counterexample is that cycle as a lasso (repeated, it waits past any bound).
+NEVER = """timeunit 10 ms
+esm X {
+  activity a : {S, T, Off} = S
+  actions { S -> T within [1, 1]
+            T -> S within [1, 1] }
+}
+property answer : always (X@S -> eventually within 1000000000000 X@Off)
+"""
+
+
+def test_a_huge_bound_on_a_cycle_with_actions_fails_by_a_lasso(tmp_path):
+    from esm.check.bounded import check_bounded
+
+    spec = esm.loads(NEVER, "never.esm")
+    system = spec.system()
+    outcome = check_bounded(system, system.properties[0], max_states=100)
+    assert outcome.holds is False and not outcome.shortest
+    trace = outcome.trace
+    _assert_replays(system, trace)
+    cycle = trace.steps[trace.loop_start:]
+    assert trace.states[-1] == trace.states[trace.loop_start] and len(trace) < 20
+    assert any(step.kind == "tick" for step, _ in cycle) and any(step.kind != "tick" for step, _ in cycle)
+    result = spec.check()
+    verdict = result.verdict("answer")
+    assert verdict.holds is False and verdict.violation.trace.violation["loop_start"] == trace.loop_start
+    assert "then a cycle of" in result.report()
+    out = tmp_path / "never.json"
+    spec_file = tmp_path / "never.esm"
+    spec_file.write_text(NEVER)
+    run = subprocess.run([sys.executable, "-m", "esm", "check", str(spec_file), "--json",
+                          "--trace-out", str(out)], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 1, run.stderr
+    data = json.loads(run.stdout)["properties"]["answer"]
+    assert data["loop_start"] == trace.loop_start and len(data["trace"]) == len(trace)
+    back = load_trace(str(out), system)
+    assert back.loop_start == trace.loop_start and back.states == trace.states
+
+
+def test_a_failing_bound_of_10_to_the_12_reports_at_once_folded_in_json_and_trace_files(tmp_path):
+    """It ran for minutes past --max-memory and lost the verdict (exit 3); N = 10^6 with --json
+    ran out of memory: the counterexample was built, and written, one step per tick."""
+    spec_file = tmp_path / "lamp.esm"
+    spec_file.write_text(LAMP.replace("1000000", "1000000000000"))
+    out = tmp_path / "t.json"
+    run = subprocess.run([sys.executable, "-m", "esm", "check", str(spec_file), "--json",
+                          "--max-memory", "256M", "--trace-out", str(out)],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 1, run.stderr
+    data = json.loads(run.stdout)
+    steps = data["properties"]["back_off"]["trace"]
+    assert data["properties"]["back_off"]["holds"] is False and data["properties"]["back_off"]["loop_start"] is None
+    assert [(s["kind"], s.get("ticks")) for s in steps] == [("tick", 2), ("local", None), ("tick", 10**12 + 1)]
+    assert steps[-1]["label"] == "1,000,000,000,001 ticks" and steps[-1]["index"] == 3
+    assert steps[-1]["time"] == pytest.approx((10**12 + 3) * 0.01)
+    assert json.loads(out.read_text())["steps"] == steps
+    system = esm.load(str(spec_file)).system()
+    back = load_trace(str(out), system)  # replayed: the run goes round the lamp's tick at once
+    assert [(step.kind, step.repeat) for step, _ in back.steps] == [("tick", 2), ("local", 1), ("tick", 10**12 + 1)]
+    assert back.times == pytest.approx([0.02, 0.02, (10**12 + 3) * 0.01])
+
+
+def test_a_trace_of_folded_ticks_is_drawn_and_simulated_tick_by_tick(tmp_path):
+    """The product diagram marks each tick's edge of a folded run; the simulator counts its ticks."""
+    from esm.drawing.diagram import product_graph
+    from esm.simulate.offline import offline_model
+    from esm.simulate.session import Session
+
+    spec = esm.loads(LAMP.replace("1000000", "1000000000000"), "lamp.esm")
+    system = spec.system()
+    trace = spec.check().verdict("back_off").violation.trace
+    source = product_graph(system, trace).source
+    assert source.count("penwidth") >= 4  # the two ticks, press, the capped tick
+    session = Session(system)
+    session.load(trace)
+    session.cursor = len(trace)
+    assert session.elapsed()["ticks"] == 10**12 + 3
+    model = offline_model(system, trace)
+    ticks = [model["steps"][step]["trace"].get("ticks") for step, _ in model["history"]]
+    assert ticks == [2, None, 10**12 + 1]
 
 
 def test_the_monitor_search_names_itself_when_a_limit_stops_it():

@@ -130,3 +130,39 @@ def test_animate_with_a_null_actions_trace_exits_2(tmp_path, capsys, good):
     path = write(tmp_path, changed(good, 1, "actions", None))
     assert main(["animate", SPEC, "--gait", GAIT, "--trace", path, "-o", str(tmp_path / "w.gif"), "-q"]) == 2
     assert "step 1: `actions`" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def loose():
+    """The loose biped's late landing: 5 ticks, alpha_D, then 46 ticks as one step."""
+    spec = esm.load(str(ROOT / "specs/biped-timed-loose.esm"))
+    trace = spec.check(properties=["right_lands_in_time"]).verdict("right_lands_in_time").violation.trace
+    return spec.system(), trace
+
+
+@pytest.mark.parametrize("step, value, message", [
+    (3, 0, "`ticks` must be a whole number of ticks, 1 or more, not 0"),
+    (3, True, "`ticks` must be a whole number of ticks, 1 or more, not true"),
+    (3, "5", "`ticks` must be a whole number of ticks"),
+    (2, 1, "`ticks` is for a step of `\"kind\": \"tick\"`"),
+    (1, 3, "is not a step of system"),  # 3 ticks do not lead to the state after 5
+])
+def test_a_folded_run_of_ticks_is_checked(tmp_path, loose, step, value, message):
+    system, trace = loose
+    good = trace.to_dict()
+    assert [s.get("ticks") for s in good["steps"]] == [5, None, 46]
+    assert load_trace(write(tmp_path, good), system).states == trace.states
+    refused = refusal(tmp_path, system, json.dumps(changed(good, step, "ticks", value), indent=2))
+    assert message in refused and f"step {step}" in refused
+
+
+def test_a_trace_with_one_step_per_tick_still_replays(tmp_path, loose):
+    """Traces written before runs were folded (and timed runs) have a step per tick."""
+    from esm.check.trace import Trace, unfolded_ticks
+
+    system, trace = loose
+    ticks = [step for number, step in unfolded_ticks(trace) if number == 1]
+    single = Trace(system, trace.initial, ticks + trace.steps[1:])
+    back = load_trace(write(tmp_path, single.to_dict()), system)
+    assert [(s.kind, s.repeat) for s, _ in back.steps] == [("tick", 1)] * 5 + [("sync", 1), ("tick", 46)]
+    assert back.states[-1] == trace.states[-1] and back.times[-1] == trace.times[-1]

@@ -4,21 +4,22 @@ A breadth-first search of the product with a monitor: per state, the ticks since
 obligation still waiting for Q (none when nothing waits). Q discharges every obligation at once,
 so the oldest is the only one that matters, and the monitor is exact. A violation is a path on
 which the obligation waits through N + 1 ticks, or reaches a deadlock; breadth-first, it is a
-shortest one (fewest steps, ticks included) — except past the product's size, where a cycle of
-ticks is repeated to reach N + 1 (see `check_bounded`; the report then does not say "shortest"). A cycle without ticks on
+shortest one (fewest steps, each tick counted) — except once an obligation has waited through
+more ticks than the search has met product states, where a cycle with ticks is repeated to reach
+N + 1 (see `check_bounded`; the report then does not say "shortest"). A cycle without ticks on
 which Q never holds does not count: time does not diverge on it (the zeno check reports such
 cycles).
 """
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from ..lang.evaluate import compile_expr
 from ..lang.model import Property, System
 from .product import Product, RuntimeFault, State, Step
 from .reference import satisfies
-from .trace import Trace
+from .trace import Trace, fold_ticks
 
 __all__ = ["BoundedOutcome", "check_bounded"]
 
@@ -35,19 +36,18 @@ class BoundedOutcome:
     shortest: bool = True  # False when the trace repeats a cycle of ticks past the product's size
 
 
-def check_bounded(system: System, prop: Property, max_states: int,
-                  product_states: int | None = None) -> BoundedOutcome:
-    """Search `system`'s product with the monitor of bounded property `prop`. `product_states`,
-    the product's size when known, caps the monitor's counter: an obligation still waiting after
-    more ticks than the product has states went round a cycle of ticks avoiding Q (pigeonhole),
-    which can be repeated past any N: it fails, and the counterexample repeats that cycle. So the
-    monitor has at most (states + 2) values per state whatever N is."""
+def check_bounded(system: System, prop: Property, max_states: int) -> BoundedOutcome:
+    """Search `system`'s product with the monitor of bounded property `prop`. The product states
+    met so far cap the monitor's counter: an obligation still waiting after more ticks than that
+    went round a cycle with ticks avoiding Q (pigeonhole: the path's states are among those met),
+    which can be repeated past any N: it fails, and the counterexample goes round that cycle. So
+    the monitor has at most (states + 2) values per state, and the search's work does not grow
+    with N. The trace's runs of ticks are folded (esm.check.trace.fold_ticks)."""
     bounded = prop.bounded
     assert bounded is not None
     trigger = compile_expr(bounded.trigger) if bounded.trigger is not None else None
     response = compile_expr(bounded.response)
     limit = bounded.ticks
-    cap = limit if product_states is None else min(limit, product_states)
     product = Product(system)
 
     def watch(state: State, waiting: int | None) -> int | None:
@@ -62,6 +62,7 @@ def check_bounded(system: System, prop: Property, max_states: int,
 
     init = product.initial()
     start = (init, watch(init, None if trigger is not None else 0))
+    met = {init}  # the product states the search has met
     parent: dict[tuple, tuple | None] = {start: None}
     via: dict[tuple, Step] = {}
     queue = deque([start])
@@ -78,12 +79,13 @@ def check_bounded(system: System, prop: Property, max_states: int,
             step, nxt = item
             moved = True
             ticks = waiting
+            met.add(nxt)
             if waiting is not None and step.kind == "tick":
                 ticks = waiting + 1
-            if ticks is not None and ticks > cap:
+            if ticks is not None and ticks > min(limit, len(met)):
                 trace = _trace(system, parent, via, node, (step, nxt))
-                if cap == limit:
-                    return BoundedOutcome(False, trace, len(parent))
+                if ticks > limit:
+                    return BoundedOutcome(False, fold_ticks(trace), len(parent))
                 return BoundedOutcome(False, _pumped(trace, limit, _waiting_since(parent, node)),
                                       len(parent), shortest=False)
             child = (nxt, watch(nxt, ticks))
@@ -95,7 +97,7 @@ def check_bounded(system: System, prop: Property, max_states: int,
             via[child] = step
             queue.append(child)
         if not moved and waiting is not None:  # a deadlock while Q is awaited: it never comes
-            return BoundedOutcome(False, _trace(system, parent, via, node, None), len(parent))
+            return BoundedOutcome(False, fold_ticks(_trace(system, parent, via, node, None)), len(parent))
     return BoundedOutcome(True, None, len(parent))
 
 
@@ -119,10 +121,12 @@ def _waiting_since(parent: dict, node: tuple) -> int:
 
 
 def _pumped(trace: Trace, limit: int, start: int) -> Trace:
-    """`trace`, whose last obligation waited through more ticks than there are states, made a
-    counterexample for `limit`: the first cycle after `start` (where the obligation began) that
-    comes back to a state with a tick in between is repeated until the obligation's tick
-    `limit` + 1 (every state of it is Q-free, as the monitor kept waiting there)."""
+    """`trace`, whose last obligation waited through more ticks than there are states met, made a
+    counterexample for `limit`, as long as the product is large whatever `limit` is: the first
+    cycle after `start` (where the obligation began) that comes back to a state with a tick in
+    between (every state of it is Q-free, as the monitor kept waiting there). A cycle of ticks
+    only is one step of the ticks that remain until the obligation's tick `limit` + 1; a cycle
+    with other steps is the trace's lasso (`loop_start`): Q never comes, so no bound is met."""
     states = trace.states
     ticks = [0]
     for step, _ in trace.steps:
@@ -133,16 +137,12 @@ def _pumped(trace: Trace, limit: int, start: int) -> Trace:
         if ticks[j] > ticks[i]:
             break
     else:  # pragma: no cover - the pigeonhole says a repeat exists
-        raise AssertionError("no cycle of ticks in a counterexample past the product's size")
-    steps = list(trace.steps[:i])
-    waited = ticks[i] - ticks[start]
+        raise AssertionError("no cycle of ticks in a counterexample past the states met")
     loop = trace.steps[i:j]
-    while waited <= limit:
-        for item in loop:
-            steps.append(item)
-            if item[0].kind == "tick":
-                waited += 1
-                if waited > limit:
-                    break
-    return Trace(trace.system, trace.initial, steps)
-
+    if any(step.kind != "tick" for step, _ in loop):
+        return fold_ticks(Trace(trace.system, trace.initial, trace.steps[:j], loop_start=i))
+    left = limit + 1 - (ticks[i] - ticks[start])  # the ticks still to pass, round the cycle
+    tick, _ = loop[0]
+    after = states[i + left % len(loop)]
+    steps = trace.steps[:i] + [(replace(tick, repeat=left), after)]
+    return fold_ticks(Trace(trace.system, trace.initial, steps))

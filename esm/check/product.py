@@ -20,7 +20,8 @@ class Step:
     """A step of the product: the actions of the machines that move together (one local action,
     a handshake's send and receive, every participant of a sync or a broadcast; none for a
     lossy channel's drop). `values` are the codes of the message's values, `value` the first
-    (None for a command label)."""
+    (None for a command label). `repeat`: the times the step is taken in a row, more than 1 only
+    for a run of ticks folded into one step of a trace (esm.check.trace.fold_ticks)."""
 
     actions: tuple[Action, ...]
     value: int | None = None
@@ -28,6 +29,7 @@ class Step:
     move_channel: str | None = None
     values: tuple[int, ...] = ()
     place: int | None = None
+    repeat: int = 1
 
     @property
     def kind(self) -> str:

@@ -110,7 +110,7 @@ def format_text(result: CheckResult, stream: TextIO | None = None) -> str:
         else:
             failing = ", then the step that fails" if v.kind == "runtime" else ""
             lines.append(style.bad(f"{v.message}") + f" — {'shortest ' if v.shortest else ''}trace, "
-                         f"{_steps(len(v.trace))}{failing}:")
+                         f"{_length(v.trace)}{failing}:")
         lines.append(format_trace(v.trace))
     if result.zeno is not None:
         z = result.zeno
@@ -121,7 +121,7 @@ def format_text(result: CheckResult, stream: TextIO | None = None) -> str:
         lines.append(format_trace(z.trace))
     for w in result.witnesses:
         lines.append("")
-        lines.append(style.good(w.message) + f" — witness, shortest trace, {_steps(len(w.trace))}:")
+        lines.append(style.good(w.message) + f" — witness, shortest trace, {_length(w.trace)}:")
         lines.append(format_trace(w.trace))
     for p in result.properties:
         if p.holds is False and p.violation is None:
@@ -177,7 +177,7 @@ def format_trace(trace: Trace) -> str:
             shown = ", ".join(show_value(v) for v in values)
             label += f"  (value{'s' if len(values) > 1 else ''} {shown})"
         if step.kind == "tick":  # a tick changes the timers only, which are not shown
-            rows.append((str(i), ", ".join(step.machines), label, "—"))
+            rows.append((str(i), "", label, "—"))
         else:
             rows.append((str(i), ", ".join(step.machines), f"{label}   ({moves_text(step, system)})",
                          _changes(system, previous, state)))
@@ -193,7 +193,7 @@ def format_trace(trace: Trace) -> str:
         rows.append((str(len(trace.steps) + 1), "", f"✗ {trace.violation.get('message')}",
                      " / ".join(trace.violation.get("step", []))))
     if system.timed and trace.times is not None:
-        rows = _with_time(_runs_of_ticks(rows), trace.times)
+        rows = _with_time(rows, trace, system.timeunit or 0.0)
     last = len(rows[0]) - 1
     widths = [max(len(r[c]) for r in rows) for c in range(last)]
     out = []
@@ -202,44 +202,24 @@ def format_trace(trace: Trace) -> str:
     return "\n".join(out)
 
 
-TICK_RUN = 3  # this many ticks in a row or more are one row of the table: `5–34  tick × 30`
+def _with_time(rows: list[tuple[str, ...]], trace: Trace, unit: float) -> list[tuple[str, ...]]:
+    """The rows with a `time` column after the step's number: the seconds elapsed (section 16);
+    for a run of ticks (one step, `5 ticks`), from the time after its first to after its last."""
+    times = trace.times or []
 
-
-def _runs_of_ticks(rows: list[tuple[str, ...]]) -> list[tuple[str, ...]]:
-    """The rows with each run of TICK_RUN or more consecutive ticks made one row (`5–34`)."""
-    out: list[tuple[str, ...]] = []
-    run: list[tuple[str, ...]] = []
-
-    def flush() -> None:
-        if len(run) >= TICK_RUN:
-            out.append((f"{run[0][0]}–{run[-1][0]}", "", f"tick × {len(run)}", "—"))
-        else:
-            out.extend(run)
-        run.clear()
-
-    for r in rows:
-        if r[2] == "tick" and r[0].isdigit():
-            run.append(r)
-            continue
-        flush()
-        out.append(r)
-    flush()
-    return out
-
-
-def _with_time(rows: list[tuple[str, ...]], times: list[float]) -> list[tuple[str, ...]]:
-    """The rows with a `time` column after the step's number: the seconds elapsed (section 16),
-    for a run of ticks from the time after its first to the time after its last."""
     def at(step: str) -> str:
-        return f"{times[int(step) - 1]:g}" if step.isdigit() and 0 < int(step) <= len(times) else ""
+        if not (step.isdigit() and 0 < int(step) <= len(times)):
+            return ""
+        k = int(step)
+        repeat = trace.steps[k - 1][0].repeat if k <= len(trace.steps) else 1
+        end = f"{times[k - 1]:g}"
+        first = (times[k - 2] if k > 1 else 0.0) + unit  # the run's first tick
+        return end if repeat == 1 else f"{round(first, 6):g}–{end}"
 
     out = []
     for r in rows:
         if r[0] == "step":
             t = "time"
-        elif "–" in r[0]:
-            first, last = r[0].split("–")
-            t = f"{at(first)}–{at(last)} s"
         elif at(r[0]):
             t = f"{at(r[0])} s"
         elif r[0] == "0":
@@ -278,6 +258,13 @@ def moves_text(step: Step, system: System) -> str:
 
 def _steps(n: int) -> str:
     return count(n, "step")
+
+
+def _length(trace: Trace) -> str:
+    """`6 steps`; with runs of ticks folded, also the steps with each tick counted (what
+    "shortest" counts): `2 steps (6 with each tick counted)`."""
+    each = trace.path_length
+    return _steps(len(trace)) + (f" ({each:,} with each tick counted)" if each != len(trace) else "")
 
 
 def _fairness_text(fairness: dict[str, str]) -> str:
@@ -352,7 +339,7 @@ def _property_json(p, result: CheckResult) -> dict[str, Any]:
                            "trace": _violation_json(shown)["trace"] if shown else None}
     if kind == "reachable":  # its trace is no counterexample but the witness that it holds
         out["trace_kind"] = "witness" if p.witness else None
-    if kind == "ltl":
+    if kind in ("ltl", "bounded"):  # a bounded response fails by a lasso when Q never comes
         out["loop_start"] = p.violation.trace.loop_start if p.violation else None
     return out
 

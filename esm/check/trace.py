@@ -3,6 +3,10 @@
 The JSON form (schema in docs/json.md) is what `esm check --trace-out` writes and what
 `esm animate --trace` and `esm diagram --trace` read back. Reading a trace replays it through
 the product, so a trace that is not a path of the checked system is refused.
+
+A run of ticks in a row may be one step (`Step.repeat` ticks, "5 ticks"): `esm check` folds its
+traces so (`fold_ticks`), which keeps a counterexample to `eventually within 10^12` a few steps
+long; replaying such a step follows its ticks only until their states repeat (`tick_run`).
 """
 from __future__ import annotations
 
@@ -10,7 +14,7 @@ import json
 import math
 import re
 import reprlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Collection
 
 from ..base.errors import InputError
@@ -28,7 +32,7 @@ def step_label(step: Step, system: System) -> str:
     if step.kind == "drop":
         return f"`{step.channel}` loses its message {(step.place or 0) + 1}"
     if step.kind == "tick":
-        return "tick"
+        return "tick" if step.repeat == 1 else f"{step.repeat:,} ticks"
     if not step.actions:
         return "τ"
     if len(step.actions) > 1:
@@ -41,8 +45,83 @@ def elapsed(system: System, steps: list[Step]) -> list[float]:
     unit = system.timeunit or 0.0
     out, ticks = [], 0
     for step in steps:
-        ticks += step.kind == "tick"
+        ticks += ticks_of(step)
         out.append(ticks * unit)
+    return out
+
+
+def ticks_of(step: Step) -> int:
+    """The ticks a step lets pass: a tick's `repeat` (a folded run), 0 for any other step."""
+    return step.repeat if step.kind == "tick" else 0
+
+
+def tick_run(product: Product, state: State, count: int) -> tuple[list[tuple[Step, State]], State] | None:
+    """A run of `count` ticks from `state`: its ticks one by one up to the first state that repeats
+    (from there the run goes round a cycle, so at most the product's states are made whatever
+    `count` is), and the state after all `count`; None when a tick is not possible on the way."""
+    path: list[tuple[Step, State]] = []
+    seen = {state: 0}
+    current = state
+    while len(path) < count:
+        tick = next((item for item in product.steps(current) if item[0].kind == "tick"), None)
+        if tick is None:
+            return None
+        path.append(tick)
+        current = tick[1]
+        if current in seen:  # s_j = s_k: the states after j, j + period, j + 2 period ... agree
+            j = seen[current]
+            at = j + (count - j) % (len(path) - j)
+            return path, (state if at == 0 else path[at - 1][1])
+        seen[current] = len(path)
+    return path, current
+
+
+def is_step(product: Product, state: State, step: Step, after: State) -> bool:
+    """Whether `step` leads from `state` to `after` in `product` (a folded run of ticks: that
+    many ticks in a row)."""
+    if step.kind == "tick" and step.repeat > 1:
+        run = tick_run(product, state, step.repeat)
+        return run is not None and run[1] == after
+    return (step, after) in product.steps(state)
+
+
+def fold_ticks(trace: Trace) -> Trace:
+    """`trace` with each run of ticks in a row made one step (its `repeat` the run's ticks, its
+    state and time those after the run's last tick). A lasso's cycle still starts at a step: a
+    run is not folded across the state `loop_start` names."""
+    steps: list[tuple[Step, State]] = []
+    times: list[float] = []
+    loop = trace.loop_start
+    for i, (step, state) in enumerate(trace.steps):
+        if trace.loop_start == i:
+            loop = len(steps)
+        last = steps[-1][0] if steps else None
+        if step.kind == "tick" and last is not None and last.kind == "tick" and trace.loop_start != i:
+            steps[-1] = (replace(last, repeat=last.repeat + step.repeat), state)
+            times[-1:] = trace.times[i:i + 1] if trace.times else []
+            continue
+        steps.append((step, state))
+        times.extend(trace.times[i:i + 1] if trace.times else [])
+    if trace.loop_start == len(trace.steps):
+        loop = len(steps)
+    violation = trace.violation
+    if violation is not None and "loop_start" in violation:
+        violation = dict(violation, loop_start=loop)
+    return Trace(trace.system, trace.initial, steps, times if trace.times is not None else None,
+                 violation, loop)
+
+
+def unfolded_ticks(trace: Trace) -> list[tuple[int, tuple[Step, State]]]:
+    """The trace's steps, each with its 1-based number, a folded run of ticks as its single ticks
+    (all with the run's number) as far as they go before their states repeat: what a picture of
+    the steps taken needs (past that the run goes round the same ticks)."""
+    product = Product(trace.system)
+    out: list[tuple[int, tuple[Step, State]]] = []
+    before = trace.initial
+    for number, (step, state) in enumerate(trace.steps, start=1):
+        run = tick_run(product, before, step.repeat) if step.kind == "tick" and step.repeat > 1 else None
+        out.extend((number, tick) for tick in (run[0] if run is not None else [(step, state)]))
+        before = state
     return out
 
 
@@ -89,6 +168,17 @@ class Trace:
     def states(self) -> list[State]:
         return [self.initial] + [s for _, s in self.steps]
 
+    @property
+    def ticks(self) -> int:
+        """The ticks the trace lets pass (a folded run counts its ticks)."""
+        return sum(ticks_of(step) for step, _ in self.steps)
+
+    @property
+    def path_length(self) -> int:
+        """The steps of the path the trace stands for, each tick of a folded run counted: what a
+        shortest trace is shortest in (`len(trace)` counts a run as one step)."""
+        return len(self.steps) + sum(step.repeat - 1 for step, _ in self.steps)
+
     def __len__(self) -> int:
         return len(self.steps)
 
@@ -118,6 +208,8 @@ class Trace:
                 "changed": changed,
                 "state": sys_.decode(state),
             }
+            if step.kind == "tick":
+                entry["ticks"] = step.repeat
             if self.times is not None:
                 entry["time"] = round(self.times[i], 6)  # microseconds: no float noise
             out_steps.append(entry)
@@ -260,6 +352,13 @@ def _check_step(i: int, raw: Any) -> None:
     for key in ("label", "event", "channel"):
         if raw.get(key) is not None and not isinstance(raw[key], str):
             raise _BadTrace(f"`{key}` must be a string or null, not {_short(raw[key])}", i, key)
+    if "ticks" in raw:
+        if raw.get("kind") != "tick":
+            raise _BadTrace("`ticks` is for a step of `\"kind\": \"tick\"` (a run of ticks in a row)",
+                            i, "ticks")
+        if not _is_int(raw["ticks"]) or raw["ticks"] < 1:
+            raise _BadTrace(f"`ticks` must be a whole number of ticks, 1 or more, not "
+                            f"{_short(raw['ticks'])}", i, "ticks")
 
 
 def _check_times(raw_steps: list) -> list[float] | None:
@@ -367,11 +466,17 @@ def _match_step(product: Product, state: State, raw: dict) -> tuple[Step, State]
     want_machines = raw.get("machines")
     want_texts = [a.get("text") for a in raw.get("actions", []) if isinstance(a, dict)]
     want_state = raw.get("state")
+    repeat = raw.get("ticks", 1)
     for step, nxt in product.steps(state):
         if want_machines is not None and list(step.machines) != want_machines:
             continue
         if want_texts and [a.text for a in step.actions] != want_texts:
             continue
+        if step.kind == "tick" and repeat > 1:  # a folded run: its state is after its last tick
+            run = tick_run(product, state, repeat)
+            if run is None:
+                continue
+            step, nxt = replace(step, repeat=repeat), run[1]
         if want_state is not None and _jsonable(product.system.decode(nxt)) != want_state:
             continue
         return step, nxt
@@ -400,3 +505,4 @@ def load_trace(path: str, system: System, systems: Collection[str] | None = None
 
 
 _JSON_TOKEN = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]')
+

@@ -196,9 +196,8 @@ def check(system: System, *, max_states: int | None = None, deadlock: bool = Tru
                 on_progress=on_progress)))
             continue
         if p.kind == "bounded":
-            size = result.states if result.complete and not por else None  # --por's graph is reduced
             verdicts.append(_timed(result, lambda: _bounded_verdict(system, p, result, max_states,
-                                                                    max_memory, size)))
+                                                                    max_memory)))
             continue
         if p.kind == "reachable":
             w = result.witnesses.get(p.name)
@@ -211,7 +210,21 @@ def check(system: System, *, max_states: int | None = None, deadlock: bool = Tru
     result.graph = None  # the graph was only needed for the linear-time properties
     from .liveness import fairness_of  # networkx is imported only when checking
 
+    if system.timed:
+        _fold_traces(result, verdicts, zeno)
     return CheckResult(result, verdicts, deadlock, fairness_of(system, fairness), zeno)
+
+
+def _fold_traces(result: Exploration, verdicts: list[PropertyVerdict], zeno: Violation | None) -> None:
+    """Every trace of a timed check with its runs of ticks folded, one step each (`5 ticks`):
+    so the report, `--json` and `--trace-out` show them (esm.check.trace.fold_ticks)."""
+    from .trace import fold_ticks
+
+    found = [result.deadlock, result.runtime_error, zeno, *result.violations.values(),
+             *result.witnesses.values()]
+    found += [v for p in verdicts for v in (p.violation, p.witness)]
+    for v in {id(v): v for v in found if v is not None}.values():
+        v.trace = fold_ticks(v.trace)
 
 
 def _timed(result: Exploration, work: Callable[[], T]) -> T:
@@ -259,15 +272,14 @@ FAIRNESS = ("none", "weak", "strong", "weak-actions", "strong-actions")
 
 
 def _bounded_verdict(system: System, p, result: Exploration, max_states: int,
-                     max_memory: int, product_states: int | None = None) -> PropertyVerdict:
+                     max_memory: int) -> PropertyVerdict:
     """A bounded-response property (section 16), by its own search with a monitor
     (esm.check.bounded), within the same limits (counted in the monitor's states); past them
-    the verdict is unknown. `product_states`, when the product's size is known, bounds the
-    monitor's counter (see check_bounded)."""
+    the verdict is unknown."""
     from .bounded import check_bounded
 
     cap = min(max_states, reference_budget(system, max_memory).states)
-    outcome = check_bounded(system, p, cap, product_states)
+    outcome = check_bounded(system, p, cap)
     if outcome.holds is None:
         result.stop_at_limit("states" if cap == max_states else "memory")
         result.limit_check = f"the monitor search of bounded response `{p.name}`"
@@ -277,6 +289,8 @@ def _bounded_verdict(system: System, p, result: Exploration, max_states: int,
         return PropertyVerdict(p.name, p.text, True)
     trace = outcome.trace
     trace.violation = {"kind": "bounded", "property": p.name}  # type: ignore[union-attr]
+    if trace.loop_start is not None:  # type: ignore[union-attr]
+        trace.violation["loop_start"] = trace.loop_start  # type: ignore[union-attr]
     ticks = p.bounded.ticks
     seconds = f" ({ticks * system.timeunit:g} s)" if system.timeunit else ""
     return PropertyVerdict(p.name, p.text, False, Violation(

@@ -28,7 +28,7 @@ from ..base.progress import Progress
 from ..base.text import count
 from ..check.product import State, Step
 from ..check.reference import DEFAULT_MAX_STATES, StateGraph, explore
-from ..check.trace import Trace, queue_text, step_label
+from ..check.trace import Trace, queue_text, step_label, unfolded_ticks
 from ..check.verdicts import failing_invariants
 from ..lang.model import Action, Machine, System
 
@@ -367,7 +367,7 @@ def _mark_trace(system: System, graph: StateGraph, machines: list[str] | None,
         raise InputError(f"the trace leaves the reachable product of `{system.name}`")
     previous = trace.initial
     nodes[key(previous)].on_trace = True
-    for number, (step, state) in enumerate(trace.steps, start=1):
+    for number, (step, state) in unfolded_ticks(trace):  # a run of ticks: each tick's edge
         ident = _edge_ident(system, key(previous), step, key(state), machines)
         edges[ident].trace_steps.append(number)
         nodes[key(state)].on_trace = True

@@ -57,7 +57,8 @@ def offline_model(system: System, trace: Trace | None = None,
     records: list[dict[str, Any]] = []
 
     def step_id(step: Step, before: State, after: State | None) -> int:
-        key = (tuple((a.machine, a.index) for a in step.actions), step.values, step.channel, step.place)
+        key = (tuple((a.machine, a.index) for a in step.actions), step.values, step.channel, step.place,
+               step.repeat)  # a trace's folded run of ticks is a step of its own
         if key not in steps:
             steps[key] = len(step_records)
             fields = Trace(system, before, [(step, after if after is not None else before)]) \

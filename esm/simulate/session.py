@@ -18,7 +18,7 @@ from ..check.product import Product, RuntimeFault, State, Step
 from ..check.reference import valid_end
 # The trace table's own wording of a step's moves and values, so that the buttons read like it.
 from ..check.report import moves_text, show_value
-from ..check.trace import Trace, queue_text, step_label, step_values
+from ..check.trace import Trace, queue_text, step_label, step_values, ticks_of
 from ..check.verdicts import failing_invariants
 from ..lang.model import System
 
@@ -168,7 +168,7 @@ class Session:
         in seconds (None without `timeunit`); None for an untimed system."""
         if not self.system.timed:
             return None
-        ticks = sum(step.kind == "tick" for step, _ in self.steps[: self.cursor])
+        ticks = sum(ticks_of(step) for step, _ in self.steps[: self.cursor])  # a folded run: its ticks
         unit = self.system.timeunit
         return {"ticks": ticks, "seconds": None if unit is None else ticks * unit}
 

@@ -83,7 +83,8 @@ class LocalSession {
   elapsed() {
     // As Session.elapsed: the ticks of the history up to the cursor, and in seconds.
     const m = this.m;
-    const ticks = this.steps.slice(0, this.cursor).filter(([id]) => m.steps[id].view.kind === "tick").length;
+    const ticks = this.steps.slice(0, this.cursor)  // a trace's folded run of ticks counts its ticks
+      .reduce((n, [id]) => n + (m.steps[id].view.kind === "tick" ? (m.steps[id].trace.ticks || 1) : 0), 0);
     return { ticks, seconds: m.timeunit === null ? null : ticks * m.timeunit };
   }
   view() {
