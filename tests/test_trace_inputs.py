@@ -132,6 +132,19 @@ def test_animate_with_a_null_actions_trace_exits_2(tmp_path, capsys, good):
     assert "step 1: `actions`" in capsys.readouterr().err
 
 
+def test_a_5000_digit_integer_is_a_positioned_error_with_exit_2_not_70(tmp_path, capsys, system, good):
+    """Python refuses to read an integer of more than 4,300 digits (a ValueError without a place):
+    the same rule as gait files, the number's line and column."""
+    text = json.dumps(good, indent=2).replace('"index": 2,', '"index": ' + "9" * 5000 + ",", 1)
+    line, col = line_col(text, "9" * 5000)
+    message = refusal(tmp_path, system, text)
+    assert message.startswith(f"{tmp_path / 't.json'}:{line}:{col}: a number too long to read")
+    code = main(["diagram", SPEC, "--trace", write(tmp_path, text), "-o", str(tmp_path / "d.dot"), "-q"])
+    assert code == 2 and "internal error" not in capsys.readouterr().err
+    quoted = json.dumps(good, indent=2).replace('"S_E"', '"' + "9" * 5000 + '"', 1)  # a string: no number
+    assert "too long" not in refusal(tmp_path, system, quoted)
+
+
 @pytest.fixture(scope="module")
 def loose():
     """The loose biped's late landing: 5 ticks, alpha_D, then 46 ticks as one step."""

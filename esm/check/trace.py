@@ -14,6 +14,7 @@ import json
 import math
 import re
 import reprlib
+import sys
 from dataclasses import dataclass, field, replace
 from typing import Any, Collection
 
@@ -501,8 +502,23 @@ def load_trace(path: str, system: System, systems: Collection[str] | None = None
         where = f"{path}:{pos.line}:{pos.column}" if pos else path
         raise InputError(f"{where}: arrays or objects nested too deep to read (a trace needs 4 "
                          f"levels; this is the first bracket past {MAX_DEPTH})") from None
+    except ValueError as exc:  # "Exceeds the limit (4300 digits) for integer string conversion"
+        raise InputError(f"{_long_number(path, text)}: a number too long to read: "
+                         f"{str(exc).split(';')[0]} (a trace's numbers are values of the spec's "
+                         "types, ticks and seconds)") from None
     return trace_from_dict(system, data, path, text, systems)
 
 
 _JSON_TOKEN = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]')
+# How many digits Python converts to an int (3.10.7+ and 3.11 limit it; 0 means no limit).
+_INT_DIGITS = getattr(sys, "get_int_max_str_digits", lambda: 4300)() or 4300
+_LONG_NUMBER = re.compile(r'"(?:[^"\\]|\\.)*"|-?\d{%d,}' % (_INT_DIGITS + 1))
 
+
+def _long_number(path: str, text: str) -> str:
+    """`path:line:column` of the first integer outside strings too long for Python to read."""
+    for token in _LONG_NUMBER.finditer(text):
+        if not token.group().startswith('"'):
+            pos = offset_pos(text, token.start())
+            return f"{path}:{pos.line}:{pos.column}"
+    return path
