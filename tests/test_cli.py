@@ -371,3 +371,63 @@ def test_a_bug_is_one_line_and_exit_70_not_a_traceback(capsys, monkeypatch, writ
     err = capsys.readouterr().err
     assert code == 70
     assert "esm: internal error: RuntimeError: boom" in err and "Traceback" not in err
+
+
+# ---------------------------------------------------------------- the small ones of issue 18
+
+
+def test_a_runtime_errors_failing_step_is_a_row_like_the_others(capsys, write):
+    """Its machine in the machines column, its action in the action column, the error where the
+    changes would be (the action's text was in `changed`, the error under `action`)."""
+    code, out, _ = run(capsys, write(OVERFLOW))
+    assert code == EXIT_VIOLATION
+    last = out.splitlines()[-1]
+    assert last.split() == ["3", "A", "inc[y", ":", "y", "+", "1]", "(S→S)", "✗", "value", "3", "is",
+                            "outside", "the", "type", "0..2", "of", "A.y"]
+    header = next(line for line in out.splitlines() if line.startswith("  step"))
+    assert last.index("✗") == header.index("changed") and last.index("inc[") == header.index("action")
+
+
+def test_por_help_says_what_por_checks(capsys, write):
+    """It said "not with linear-time properties", but those without `next` are checked."""
+    main(["check", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "not with linear-time properties" not in text
+    assert "checking linear-time properties without `next` (not under fairness)" in text
+    spec = write("esm A { activity x : {S, T} = S\n actions { S -> T\n T -> S } }\n"
+                 "esm B { activity x : {S, T} = S\n actions { S -> T } }\n"
+                 "property flips : always eventually A@T\n"
+                 "property wrong : always eventually B@S\n")
+    code, data = run_json(capsys, spec, "--por", "--fairness", "none", "--no-deadlock")
+    assert code == EXIT_VIOLATION and data["engine_reason"] == "partial-order reduction (--por)"
+    assert data["properties"]["flips"]["holds"] is True and data["properties"]["wrong"]["holds"] is False
+
+
+def test_report_json_is_text_and_to_dict_the_object(capsys, write):
+    """`result.report("json")` is the --json text (a str, as report() always is); `to_dict()`
+    gives the object, and the CLI prints exactly its text."""
+    result = esm.load(write(BROKEN)).check()
+    assert isinstance(result.report("json"), str)
+    assert json.loads(result.report("json")) == json.loads(json.dumps(result.to_dict()))
+    assert result.to_dict()["properties"]["never_both_in_transfer"]["holds"] is False
+    path = write(BROKEN)
+    _, out, _ = run(capsys, path, "--json")
+    printed = json.loads(out)
+    mine = esm.load(path).check().to_dict(path)
+    for key in ("seconds", "states_per_second", "bytes_per_state"):
+        printed.pop(key), mine.pop(key)
+    assert printed == json.loads(json.dumps(mine))
+
+
+@pytest.mark.parametrize("fairness, keys", [
+    ("weak", {"P_E", "P_D", "CONTROLADOR"}),
+    ("strong-actions", None),
+])
+def test_the_json_fairness_keys_are_as_documented(capsys, write, fairness, keys):
+    """docs/json.md: a machine's name per machine; under action fairness `machine: action text`."""
+    system = esm.load(write(BIPED)).system()
+    spec = write(BIPED + "\nproperty lifts : always eventually P_E@T_E\n")
+    _, data = run_json(capsys, spec, "--fairness", fairness)
+    if keys is None:
+        keys = {f"{m.name}: {a.text}" for m in system.machines for a in m.actions}
+    assert set(data["fairness"]) == keys and set(data["fairness"].values()) == {fairness.split("-")[0]}

@@ -190,8 +190,7 @@ def format_trace(trace: Trace) -> str:
                 else f"back to the state of step {trace.loop_start}: the cycle repeats forever")
         rows.append(("↺", "", back, ""))
     if trace.violation and trace.violation.get("kind") == "runtime":
-        rows.append((str(len(trace.steps) + 1), "", f"✗ {trace.violation.get('message')}",
-                     " / ".join(trace.violation.get("step", []))))
+        rows.append(_failing_row(trace, str(len(trace.steps) + 1)))
     if system.timed and trace.times is not None:
         rows = _with_time(rows, trace, system.timeunit or 0.0)
     last = len(rows[0]) - 1
@@ -200,6 +199,25 @@ def format_trace(trace: Trace) -> str:
     for r in rows:
         out.append("  " + "  ".join(r[c].ljust(widths[c]) if c < last else r[c] for c in range(last + 1)).rstrip())
     return "\n".join(out)
+
+
+def _failing_row(trace: Trace, number: str) -> tuple[str, ...]:
+    """A run-time error's row: the step that fails as a step's row (its machines, its action),
+    and the error where the changes would be. The violation names the step by its actions'
+    texts; each is the first action of that text leaving its machine's activity in the last state."""
+    system, state = trace.system, trace.states[-1]
+    texts = list(trace.violation.get("step", [])) if trace.violation else []
+    actions = []
+    for text in texts:
+        found = next((a for m in system.machines for a in m.actions if a.text == text
+                      and state[m.activity.slot] == a.source and a not in actions), None)
+        actions.append(found)
+    error = f"✗ {trace.violation.get('message') if trace.violation else ''}"
+    if not actions or None in actions:  # not found: the texts as the violation gives them
+        return (number, "", " / ".join(texts), error)
+    step = Step(tuple(actions))  # type: ignore[arg-type]
+    return (number, ", ".join(step.machines), f"{step_label(step, system)}   ({moves_text(step, system)})",
+            error)
 
 
 def _with_time(rows: list[tuple[str, ...]], trace: Trace, unit: float) -> list[tuple[str, ...]]:

@@ -95,12 +95,21 @@ class CheckResult:
         return next(p for p in self.properties if p.name == name)
 
     def report(self, format: str = "text") -> str:
-        """The report `esm check` prints: "text" (as on a terminal, without colour) or "json"."""
+        """The report `esm check` prints, as text: "text" (as on a terminal, without colour) or
+        "json" (the `--json` text; `to_dict()` gives that object as a dict)."""
         from .report import format_json, format_text
 
         if format not in ("text", "json"):
-            raise ValueError(f"unknown report format {format!r} (choose \"text\" or \"json\")")
+            raise ValueError(f"unknown report format {format!r} (choose \"text\" or \"json\"; "
+                             "to_dict() gives the JSON object as a dict)")
         return format_json(self) if format == "json" else format_text(self)
+
+    def to_dict(self, spec_file: str | None = None) -> dict:
+        """The `--json` object as a dict (schema: docs/json.md; `file` is `spec_file`), as
+        `Trace.to_dict` is a trace's: `json.dumps(result.to_dict(), indent=2)` is `report("json")`."""
+        from .report import to_json_dict
+
+        return to_json_dict(self, spec_file)
 
     def __repr__(self) -> str:
         """One line: `<CheckResult Biped: 14 states, 1 property holds, no deadlock>`."""

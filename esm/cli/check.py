@@ -31,8 +31,9 @@ def register(sub) -> None:
                    help="do not check for deadlocks (the report says `not checked`)")
     p.add_argument("--por", action="store_true",
                    help="partial-order reduction: explore fewer states, still finding deadlocks, "
-                        "invariant violations and run-time errors (traces not always shortest; "
-                        "reference engine; not with linear-time properties)")
+                        "invariant violations and run-time errors, and checking linear-time "
+                        "properties without `next` (not under fairness); traces not always "
+                        "shortest; reference engine")
     p.add_argument("--engine", choices=("auto", "reference", "numpy"), default="auto",
                    help="exploration engine: the plain-Python reference, numpy (whole BFS levels at "
                         "once; same results), or auto (numpy for wide state spaces; the default)")
