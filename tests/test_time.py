@@ -694,6 +694,8 @@ def test_a_huge_bound_is_decided_by_a_cycle_of_ticks_not_by_counting_to_it():
     assert [(step.kind, step.repeat) for step, _ in trace.steps] == [
         ("tick", 2), ("local", 1), ("tick", 10**12 + 1)]  # on, never off again for N + 1 ticks
     assert all(s[0] == 1 for s in trace.states[2:]) and trace.ticks == 10**12 + 3
+    reduced = spec.check(por=True, max_states=1000)  # the product's size unknown: the states met
+    assert reduced.verdict("back_off").holds is False and reduced.verdict("back_off").violation.trace.ticks == 10**12 + 3
     result = spec.check()
     assert result.verdict("back_off").holds is False and result.states == 7
     text = result.report()

@@ -5,8 +5,8 @@ obligation still waiting for Q (none when nothing waits). Q discharges every obl
 so the oldest is the only one that matters, and the monitor is exact. A violation is a path on
 which the obligation waits through N + 1 ticks, or reaches a deadlock; breadth-first, it is a
 shortest one (fewest steps, each tick counted) — except once an obligation has waited through
-more ticks than the search has met product states, where a cycle with ticks is repeated to reach
-N + 1 (see `check_bounded`; the report then does not say "shortest"). A cycle without ticks on
+more ticks than the product has states (or, its size unknown, than the search has met), where a
+cycle with ticks goes on to N + 1 (see `check_bounded`; the report then does not say "shortest"). A cycle without ticks on
 which Q never holds does not count: time does not diverge on it (the zeno check reports such
 cycles).
 """
@@ -36,13 +36,16 @@ class BoundedOutcome:
     shortest: bool = True  # False when the trace repeats a cycle of ticks past the product's size
 
 
-def check_bounded(system: System, prop: Property, max_states: int) -> BoundedOutcome:
-    """Search `system`'s product with the monitor of bounded property `prop`. The product states
-    met so far cap the monitor's counter: an obligation still waiting after more ticks than that
-    went round a cycle with ticks avoiding Q (pigeonhole: the path's states are among those met),
-    which can be repeated past any N: it fails, and the counterexample goes round that cycle. So
-    the monitor has at most (states + 2) values per state, and the search's work does not grow
-    with N. The trace's runs of ticks are folded (esm.check.trace.fold_ticks)."""
+def check_bounded(system: System, prop: Property, max_states: int,
+                  product_states: int | None = None) -> BoundedOutcome:
+    """Search `system`'s product with the monitor of bounded property `prop`. The product's size
+    `product_states` (when known; else the product states met so far) caps the monitor's
+    counter: an obligation still waiting after more ticks than that went round a cycle with
+    ticks avoiding Q (pigeonhole: the path's states are among them), which can be repeated past
+    any N: it fails, and the counterexample goes round that cycle. So the monitor has at most
+    (states + 2) values per state, and the search's work does not grow with N; with the
+    product's size, a bound below it still gets a shortest trace. The trace's runs of ticks are
+    folded (esm.check.trace.fold_ticks)."""
     bounded = prop.bounded
     assert bounded is not None
     trigger = compile_expr(bounded.trigger) if bounded.trigger is not None else None
@@ -82,7 +85,7 @@ def check_bounded(system: System, prop: Property, max_states: int) -> BoundedOut
             met.add(nxt)
             if waiting is not None and step.kind == "tick":
                 ticks = waiting + 1
-            if ticks is not None and ticks > min(limit, len(met)):
+            if ticks is not None and ticks > min(limit, product_states or len(met)):
                 trace = _trace(system, parent, via, node, (step, nxt))
                 if ticks > limit:
                     return BoundedOutcome(False, fold_ticks(trace), len(parent))

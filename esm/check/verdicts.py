@@ -205,8 +205,9 @@ def check(system: System, *, max_states: int | None = None, deadlock: bool = Tru
                 on_progress=on_progress)))
             continue
         if p.kind == "bounded":
+            size = result.states if result.complete and not por else None  # --por's graph is reduced
             verdicts.append(_timed(result, lambda: _bounded_verdict(system, p, result, max_states,
-                                                                    max_memory)))
+                                                                    max_memory, size)))
             continue
         if p.kind == "reachable":
             w = result.witnesses.get(p.name)
@@ -281,14 +282,15 @@ FAIRNESS = ("none", "weak", "strong", "weak-actions", "strong-actions")
 
 
 def _bounded_verdict(system: System, p, result: Exploration, max_states: int,
-                     max_memory: int) -> PropertyVerdict:
+                     max_memory: int, product_states: int | None = None) -> PropertyVerdict:
     """A bounded-response property (section 16), by its own search with a monitor
     (esm.check.bounded), within the same limits (counted in the monitor's states); past them
-    the verdict is unknown."""
+    the verdict is unknown. `product_states`, when the product's size is known, bounds the
+    monitor's counter (see check_bounded); else the states its search meets do."""
     from .bounded import check_bounded
 
     cap = min(max_states, reference_budget(system, max_memory).states)
-    outcome = check_bounded(system, p, cap)
+    outcome = check_bounded(system, p, cap, product_states)
     if outcome.holds is None:
         result.stop_at_limit("states" if cap == max_states else "memory")
         result.limit_check = f"the monitor search of bounded response `{p.name}`"
