@@ -8,7 +8,8 @@ from esm.base.errors import SpecError
 from esm.motion.gaitfile import bind_gait, load_gait, parse_gait
 
 ROOT = Path(__file__).resolve().parent.parent
-PAIRS = [("biped", "biped"), ("quadruped-wave", "quadruped-wave"), ("hexapod-tripod", "hexapod-tripod")]
+PAIRS = [("biped", "biped"), ("quadruped-wave", "quadruped-wave"), ("hexapod-tripod", "hexapod-tripod"),
+         ("hexapod-tripod-sync", "hexapod-tripod-sync"), ("quadruped-trot", "quadruped-trot")]
 
 GOOD = """\
 period = 1.0

@@ -46,6 +46,8 @@ EXPECTED = {
     "abp.esm": ("ABP", 149, 382, 25, {"delivered_once": None, "in_order": None}, None),
     "hexapod-tripod-sync.esm": ("Hexapod", 100, 212, 26,
                                 {"no_neighbours": None, "three_down": None, "one_tripod": None}, None),
+    "quadruped-trot.esm": ("Quadruped", 8, 10, 5, {"two_down": None, "neighbours_down": None,
+                                                   "counted": None}, None),
     "bounded-buffer.esm": ("Buffer", 48, 84, 18, {"in_order": None, "bounded": None}, None),
     "kofn.esm": ("KofN", 243, 936, 10, {"at_most_k": None, "places": None}, None),
     # `reachable` properties: ("witness", its length) when it holds, ("witness", None) when not.

@@ -4,7 +4,8 @@ timing (seed 8.1–8.3) decides when.
 Timing rules (docs/animation.md):
 - a leg's lift event may happen once the leg has been in support for the support time (the first
   lift of leg i at its relative phase R_i · P), and its touchdown event once it has been in transfer
-  for the transfer time; every other step takes no time;
+  for the transfer time; every other step takes no time; a step that lifts or lands several legs
+  (a sync event, a broadcast) starts each one's clock, and waits until each one is due;
 - steps happen as soon as they may (the run is urgent): at each instant the run takes the shortest
   path of zero-time steps to a lift or touchdown that is due, and takes that too;
 - when no due lift or touchdown can be reached by zero-time steps (a controller polling a leg that
@@ -35,7 +36,7 @@ from ..check.trace import Trace
 from ..lang.model import System
 
 __all__ = ["LegClock", "Timing", "LegEvent", "Phase", "TimedRun", "EventTimer", "timed_run",
-           "run_timers", "schedule_trace", "schedule_timers"]
+           "run_timers", "schedule_trace", "schedule_timers", "transfer_mismatches"]
 
 EPS = 1e-9
 LIFT, TOUCHDOWN = "lift", "touchdown"
@@ -154,23 +155,33 @@ class EventTimer(Protocol):
         timed mode)? Zero-time steps that lead there are taken even when no event is due yet."""
 
 
-def _classifier(system: System, timers: Sequence[EventTimer]) -> Callable[[Step], tuple[int, str] | None]:
-    """Which timer decides a step, and the step's event, by the event and the machines involved."""
+# The timed events a step fires: (timer index, event) for every machine of the step whose timer
+# decides that machine's event there. A sync or broadcast step may lift several legs at once, and
+# each gets its own transfer; an empty tuple is a zero-time step.
+Fired = tuple[tuple[int, str], ...]
+
+
+def _classifier(system: System, timers: Sequence[EventTimer]) -> Callable[[Step], Fired]:
+    """Which timers decide a step, each with its machine's event in the step (a handshake's
+    receive has the label of its send; every participant of a sync has the sync event)."""
     table = {}
     for i, timer in enumerate(timers):
         for event in timer.timed_events():
             table[(timer.machine, event)] = (i, event)
 
-    def classify(step: Step) -> tuple[int, str] | None:
-        if step.event is None:
-            return None
-        for machine in step.machines:
-            found = table.get((machine, step.event))
-            if found is not None:
-                return found
-        return None
+    def classify(step: Step) -> Fired:
+        fired = (table.get((a.machine, a.event if a.event is not None else step.event))
+                 for a in step.actions)
+        return tuple(f for f in fired if f is not None)
 
     return classify
+
+
+def _all_due(timers: Sequence[EventTimer], fired: Fired, system: System, state: State, now: float) -> bool:
+    """May every timed event of a step happen at `now`? The legs a step lifts move together, so
+    the step waits for the last of them."""
+    return all(timers[i].is_due(event, system.activity_of(state, timers[i].machine), now)
+               for i, event in fired)
 
 
 class _Clocks:
@@ -223,7 +234,7 @@ class _LegTimer:
 
 
 def _path_to_due_event(product: Product, start: State, now: float, timers: Sequence[EventTimer],
-                       classify: Callable[[Step], tuple[int, str] | None]):
+                       classify: Callable[[Step], Fired]):
     """The shortest path of zero-time steps from `start` ending with a timed event that is due at
     `now`, or None. Visits each state once, so polling loops end the search."""
     system = product.system
@@ -233,13 +244,12 @@ def _path_to_due_event(product: Product, start: State, now: float, timers: Seque
         state = queue.popleft()
         for step, nxt in product.steps(state):
             timed = classify(step)
-            if timed is None:
+            if not timed:
                 if nxt not in parents:
                     parents[nxt] = (state, step)
                     queue.append(nxt)
                 continue
-            timer = timers[timed[0]]
-            if not timer.is_due(timed[1], system.activity_of(state, timer.machine), now):
+            if not _all_due(timers, timed, system, state, now):
                 continue
             path = [(step, nxt)]
             while parents[state] is not None:
@@ -252,7 +262,7 @@ def _path_to_due_event(product: Product, start: State, now: float, timers: Seque
 
 
 def _path_to_timed_mode(product: Product, start: State, timers: Sequence[EventTimer],
-                        activities: Sequence[str], classify: Callable[[Step], tuple[int, str] | None],
+                        activities: Sequence[str], classify: Callable[[Step], Fired],
                         seen: set[State]):
     """For an eager run (one with actors): the shortest path of zero-time steps from `start` to a
     state, not yet visited at this instant, in which some timer's machine has entered an activity
@@ -264,7 +274,7 @@ def _path_to_timed_mode(product: Product, start: State, timers: Sequence[EventTi
     while queue:
         state = queue.popleft()
         for step, nxt in product.steps(state):
-            if classify(step) is not None or nxt in parents:
+            if classify(step) or nxt in parents:
                 continue
             parents[nxt] = (state, step)
             if state == start and first is None and nxt not in seen:
@@ -324,7 +334,7 @@ def run_timers(system: System, timers: Sequence[EventTimer], duration: float,
         if found is None and eager:
             path = _path_to_timed_mode(product, state, timers, commit.activities, classify, seen)
             if path is not None:
-                found = path, None
+                found = path, ()
         if found is None:
             upcoming = [d for d in (t.next_due(now) for t in timers) if d is not None]
             if not upcoming:
@@ -335,7 +345,7 @@ def run_timers(system: System, timers: Sequence[EventTimer], duration: float,
             continue
         path, timed = found
         for k, (step, nxt) in enumerate(path):
-            commit(step, nxt, now, timed if k == len(path) - 1 else None, len(steps) + k)
+            commit(step, nxt, now, timed if k == len(path) - 1 else (), len(steps) + k)
             seen.add(nxt)
         steps.extend(path)
         times.extend([now] * len(path))
@@ -358,12 +368,11 @@ class _Commit:
         for timer, activity in zip(timers, self.activities):
             timer.start(activity)
 
-    def __call__(self, step: Step, nxt: State, now: float, timed: tuple[int, str] | None,
-                 index: int) -> None:
-        if timed is not None:
-            timer = self.timers[timed[0]]
-            timer.fired(timed[1], now)
-            self.events.append(LegEvent(now, timed[0], timer.timed_events()[timed[1]], index))
+    def __call__(self, step: Step, nxt: State, now: float, timed: Fired, index: int) -> None:
+        for i, event in timed:
+            timer = self.timers[i]
+            timer.fired(event, now)
+            self.events.append(LegEvent(now, i, timer.timed_events()[event], index))
         for i, timer in enumerate(self.timers):
             activity = self.system.activity_of(nxt, timer.machine)
             if activity != self.activities[i]:
@@ -387,16 +396,19 @@ def schedule_timers(trace: Trace, timers: Sequence[EventTimer]) -> tuple[Trace, 
         timed = classify(step)
         if trace.times is not None:
             now = max(now, trace.times[index])
-        elif timed is not None:
-            timer = timers[timed[0]]
-            activity = system.activity_of(state, timer.machine)
-            if not timer.is_due(timed[1], activity, now):
+        else:
+            later = now
+            for i, event in timed:
+                timer = timers[i]
+                if timer.is_due(event, system.activity_of(state, timer.machine), now):
+                    continue
                 due = timer.next_due(now)
                 if due is None:
-                    warnings.append(f"trace step {index + 1} ({timed[1]}) happens at t = {now:.3f} s, "
+                    warnings.append(f"trace step {index + 1} ({event}) happens at t = {now:.3f} s, "
                                     "although its actor's mode never ends by itself")
                 else:
-                    now = due
+                    later = max(later, due)
+            now = later
         commit(step, nxt, now, timed, index)
         times.append(now)
         state = nxt
@@ -414,10 +426,11 @@ def _ticked_run(system: System, legs: Sequence[LegClock], timing: Timing, durati
     timers = [_LegTimer(leg, i, clocks) for i, leg in enumerate(legs)]
     classify = _classifier(system, timers)
 
-    def fire(timed: tuple[int, str], now: float) -> None:
-        kind = timers[timed[0]].timed_events()[timed[1]]
-        events.append(LegEvent(now, timed[0], kind, len(steps) - 1))
-        clocks.fired(timed[0], kind, now)
+    def fire(timed: Fired, now: float) -> None:
+        for i, event in timed:
+            kind = timers[i].timed_events()[event]
+            events.append(LegEvent(now, i, kind, len(steps) - 1))
+            clocks.fired(i, kind, now)
     steps: list[tuple[Step, State]] = []
     times: list[float] = []
     events: list[LegEvent] = []
@@ -439,15 +452,14 @@ def _ticked_run(system: System, legs: Sequence[LegClock], timing: Timing, durati
             options = product.steps(state)
             tick = next(((st, nxt) for st, nxt in options if st.kind == "tick"), None)
             if tick is None:  # the spec makes a step urgent: the first one it allows
-                urgent = next(((st, nxt) for st, nxt in options if classify(st) is None), None)
+                urgent = next(((st, nxt) for st, nxt in options if not classify(st)), None)
                 forced = urgent or (options[0] if options else None)
                 if forced is None:
                     trace = Trace(system, product.initial(), steps, times)
                     return TimedRun(trace, tuple(legs), events, duration, now)
                 take([forced], now)
-                timed = classify(forced[0])
-                if timed is not None:  # the spec's upper bound comes before Girard's instant
-                    fire(timed, now)
+                # A timed event here: the spec's upper bound comes before Girard's instant.
+                fire(classify(forced[0]), now)
                 state = forced[1]
             else:
                 ticks += 1
@@ -570,14 +582,65 @@ def schedule_trace(trace: Trace, legs: Sequence[LegClock], timing: Timing,
                 raise InputError(f"trace step {index + 1} is at {trace.times[index]} s, before the "
                                  f"step before it ({now} s)")
             now = trace.times[index]
-        elif timed is not None:
-            now = max(now, clocks.due[timed[0]])
-        if timed is not None:
-            kind = kinds[timed]
-            clocks.fired(timed[0], kind, now)
-            events.append(LegEvent(now, timed[0], kind, index))
+        else:
+            now = max([now] + [clocks.due[i] for i, _ in timed])
+        for part in timed:
+            kind = kinds[part]
+            clocks.fired(part[0], kind, now)
+            events.append(LegEvent(now, part[0], kind, index))
         times.append(now)
     timed_trace = Trace(system, trace.initial, list(trace.steps), times, trace.violation,
                         trace.loop_start)
     end = duration if duration is not None else now + timing.period
     return TimedRun(timed_trace, tuple(legs), events, end)
+
+
+def transfer_mismatches(run: TimedRun, timing: Timing, tolerance: float | None = None) -> list[str]:
+    """What keeps every transfer of `run` from being the gait's, one line each ([] when none does).
+
+    Each leg's stretches in the air are read twice, from the states of the trace (what the
+    animation draws) and from the lifts and touchdowns the run recorded; the two must agree, and
+    every finished stretch must last the transfer time within `tolerance` (default: half a tick
+    in a timed spec, whose lifts and touchdowns fall on ticks, else 1e-9 s). A leg landing at the
+    instant it lifts is a stretch of 0 s. A stretch still going when the run ends is not judged."""
+    system = run.trace.system
+    if tolerance is None:
+        tolerance = (system.timeunit or 1.0) / 2 + EPS if system.timed else EPS
+    lines = []
+    for i, leg in enumerate(run.legs):
+        drawn = [(p.start, p.end) for p in run.phases(i) if p.airborne and p.end is not None]
+        recorded, problem = _recorded_transfers(run, i)
+        if problem:
+            lines.append(f"leg {leg.machine}: {problem}")
+        elif len(recorded) != len(drawn) or not np.allclose(recorded, drawn, atol=EPS, rtol=0.0):
+            lines.append(f"leg {leg.machine}: the run recorded transfers {_stretches(recorded)}, its "
+                         f"states show {_stretches(drawn)}")
+        lines += [f"leg {leg.machine}: in the air from {start:.6g} s to {end:.6g} s ({end - start:.6g} s), "
+                  f"not the gait's transfer time {timing.transfer_time:g} s"
+                  for start, end in drawn if abs(end - start - timing.transfer_time) > tolerance]
+    return lines
+
+
+def _recorded_transfers(run: TimedRun, leg: int) -> tuple[list[tuple[float, float]], str]:
+    """Leg `leg`'s (lift, touchdown) instants from the run's events, and what is wrong with their
+    order ("" if nothing): lifts and touchdowns alternate, from the leg's initial activity."""
+    clock = run.legs[leg]
+    up = 0.0 if run.trace.system.activity_of(run.trace.initial, clock.machine) == clock.transfer else None
+    out = []
+    for event in run.events:
+        if event.leg != leg:
+            continue
+        if (event.kind == LIFT) == (up is not None):
+            return out, f"a {event.kind} at {event.time:.6g} s (step {event.step + 1}) while " + (
+                "in the air" if up is not None else "down")
+        if event.kind == LIFT:
+            up = event.time
+        else:
+            out.append((up, event.time))
+            up = None
+    return out, ""
+
+
+def _stretches(spans: list[tuple[float, float]]) -> str:
+    shown = ", ".join(f"{a:.6g}–{b:.6g} s" for a, b in spans[:4])
+    return f"[{shown}{', …' if len(spans) > 4 else ''}] ({len(spans)})"

@@ -1,0 +1,139 @@
+"""Every leg that a step lifts gets its own transfer, from the gait, whichever step lifts it: a
+handshake (one leg), a sync event (a tripod, a diagonal pair) or a broadcast (every leg ready)."""
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import esm
+from esm.check.trace import Trace
+from esm.motion.gaitfile import load_gait
+from esm.motion.timed import LegClock, Timing, schedule_trace, timed_run, transfer_mismatches
+from esm.motion.walk import leg_clocks, plan_walk, timing_of
+
+ROOT = Path(__file__).resolve().parent.parent
+
+# (spec, gait, how the controller lifts the legs)
+WALKS = [
+    ("biped", "biped", "handshake"),
+    ("hexapod-tripod", "hexapod-tripod", "handshake"),
+    ("quadruped-wave", "quadruped-wave", "handshake"),
+    ("hexapod-tripod-sync", "hexapod-tripod-sync", "sync"),
+    ("quadruped-trot", "quadruped-trot", "sync"),
+]
+
+# Two legs lifted by one broadcast `go!up`: every leg whose receive is enabled takes part.
+BROADCAST = """
+broadcast go
+esm Leg[i : 0..1] {
+  activity x : {S, T} = S
+  channels go
+  events up, land[i]
+  actions {
+    S -> T : go?up
+    T -> S : land[i]
+  }
+}
+esm Controller {
+  activity k : {Lift, Wait} = Lift
+  channels go
+  events up
+  actions {
+    Lift -> Wait : go!up
+    Wait -> Lift : [true]
+  }
+}
+system Pair = Leg || Controller
+"""
+BROADCAST_LEGS = [LegClock("Leg[0]", "S", "T", "up", "land[0]", 0.0),
+                  LegClock("Leg[1]", "S", "T", "up", "land[1]", 0.2)]
+TIMING = Timing(period=1.0, support_time=0.6)
+
+
+def load_walk(spec: str, gait: str):
+    return esm.load(ROOT / "specs" / f"{spec}.esm").system(), load_gait(ROOT / "gaits" / f"{gait}.toml")
+
+
+def lifts(run, leg):
+    return [round(e.time, 9) for e in run.events if e.leg == leg and e.kind == "lift"]
+
+
+@pytest.mark.parametrize("spec, gait, how", WALKS, ids=[w[0] for w in WALKS])
+def test_every_transfer_of_the_run_is_the_gaits(spec, gait, how):
+    system, g = load_walk(spec, gait)
+    run = timed_run(system, leg_clocks(g), timing_of(g), 4 * g.period)
+    assert transfer_mismatches(run, timing_of(g)) == []
+    for leg in range(len(g.legs)):  # every leg walks: at least three transfers in four periods
+        assert len([p for p in run.phases(leg) if p.airborne and p.end is not None]) >= 3
+
+
+def test_a_sync_step_lifts_a_whole_tripod_and_each_leg_lands_after_its_transfer():
+    system, gait = load_walk("hexapod-tripod-sync", "hexapod-tripod-sync")
+    walk = plan_walk(system, gait, 1.6, 10)
+    assert transfer_mismatches(walk.run, timing_of(gait)) == []
+    times = {}
+    for (step, _), time in zip(walk.trace.steps, walk.trace.times):
+        times.setdefault(step.event, time)
+    assert times["lift_even"] == 0.0 and times["lift_odd"] == pytest.approx(0.4)
+    for i in range(3):  # not at the instant of lift_even, as when only Even[0] was timed
+        assert times[f"land_even[{i}]"] == pytest.approx(gait.transfer_time)
+        assert times[f"land_odd[{i}]"] == pytest.approx(0.4 + gait.transfer_time)
+    # What is drawn: the whole tripod in the air for the transfer time.
+    even = [k for k, leg in enumerate(gait.legs) if leg.machine.startswith("Even")]
+    assert walk.motion.airborne[even][:, 1:3].all()  # frames at 0.1 s and 0.2 s
+    assert not walk.motion.airborne[even][:, 4].any()  # 0.4 s: landed at 0.36 s
+
+
+def test_a_broadcast_lifts_every_ready_leg_once_the_last_is_due():
+    run = timed_run(esm.loads(BROADCAST).system(), BROADCAST_LEGS, TIMING, 3.0)
+    assert transfer_mismatches(run, TIMING) == []
+    # Leg[1] may lift from 0.2 s: the broadcast that lifts both waits for it.
+    assert lifts(run, 0) == lifts(run, 1) == [0.2, 1.2, 2.2]
+
+
+def test_a_timed_spec_gives_each_leg_of_a_sync_lift_its_transfer():
+    # The spec lets a foot land at once (`within [0, 30]`): Girard's timing keeps it up 0.3 s.
+    text = (ROOT / "specs/quadruped-trot.esm").read_text().replace(
+        "T -> S : land[i] { down := down + 1 }", "T -> S : land[i] { down := down + 1 } within [0, 30]")
+    system = esm.loads("timeunit 10 ms\n" + text).system()
+    assert system.timed
+    _, gait = load_walk("quadruped-trot", "quadruped-trot")
+    run = timed_run(system, leg_clocks(gait), timing_of(gait), 1.6)
+    assert transfer_mismatches(run, timing_of(gait)) == []
+    assert lifts(run, 0) == lifts(run, 2) and len(lifts(run, 2)) >= 2
+
+
+def test_scheduling_a_trace_times_every_leg_a_sync_step_lifts():
+    system, gait = load_walk("quadruped-trot", "quadruped-trot")
+    run = timed_run(system, leg_clocks(gait), timing_of(gait), 2.0)
+    untimed = Trace(system, run.trace.initial, list(run.trace.steps))
+    scheduled = schedule_trace(untimed, leg_clocks(gait), timing_of(gait))
+    assert transfer_mismatches(scheduled, timing_of(gait)) == []
+    assert scheduled.trace.times == pytest.approx(run.trace.times)
+
+
+def test_the_check_names_a_leg_that_lands_at_the_instant_it_lifts():
+    system, gait = load_walk("hexapod-tripod-sync", "hexapod-tripod-sync")
+    run = timed_run(system, leg_clocks(gait), timing_of(gait), 1.0)
+    # A run in which Even[1] lands at the instant the tripod lifts, as when only the first leg of
+    # a sync lift was timed (here Even[0] too: the steps before it move to 0 s).
+    times = list(run.trace.times)
+    land = next(k for k, (step, _) in enumerate(run.trace.steps) if step.event == "land_even[1]")
+    times[:land + 1] = [0.0] * (land + 1)
+    broken = replace(run, trace=Trace(system, run.trace.initial, list(run.trace.steps), times))
+    problems = transfer_mismatches(broken, timing_of(gait))
+    assert any("leg Even[1]: in the air from 0 s to 0 s (0 s)" in p for p in problems), problems
+    assert any("leg Even[1]: the run recorded transfers" in p for p in problems), problems
+    # The recorded events alone give it away too, in order.
+    events = [e for e in run.events if not (e.leg == 2 and e.kind == "touchdown" and e.time < 0.5)]
+    problems = transfer_mismatches(replace(run, events=events), timing_of(gait))
+    assert any("leg Even[1]: a lift at 0.8 s" in p and "while in the air" in p for p in problems), problems
+
+
+def test_a_tolerance_lets_a_timed_spec_land_on_its_tick():
+    run = timed_run(esm.loads(BROADCAST).system(), BROADCAST_LEGS, TIMING, 2.0)
+    off = Timing(period=1.0, support_time=0.605)  # transfer 0.395 s against the run's 0.4 s
+    assert transfer_mismatches(run, off) != []
+    assert transfer_mismatches(run, off, tolerance=0.01) == []
+    assert np.isclose(off.transfer_time, 0.395)
