@@ -56,6 +56,7 @@ EXPECTED = {
     # Plants for `esm synthesize` (section 17): the legs alone, so the invariants fail.
     "biped-plant.esm": ("Legs", 4, 8, 2, {"never_both_in_transfer": 2}, None),
     "biped-no-supervisor.esm": ("Legs", 4, 8, 2, {"never_both_in_transfer": 2}, None),
+    "jobs-plant.esm": ("Jobs", 9, 12, 4, {"one_at_a_time": 2}, 4),
     "hexapod-plant.esm": ("Hexapod", 64, 384, 6, {"no_neighbours": 2, "three_down": 4}, None),
     # Time (section 16): bounded-response properties are pinned by their trace's length here and
     # checked against a brute-force timed explorer in tests/test_time.py.

@@ -201,6 +201,64 @@ def test_marked_terminal_states_are_declared_ends(tmp_path, capsys):
     assert not empty.empty and empty.closed_loop_states == 1 and empty.closed_loop_transitions == 0
 
 
+JOBS = (SPECS / "jobs-plant.esm").read_text()  # two jobs ending in a marked Done
+
+
+def _explored(path, system):
+    """(states, transitions, deadlock free) of `system` in the file at `path`, as `esm check` finds."""
+    from esm.check.verdicts import check
+
+    verdict = check(esm.load(path).system(system), properties=[], deadlock=True)
+    return verdict.states, verdict.transitions, verdict.deadlock_free
+
+
+@pytest.mark.parametrize("marked, ends", [("Job1@Done and Job2@Done", 1), (None, 1)],
+                         ids=["two jobs done", "forbids every step"])
+def test_a_supervisor_with_marked_ends_is_written_and_reads_back(tmp_path, capsys, marked, ends):
+    """The marked ends are declared inside `system Controlled = … { end … }`: at top level they
+    would also be read in the plant's own system `Jobs`, which has no `Supervisor`."""
+    plant, out = SPECS / "jobs-plant.esm", tmp_path / "out.esm"
+    code, text, _ = _run(["synthesize", str(plant), "-o", str(out)]
+                         + (["--marked", marked] if marked else []), capsys)
+    assert code == 0 and "too large" not in text and f"{ends} marked end" in text
+    written = out.read_text()
+    assert "system Controlled = Job1 || Job2 || Supervisor {\n" in written
+    assert written.count("\n  end Supervisor@") == ends and "\nend " not in written
+    assert main(["check", str(out), "--system", "Controlled", "-q"]) == 0
+    capsys.readouterr()
+    # The plant's own system is checked in the written file as in the plant's file.
+    assert _explored(out, "Jobs") == _explored(plant, "Jobs")
+    if marked is None:  # nothing may start: a job started could never get back to Idle
+        assert "closed loop       1 state, 0 transitions" in text
+
+
+def test_an_end_inside_a_system_is_that_systems_only():
+    jobs = JOBS.split("\nproperty ")[0] + "\n"
+    spec = esm.loads(jobs + "system One = Job1 {\n  end Job1@Done   # finished\n  end Job1@Idle\n}\n")
+    assert len(spec.system("One").ends) == 2 and spec.system("Jobs").ends == []
+    both = esm.loads(jobs + "end Job1@Done\nsystem One = Job1 { end Job1@Idle }\n")
+    assert len(both.system("One").ends) == 2 and len(both.system("Jobs").ends) == 1
+    with pytest.raises(SpecError) as err:
+        esm.loads(jobs + "system One = Job1 { end Job2@Done }\n")
+    assert f"{jobs.count(chr(10)) + 1}:25: error: unknown machine `Job2`" in str(err.value)
+
+
+def test_a_written_supervisor_that_does_not_read_back_is_a_bug_not_too_large(monkeypatch):
+    """Only a limit of the front end makes a supervisor "too large to write"; any other error in
+    the text esm wrote itself is raised as the bug it is."""
+    import importlib
+
+    from esm.synthesis.supervisor import Written
+
+    synthesize_module = importlib.import_module("esm.synthesis.synthesize")
+
+    monkeypatch.setattr(synthesize_module, "supervisor_text",
+                        lambda *args: Written("end Nobody@Here\n", "Supervisor", "Controlled", 1))
+    line = JOBS.count("\n") + 1  # the first line after the plant's
+    with pytest.raises(RuntimeError, match=f"does not read back: line {line}: unknown machine `Nobody`"):
+        _synth(JOBS, marked="Job1@Done and Job2@Done")
+
+
 def test_blocking_states_end_the_uncontrollable_path():
     r = _synth(STOPPING.replace("uncontrollable finish", "uncontrollable start, finish"))
     assert r.empty and [s.event for s, _ in r.counterexample.steps] == ["start"]
@@ -409,6 +467,8 @@ def plant_text(machines, used, unc, bad, marked, extra_marked_initial=True) -> s
         lines.append(f"esm M{k} {{\n  activity x{k} : {{{', '.join(f'A{i}' for i in range(size))}}} = A0\n"
                      + (f"  events {', '.join(events)}\n" if events else "")
                      + f"  actions {{\n{acts}\n  }}\n}}")
+    # A declared system, as plants are written: the supervisor's file then has two systems.
+    lines.append(f"system Plant = {' || '.join(f'M{k}' for k in range(len(machines)))}")
     for i, state in enumerate(bad):
         lines.append(f"property p{i} : never " + " and ".join(f"M{k}@A{v}" for k, v in enumerate(state)))
     return "\n".join(lines) + "\n"
@@ -443,6 +503,25 @@ def test_fixpoint_is_the_textbook_definition(plant):
         from esm.synthesis.verify import verify_written
 
         assert verify_written(r)["ok"]
+
+
+@settings(max_examples=300 if HEAVY else 40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(plants(), st.booleans())
+def test_every_supervisor_of_a_random_plant_is_written_and_reads_back(plant, default_marking):
+    """Whatever the closed loop (marked ends, none, a supervisor that forbids every step), the
+    written file reads back, passes its verification, and leaves the plant's system as it was."""
+    machines, used, unc, bad, marked = plant
+    text = plant_text(*plant)
+    try:
+        r = _synth(text, marked=None if default_marking else marked_formula(marked))
+    except InputError:  # no reachable state is marked
+        return
+    if r.empty:
+        return
+    assert r.limit is None and r.text is not None and r.verification["ok"], r.as_dict()
+    systems = esm.loads(r.text).systems
+    assert set(systems) == {"Plant", "Controlled"}
+    assert systems["Plant"].ends == [] and (len(systems["Controlled"].ends) > 0) == (r.marked_terminal_states > 0)
 
 
 @pytest.mark.parametrize("name, reduce", [("biped", False), ("hexapod", True)])

@@ -452,7 +452,12 @@ class _ToSyntax(Transformer_NonRecursive):
         return S.SystemPart(str(children[0]), list(children[1:]), _pos(meta))
 
     def system_decl(self, meta, children):
-        return S.SystemDecl(str(children[0]), list(children[1:]), _pos(meta))
+        parts = [c for c in children[1:] if isinstance(c, S.SystemPart)]
+        ends = [e for c in children[1:] if isinstance(c, list) for e in c]
+        return S.SystemDecl(str(children[0]), parts, _pos(meta), ends)
+
+    def system_ends(self, meta, children):
+        return [decl for _, decls in children for decl in decls]
 
     def property_decl(self, meta, children):
         return S.PropertyDecl(str(children[0]), children[1], _slice(self.lines, _node_pos(children[1])),

@@ -294,6 +294,7 @@ class SystemDecl:
     name: str
     parts: list[SystemPart]
     pos: Pos = NOWHERE
+    ends: list["EndDecl"] = field(default_factory=list)  # `system S = … { end F }`: S's own
 
 
 @dataclass

@@ -171,10 +171,14 @@ def supervisor_text(plant: PlantGraph, fix: Fixpoint, q: Quotient, source: str, 
     lines += ["  }", "}", ""]
     parts = [m.name for m in system.machines] + [machine]
     lines.append(f"system {sysname} = {' || '.join(parts)}")
-    ends = [names[b] for b in np.flatnonzero(_stopping_cells(plant, fix, q))]
+    ends = [names[b] for b in np.flatnonzero(stopping)]
     if ends:
-        lines.append("end " + " or ".join(f"{machine}@{n}" for n in ends)
-                     + "   # the marked states where the plant stops: valid ends, not deadlocks")
+        # Inside the system's declaration: an `end` at top level would be read in the plant's
+        # own system too, which has no supervisor. One declaration per state: no nesting to limit.
+        lines[-1] += " {"
+        lines.append("  # the marked states where the plant stops: valid ends, not deadlocks")
+        lines += [f"  end {machine}@{n}" for n in ends]
+        lines.append("}")
     return Written("\n".join(lines) + "\n", machine, sysname, q.size)
 
 

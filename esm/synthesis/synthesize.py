@@ -7,6 +7,7 @@ appended to the plant's, and the result is checked again as `esm check` would ch
 """
 from __future__ import annotations
 
+import re
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -228,9 +229,15 @@ def synthesize(system: System, source: str, *, properties: list[str] | None = No
     return result
 
 
+# How the front end words a size limit (esm/lang/limits.py): "more than 200,000 words…",
+# "nested more than 200 deep", "at most 100,000 basic actions…".
+_SIZE_LIMIT = re.compile(r"\b(more than|at most) [\d,]+")
+
+
 def _read_back(text: str, filename: str) -> tuple[dict[str, System], str | None]:
-    """The systems of the written `text` as esm reads them, or why it cannot (a limit of the
-    language front end: too many tokens, actions, names)."""
+    """The systems of the written `text` as esm reads them, or why it cannot: a limit of the
+    language front end (too many tokens, actions, names). Any other error is in text esm wrote
+    itself, a bug, and is raised as one (never reported as a supervisor too large)."""
     from ..base.errors import SpecError
     from ..lang.parse import parse
     from ..lang.resolve import resolve
@@ -238,7 +245,11 @@ def _read_back(text: str, filename: str) -> tuple[dict[str, System], str | None]
     try:
         return resolve(parse(text, filename)), None
     except SpecError as exc:
-        return {}, exc.diagnostics[0].message
+        first = next(d for d in exc.diagnostics if d.severity == "error")
+        if _SIZE_LIMIT.search(first.message) is None:
+            raise RuntimeError(f"the written supervisor does not read back: line {first.pos.line}: "
+                               f"{first.message}") from exc
+        return {}, first.message
 
 
 def _forbidden(plant: PlantGraph, props: list[Property]) -> tuple[np.ndarray, np.ndarray]:

@@ -30,7 +30,7 @@ class Systems:
                 self.error(f"system `{d.name}` is declared twice", d.pos)
                 continue
             parts, lost = self._system_parts(d)
-            systems[d.name] = self._system(d.name, parts, d.pos, lost)
+            systems[d.name] = self._system(d.name, parts, d.pos, lost, d.ends)
         return systems
 
     def _system_parts(self, d: S.SystemDecl) -> tuple[list[_Instance], bool]:
@@ -70,7 +70,8 @@ class Systems:
             return [part.name]
         return self.expand_decl_names(S.Name(part.name, part.indexes, part.pos), dict(self.consts))
 
-    def _system(self, name: str, parts: list[_Instance], pos: Pos, lost: bool) -> M.System:
+    def _system(self, name: str, parts: list[_Instance], pos: Pos, lost: bool,
+                own_ends: list[S.EndDecl] | None = None) -> M.System:
         lost = lost or any(p.machine is None for p in parts)
         # A machine that lost an action to an error may leave messages unmatched: no warning then.
         quiet = lost or any(p.broken for p in parts)
@@ -101,7 +102,7 @@ class Systems:
         self._sync_rules(system)
         system.handshakes = self._handshakes(system, quiet)
         system.properties = self._properties(system, parts, slot_of, lost)
-        system.ends = self._ends(self._end_scope)
+        system.ends = self._ends(self._end_scope, [*self.spec.ends, *(own_ends or [])])
         system.uncontrollable = list(self.part2.uncontrollable)
         self.lay_out_timers(system)  # type: ignore[attr-defined]
         system.fairness = self._fairness(system)
@@ -302,10 +303,11 @@ class Systems:
                 pass
         return props
 
-    def _ends(self, scope: _Scope) -> list[M.Expr]:
-        """The `end FORMULA` declarations (section 17): state formulas, without temporal operators."""
+    def _ends(self, scope: _Scope, decls: list[S.EndDecl]) -> list[M.Expr]:
+        """The `end FORMULA` declarations of a system (section 17: the file's, then those inside its
+        own declaration): state formulas, without temporal operators."""
         ends = []
-        for d in self.spec.ends:
+        for d in decls:
             if _has_temporal(d.formula):
                 self.error("`end` takes a state formula, without temporal operators", d.formula.pos,
                            "write `end (P)` with P about one state, e.g. `end count(Leg, S) = 6`")
