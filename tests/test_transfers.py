@@ -137,3 +137,21 @@ def test_a_tolerance_lets_a_timed_spec_land_on_its_tick():
     assert transfer_mismatches(run, off) != []
     assert transfer_mismatches(run, off, tolerance=0.01) == []
     assert np.isclose(off.transfer_time, 0.395)
+
+
+def test_the_trace_written_by_animate_replays_with_every_transfer_the_gaits(tmp_path):
+    """`esm animate --trace-out`, read back and animated again with `--trace`: the same transfers."""
+    from esm.check.trace import load_trace
+    from esm.cli import main
+
+    out = tmp_path / "run.json"
+    assert main(["animate", str(ROOT / "specs/hexapod-tripod-sync.esm"), "--gait",
+                 str(ROOT / "gaits/hexapod-tripod-sync.toml"), "-o", str(tmp_path / "walk.gif"),
+                 "--duration", "1.6", "--fps", "5", "--size", "64x64", "--trace-out", str(out), "-q"]) == 0
+    system, gait = load_walk("hexapod-tripod-sync", "hexapod-tripod-sync")
+    trace = load_trace(str(out), system)
+    lifts_at = [t for (step, _), t in zip(trace.steps, trace.times) if step.event == "lift_even"]
+    lands_at = [t for (step, _), t in zip(trace.steps, trace.times) if step.event == "land_even[1]"]
+    assert lifts_at[:2] == pytest.approx([0.0, 0.8]) and lands_at[:2] == pytest.approx([0.36, 1.16])
+    replayed = plan_walk(system, gait, None, 5, trace)
+    assert transfer_mismatches(replayed.run, timing_of(gait)) == []
