@@ -6,7 +6,9 @@ from __future__ import annotations
 
 import json
 import os
+import random
 import shutil
+from collections import Counter
 from pathlib import Path
 
 import pytest
@@ -438,23 +440,44 @@ def _textbook(n, edges, uncontrollable, bad, marked):
     return seen
 
 
-@st.composite
-def plants(draw):
-    """A random deterministic plant of one or two machines over a few shared events."""
+def random_plant(integer, subset):
+    """A random deterministic plant of one or two machines over a few shared events, drawn by
+    `integer(lo, hi)` and `subset(items, least, most)` (hypothesis's draws, or a seeded Random)."""
     events = ["a", "b", "c", "d"]
     machines = []
-    for m in range(draw(st.integers(1, 2))):
-        size = draw(st.integers(2, 4))
+    for m in range(integer(1, 2)):
+        size = integer(2, 4)
         actions = []
         for src in range(size):
-            for e in draw(st.lists(st.sampled_from(events), unique=True, min_size=src == 0, max_size=3)):
-                actions.append((src, e, draw(st.integers(0, size - 1))))
+            for e in subset(events, int(src == 0), 3):
+                actions.append((src, e, integer(0, size - 1)))
         machines.append((size, actions))
     used = sorted({e for _, acts in machines for _, e, _ in acts})
-    unc = draw(st.lists(st.sampled_from(used), unique=True)) if used else []
-    bad = draw(st.lists(st.tuples(*[st.integers(0, size - 1) for size, _ in machines]), max_size=3))
-    marked = draw(st.lists(st.tuples(*[st.integers(0, size - 1) for size, _ in machines]), min_size=1, max_size=2))
-    return machines, used, unc, bad, marked
+    unc = subset(used, 0, len(used))
+
+    def states(least: int, most: int) -> list[tuple[int, ...]]:
+        return [tuple(integer(0, size - 1) for size, _ in machines) for _ in range(integer(least, most))]
+
+    return machines, used, unc, states(0, 3), states(1, 2)
+
+
+@st.composite
+def plants(draw):
+    """random_plant, drawn by hypothesis."""
+    return random_plant(lambda lo, hi: draw(st.integers(lo, hi)),
+                        lambda items, least, most: draw(st.lists(st.sampled_from(items), unique=True,
+                                                                 min_size=least, max_size=most))
+                        if items else [])
+
+
+def seeded_plants(seed: int, count: int):
+    """`count` random plants from a seeded Random, each with a coin for the default marking."""
+    rng = random.Random(seed)
+
+    def subset(items, least, most):
+        return rng.sample(items, rng.randint(least, min(most, len(items))))
+
+    return [(random_plant(rng.randint, subset), rng.random() < 0.5) for _ in range(count)]
 
 
 def plant_text(machines, used, unc, bad, marked, extra_marked_initial=True) -> str:
@@ -505,23 +528,28 @@ def test_fixpoint_is_the_textbook_definition(plant):
         assert verify_written(r)["ok"]
 
 
-@settings(max_examples=300 if HEAVY else 40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(plants(), st.booleans())
-def test_every_supervisor_of_a_random_plant_is_written_and_reads_back(plant, default_marking):
+def test_every_supervisor_of_a_sample_of_random_plants_is_written_and_reads_back():
     """Whatever the closed loop (marked ends, none, a supervisor that forbids every step), the
-    written file reads back, passes its verification, and leaves the plant's system as it was."""
-    machines, used, unc, bad, marked = plant
-    text = plant_text(*plant)
-    try:
-        r = _synth(text, marked=None if default_marking else marked_formula(marked))
-    except InputError:  # no reachable state is marked
-        return
-    if r.empty:
-        return
-    assert r.limit is None and r.text is not None and r.verification["ok"], r.as_dict()
-    systems = esm.loads(r.text).systems
-    assert set(systems) == {"Plant", "Controlled"}
-    assert systems["Plant"].ends == [] and (len(systems["Controlled"].ends) > 0) == (r.marked_terminal_states > 0)
+    written file reads back, passes its verification, and leaves the plant's system without an
+    `end`. A seeded sample (not hypothesis's simplest plants first), which must hold plants
+    with marked ends and plants whose supervisor forbids every step."""
+    seen: Counter = Counter()
+    for plant, default_marking in seeded_plants(18, 600 if HEAVY else 90):
+        text = plant_text(*plant)
+        try:
+            r = _synth(text, marked=None if default_marking else marked_formula(plant[4]))
+        except InputError:  # no reachable state is marked
+            continue
+        if r.empty:
+            continue
+        assert r.limit is None and r.text is not None and r.verification["ok"], (text, r.as_dict())
+        systems = esm.loads(r.text).systems
+        assert set(systems) == {"Plant", "Controlled"} and systems["Plant"].ends == []
+        assert (len(systems["Controlled"].ends) > 0) == (r.marked_terminal_states > 0)
+        seen["marked ends"] += r.marked_terminal_states > 0
+        seen["forbids every step"] += r.closed_loop_transitions == 0
+        seen["supervisors"] += 1
+    assert seen["marked ends"] >= 5 and seen["forbids every step"] >= 3, seen
 
 
 @pytest.mark.parametrize("name, reduce", [("biped", False), ("hexapod", True)])
