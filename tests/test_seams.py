@@ -43,6 +43,8 @@ BINDINGS: dict[str, list[str]] = {
     "biped-paper.esm": ["gaits/biped.toml"],
     "quadruped-wave.esm": ["gaits/quadruped-wave.toml"],
     "hexapod-tripod.esm": ["gaits/hexapod-tripod.toml"],
+    "hexapod-tripod-sync.esm": ["gaits/hexapod-tripod-sync.toml"],
+    "quadruped-trot.esm": ["gaits/quadruped-trot.toml"],
     "pendulum-clock.esm": ["scenes/pendulum-clock.toml"],
     "damper-press.esm": ["scenes/damper-press.toml"],
     "tumbling-box.esm": ["scenes/tumbling-box.toml"],
@@ -200,8 +202,13 @@ def synthesize_writes_a_supervisor_that_reads_back(row: Row, tmp_path: Path) -> 
 
 
 def animate_under_its_bindings(row: Row, tmp_path: Path) -> None:
-    """The spec runs under each gait or scene that binds it (the timed run the animation draws)."""
+    """The spec runs under each gait or scene that binds it (the timed run the animation draws);
+    under a gait, the run it writes, read back, gives every leg the gait's transfer time."""
+    from esm.check.trace import load_trace
     from esm.cli.main import main
+    from esm.motion.gaitfile import load_gait
+    from esm.motion.walk import plan_walk, timing_of
+    from esm.motion.timed import transfer_mismatches
 
     for binding in BINDINGS[row.path.name]:
         flag = "--gait" if binding.startswith("gaits/") else "--scene"
@@ -212,6 +219,10 @@ def animate_under_its_bindings(row: Row, tmp_path: Path) -> None:
                      "-q", "--system", row.system_name])
         assert code == 0, binding
         assert out.stat().st_size > 0 and trace.stat().st_size > 0
+        if flag == "--gait":
+            gait = load_gait(ROOT / binding)
+            walk = plan_walk(row.system(), gait, 1.0, 4, load_trace(str(trace), row.system()))
+            assert transfer_mismatches(walk.run, timing_of(gait)) == [], binding
 
 
 def spin_finds_the_same_product(row: Row, tmp_path: Path) -> None:
