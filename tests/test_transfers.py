@@ -155,3 +155,14 @@ def test_the_trace_written_by_animate_replays_with_every_transfer_the_gaits(tmp_
     assert lifts_at[:2] == pytest.approx([0.0, 0.8]) and lands_at[:2] == pytest.approx([0.36, 1.16])
     replayed = plan_walk(system, gait, None, 5, trace)
     assert transfer_mismatches(replayed.run, timing_of(gait)) == []
+
+
+def test_legs_of_one_sync_lift_with_different_phases_are_a_warning():
+    system, gait = load_walk("quadruped-trot", "quadruped-trot")
+    assert plan_walk(system, gait, 0.8, 5).warnings == []
+    legs = [replace(leg, phase=0.1) if leg.name == "RF" else leg for leg in gait.legs]
+    walk = plan_walk(system, replace(gait, legs=tuple(legs)), 1.6, 5)
+    assert walk.warnings == ["legs LH (phase 0), RF (phase 0.1) lift together by sync event `lift[0]`: "
+                             "each waits for the last, so the first lifts late"]
+    assert lifts(walk.run, 0) == lifts(walk.run, 2) == [0.08, 0.88]  # RF's instant, 0.1 × 0.8 s
+    assert transfer_mismatches(walk.run, timing_of(gait)) == []

@@ -28,7 +28,7 @@ from .legs import Motion, describe_unreachable, plan_motion
 from .scene import Bar, Scene
 from .timed import EventTimer, LegClock, TimedRun, Timing, bounds_report, schedule_trace, timed_run
 
-__all__ = ["FrameViolation", "Walk", "leg_clocks", "timing_of", "plan_walk", "frame_times",
+__all__ = ["FrameViolation", "Walk", "leg_clocks", "timing_of", "plan_walk", "together_warnings", "frame_times",
            "frame_count", "MAX_FRAMES", "DEPTH", "project", "check_frames", "captions"]
 
 # The side view is seen slightly from above and from the left: a point z metres towards the viewer
@@ -151,7 +151,7 @@ def plan_walk(system: System, gait: Gait, duration: float | None, fps: float,
                          stop_unreachable=trace is None)
     clock.lap("motion and IK")
     failure = motion.unreachable
-    warnings = []
+    warnings = together_warnings(gait, system)
     if failure is not None and (freeze is None or failure.time < freeze):
         if trace is not None:
             warnings.append(describe_unreachable(failure) + "; the leg stretches as far as it can")
@@ -169,6 +169,18 @@ def plan_walk(system: System, gait: Gait, duration: float | None, fps: float,
     scene = _scene(system, gait, run, motion, states, violated, violations)
     clock.lap("scene")
     return Walk(system, gait, run, motion, scene, states, violations, warnings, bounds)
+
+
+def together_warnings(gait: Gait, system: System) -> list[str]:
+    """A warning per sync event that lifts legs of different phases: one step lifts them all, so
+    each waits for the last (docs/animation.md, rule 1) and the gait's phases are not all kept."""
+    groups: dict[str, list] = {}
+    for leg in gait.legs:
+        if leg.lift in system.syncs:
+            groups.setdefault(leg.lift, []).append(leg)
+    return [f"legs {', '.join(f'{leg.name} (phase {leg.phase:g})' for leg in legs)} lift together by "
+            f"sync event `{event}`: each waits for the last, so the first lifts late"
+            for event, legs in groups.items() if len({leg.phase for leg in legs}) > 1]
 
 
 class _StageClock:
