@@ -6,14 +6,12 @@ import json
 import re
 import signal
 import socket
-import subprocess
-import sys
 
 import pytest
 from frontend_helpers import COUNTER, DEADLOCK, OVERFLOW
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from simulate_helpers import ROOT, serving
+from simulate_helpers import ROOT, launch, serving
 
 import esm
 from esm.base.errors import InputError
@@ -286,16 +284,11 @@ def test_requests_without_the_token_are_refused():
 def test_a_foreign_host_name_is_refused():
     """DNS rebinding: a page elsewhere cannot reach the server under another name."""
     with serving(BIPED) as served:
-        port = served.base.rsplit(":", 1)[1]
-        with socket.create_connection(("127.0.0.1", int(port))) as conn:
-            conn.sendall(f"GET /api/view HTTP/1.1\r\nHost: evil.example:{port}\r\n"
-                         f"X-Esm-Token: {served.token}\r\nConnection: close\r\n\r\n".encode())
-            reply = b""
-            while chunk := conn.recv(4096):
-                reply += chunk
+        reply = served.raw(f"GET /api/view HTTP/1.1\r\nHost: evil.example:{served.port}\r\n"
+                           f"X-Esm-Token: {served.token}\r\nConnection: close\r\n\r\n".encode())
     assert reply.startswith(b"HTTP/1.1 403")
-    assert b"the Host header 'evil.example' is refused" in reply and b"DNS rebinding" in reply
-    assert b"needs the token" not in reply
+    assert f"the Host header 'evil.example:{served.port}' is refused".encode() in reply
+    assert b"DNS rebinding" in reply and b"needs the token" not in reply
 
 
 def test_steps_through_the_api_follow_the_product():
@@ -420,12 +413,7 @@ def test_bad_port_values_exit_2(capsys):
 @pytest.mark.parametrize("signum", [getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP")
                                     if hasattr(signal, n)])
 def test_ctrl_c_stops_the_server_with_exit_130(signum):
-    # A background job of a non-interactive shell starts with SIGINT ignored, and uvicorn then
-    # re-raises an ignored signal: run the server as from a terminal, whoever runs the tests.
-    process = subprocess.Popen([sys.executable, "-m", "esm", "simulate", str(ROOT / BIPED), "-q"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    line = process.stdout.readline()
+    process, line = launch(str(ROOT / BIPED), "-q")
     assert re.match(r"esm simulate: system Biped at http://127\.0\.0\.1:\d+/\?token=[\w-]{16,}$", line)
     process.send_signal(signum)
     _, err = process.communicate(timeout=30)

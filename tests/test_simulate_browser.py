@@ -71,6 +71,15 @@ def variables(page) -> dict[str, tuple[str, bool]]:
     return {name: (value, changed) for name, value, changed in rows}
 
 
+def exported_trace(page, folder, system):
+    """Click Export trace; the file the browser saved, read back as a trace of `system`."""
+    with page.expect_download() as download:
+        page.click("#export")
+    saved = folder / "exported.json"
+    download.value.save_as(saved)
+    return load_trace(str(saved), system)
+
+
 def test_the_biped_first_steps_show_the_products_states(page):
     system = esm.load(ROOT / "specs/biped.esm").system()
     product = Product(system)
@@ -153,12 +162,8 @@ def test_the_html_page_steps_through_the_embedded_product(page, tmp_path, broken
     page.click("#enabled button.step >> nth=0")
     wait_for_cursor(page, 2)
     # The page's own export (built in JavaScript from the embedded product) replays as a trace.
-    with page.expect_download() as download:
-        page.click("#export")
-    saved = tmp_path / "exported.json"
-    download.value.save_as(saved)
     system = esm.load(ROOT / "specs/biped-broken.esm").system()
-    exported = load_trace(str(saved), system)
+    exported = exported_trace(page, tmp_path, system)
     assert exported.states == load_trace(str(broken_trace), system).states[:3]
 
 
@@ -210,3 +215,34 @@ def test_the_figure_walks_to_the_instant_of_the_step(page):
         wait_for_cursor(page, 2)
         page.wait_for_function(f"Math.abs({figure_time} - 0.25) < 1e-3", timeout=10_000)
         assert page.get_attribute("#figure", "data-frame") == "5"
+
+
+def test_the_token_leaves_the_address_bar_and_the_cookie_carries_on(page, tmp_path):
+    """The printed URL's token opens the page and is taken out of the address; a reload, the
+    steps and Export trace (a download of the streamed file) go by the page's cookie."""
+    with serving("specs/biped.esm") as served:
+        page.goto(served.url)
+        assert page.url == served.base + "/"
+        page.reload()
+        page.click("#enabled button.step >> nth=0")
+        wait_for_cursor(page, 1)
+        assert exported_trace(page, tmp_path, served.session.system).states == served.session.states[:2]
+
+
+def test_a_spec_path_made_to_break_the_page_is_only_a_name(page, tmp_path):
+    """`<!--<script` in the spec's path (in the page's embedded data) neither ends nor bends the
+    script element: the page works, on the server and saved by --html."""
+    folder = tmp_path / "x<!--<script>alert(1)</script>"  # two folders: `x<!--<script>alert(1)<`, `script>`
+    folder.mkdir(parents=True)
+    spec = folder / "biped.esm"
+    spec.write_text((ROOT / "specs/biped.esm").read_text())
+    with serving(str(spec)) as served:
+        page.goto(served.url)
+        assert str(spec) in page.inner_text("#title")
+        page.click("#enabled button.step >> nth=0")
+        wait_for_cursor(page, 1)
+    out = tmp_path / "saved.html"
+    assert main(["simulate", str(spec), "--html", str(out), "-q"]) == 0
+    page.goto(out.as_uri())
+    page.click("#enabled button.step >> nth=0")
+    wait_for_cursor(page, 1)

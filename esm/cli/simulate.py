@@ -2,7 +2,7 @@
 
 Exit codes: 0 the server was stopped normally (or --html was written); 2 bad input (a spec with
 errors, a trace of another system, a port in use); 3 --html on a product above its size limit;
-130 Ctrl-C or SIGTERM.
+130 Ctrl-C, SIGTERM or SIGHUP (at once, even in the middle of a figure).
 """
 from __future__ import annotations
 

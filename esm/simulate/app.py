@@ -1,25 +1,39 @@
 """The simulator's web app: one page and a small JSON API over a Session, with Starlette.
 
-Every request must carry the session's secret token — the page's URL has it as `?token=…`, and
-the page sends it back on each API call in the `X-Esm-Token` header — or it is refused with 403:
-the server listens on 127.0.0.1 only, but other users of the same machine can reach that too.
-The Host header must name the loopback address, so that a web page elsewhere cannot reach the
-server through a DNS name pointed at 127.0.0.1 (DNS rebinding).
+Who may use it (the server listens on 127.0.0.1 only, but every user and every web page the
+browser opens can reach that too):
+- the session's secret token: in the page's URL (`?token=…`) for the page alone; the page's
+  answer sets it as a cookie (HttpOnly, SameSite=Strict, named by the port), and every other
+  request carries that cookie or an `X-Esm-Token` header — a token in the query string of any
+  other request, a POST above all, is refused;
+- the Host header must be 127.0.0.1 or localhost at the server's own port (DNS rebinding: a
+  page elsewhere reaching the server through a name pointed at 127.0.0.1), and an `Origin`, where
+  the browser sends one, that very address (another site's page posting to the server);
+- a request body is at most MAX_BODY bytes of UTF-8 JSON (an object); anything else is 400 (or
+  413) with a one-line reason, never an internal error.
+Refusals are 403 with the reason. The long work (a random run of 10⁵ steps, the figure's inverse
+kinematics, replaying a loaded trace, reading the spec again, writing the exported trace) never
+holds the event loop: the page and Ctrl-C are answered meanwhile.
 
 The page is one HTML document with its style and script inlined (esm.simulate.page), so there is
 no other file to fetch and nothing to build.
 """
 from __future__ import annotations
 
+import asyncio
 import json
+import os
+import reprlib
 import secrets
 import sys
-from typing import Any, Callable, TextIO
+import threading
+import time
+from typing import Any, Callable, TextIO, TypeVar
+from urllib.parse import parse_qs, quote
 
 from starlette.applications import Starlette
-from starlette.concurrency import run_in_threadpool
 from starlette.requests import Request
-from starlette.responses import HTMLResponse, JSONResponse, PlainTextResponse, Response
+from starlette.responses import HTMLResponse, JSONResponse, PlainTextResponse, Response, StreamingResponse
 from starlette.routing import Route
 
 from ..base.errors import EsmError, InputError, SpecError
@@ -27,11 +41,18 @@ from ..check.trace import Trace, trace_from_dict
 from .figure import history_of
 from .page import render_page
 from .session import Session
+from .tracefile import trace_pieces
 
-__all__ = ["make_app", "new_token"]
+__all__ = ["make_app", "new_token", "cookie_name", "TOKEN_HEADER", "MAX_BODY"]
 
 TOKEN_HEADER = "X-Esm-Token"
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost")
+MAX_BODY = 16 * 1024 * 1024  # a loaded trace of some 20,000 steps; a longer one loads with --trace
+SLICE_SECONDS = 0.05  # a random run gives the event loop a turn this often
+
+T = TypeVar("T")
+_SHORT = reprlib.Repr()  # a bad value in a message: its start, however long or deep it is
+_SHORT.maxstring = _SHORT.maxlong = _SHORT.maxother = 40
 
 
 def new_token() -> str:
@@ -39,78 +60,126 @@ def new_token() -> str:
     return secrets.token_urlsafe(16)
 
 
+def cookie_name(port: int) -> str:
+    """The token's cookie: one per port, as cookies are shared by every port of a host."""
+    return f"esm-simulate-{port}"
+
+
+class _Refused(Exception):
+    """A request answered with `status` and a one-line reason."""
+
+    def __init__(self, status: int, reason: str):
+        super().__init__(reason)
+        self.status = status
+
+
 Reload = Callable[[Session], tuple[Session, dict[str, Any], str | None]]
 
 
 def make_app(session: Session, token: str, extras: dict[str, Any] | None = None,
              walk: Callable[[Trace], dict[str, Any]] | None = None,
-             reload: Reload | None = None, log: TextIO | None = None) -> Starlette:
-    """The Starlette app driving `session`. `extras` go into the page's data (the spec's file name,
+             reload: Reload | None = None, log: TextIO | None = None):
+    """The ASGI app driving `session`. `extras` go into the page's data (the spec's file name,
     the diagram); `walk`, given a gait, computes the figure's poses for the history; `reload`
     reads the spec again and gives the new session (the history replayed where it still is a
     path), the new extras and a note for the user — or raises the spec's errors."""
     log = log if log is not None else sys.stderr
-    data = dict(extras or {}, mode="server", gait=walk is not None, reload=reload is not None)
+    data = dict(extras or {}, mode="server", gait=walk is not None, reload=reload is not None,
+                max_body=MAX_BODY)
     current = {"session": session}
+    changing = asyncio.Lock()  # one change of the session at a time (a long one holds the others)
+
+    def say(text: str) -> None:
+        print(text, file=log, flush=True)
 
     async def page(request: Request) -> Response:
-        return HTMLResponse(render_page(dict(data, view=current["session"].view())),
-                            headers={"Cache-Control": "no-store", "Referrer-Policy": "no-referrer"})
+        response = HTMLResponse(render_page(dict(data, view=current["session"].view())),
+                                headers={"Cache-Control": "no-store", "Referrer-Policy": "no-referrer"})
+        response.set_cookie(cookie_name(request.scope["server"][1]), token, path="/",
+                            httponly=True, samesite="strict")
+        return response
+
+    def refusal(exc: EsmError) -> Response:
+        """An error of the user's request: on the terminal and in the page, with the view."""
+        text = exc.render() if isinstance(exc, SpecError) else str(exc)
+        say(text if isinstance(exc, SpecError) else f"esm simulate: {exc}")
+        return JSONResponse({"error": text, "view": current["session"].view()}, status_code=400)
+
+    def act(change: Callable[[Session, dict[str, Any]], Any]) -> Callable:
+        async def endpoint(request: Request) -> Response:
+            body = await _body(request)
+            async with changing:
+                session = current["session"]
+                if "cursor" in body and body["cursor"] != session.cursor:
+                    return JSONResponse({"error": "the page was out of date: it shows the session as "
+                                                  "it is now", "view": session.view()}, status_code=409)
+                try:
+                    done = change(session, body)
+                    if asyncio.iscoroutine(done):
+                        await done
+                except EsmError as exc:
+                    return refusal(exc)
+                return JSONResponse(session.view())
+        return endpoint
+
+    async def random_run(session: Session, body: dict[str, Any]) -> None:
+        deadline = time.monotonic() + SLICE_SECONDS
+        for _ in session.random_steps(_int(body, "count"), _seed(body)):
+            if time.monotonic() > deadline:
+                await asyncio.sleep(0)
+                deadline = time.monotonic() + SLICE_SECONDS
+
+    async def load(session: Session, body: dict[str, Any]) -> None:
+        name = str(body.get("name") or "<trace>")[:200]
+        text = body.get("text")
+        if "trace" in body:
+            raw = body["trace"]
+        elif isinstance(text, str):
+            try:
+                raw = _parse_json(text.encode(), name)
+            except _Refused as bad:  # the user's file: said on the terminal too
+                raise InputError(str(bad)) from None
+        else:
+            raise InputError("`text` must be the trace file's text")
+        trace = await _in_thread(lambda: trace_from_dict(session.system, raw, name,
+                                                         text if isinstance(text, str) else None))
+        session.load(trace)
 
     async def reread(request: Request) -> Response:
         if reload is None:
             return JSONResponse({"error": "this session cannot reload its spec"}, status_code=404)
-        try:
-            new, new_extras, note = reload(current["session"])
-        except SpecError as exc:
-            text = exc.render()
-            print(text, file=log)
-            return JSONResponse({"error": text, "view": current["session"].view()}, status_code=400)
-        except EsmError as exc:
-            print(f"esm simulate: {exc}", file=log)
-            return JSONResponse({"error": str(exc), "view": current["session"].view()}, status_code=400)
-        current["session"] = new
-        data.update(new_extras)
-        if note:
-            print(f"esm simulate: {note}", file=log)
-        return JSONResponse(dict(new_extras, view=new.view(), note=note))
-
-    def act(change: Callable[[Session, dict[str, Any]], None]) -> Callable:
-        async def endpoint(request: Request) -> Response:
-            session = current["session"]
-            body = await _body(request)
-            if "cursor" in body and body["cursor"] != session.cursor:
-                return JSONResponse({"error": "the page was out of date: it shows the session as it "
-                                              "is now", "view": session.view()}, status_code=409)
+        await _body(request)
+        async with changing:
             try:
-                change(session, body)
+                new, new_extras, note = await _in_thread(lambda: reload(current["session"]))
             except EsmError as exc:
-                print(f"esm simulate: {exc}", file=log)
-                return JSONResponse({"error": str(exc), "view": session.view()}, status_code=400)
-            return JSONResponse(session.view())
-        return endpoint
-
-    def load(session: Session, body: dict[str, Any]) -> None:
-        trace = trace_from_dict(session.system, body.get("trace"), str(body.get("name") or "<trace>"),
-                                body.get("text"))
-        session.load(trace)
+                return refusal(exc)
+            current["session"] = new
+            data.update(new_extras)
+            if note:
+                say(f"esm simulate: {note}")
+            return JSONResponse(dict(new_extras, view=new.view(), note=note))
 
     async def view(request: Request) -> Response:
         return JSONResponse(current["session"].view())
 
     async def trace(request: Request) -> Response:
         session = current["session"]
+        # The history as it is now; written piece by piece in a worker thread (a sync iterator).
+        pieces = trace_pieces(session.trace())
         name = f"{session.system.name}-trace.json"
-        return PlainTextResponse(session.trace().to_json() + "\n", media_type="application/json",
-                                 headers={"Content-Disposition": f'attachment; filename="{name}"'})
+        fallback = name.encode("ascii", "replace").decode().replace("?", "_").replace('"', "_")
+        return StreamingResponse(pieces, media_type="application/json", headers={
+            "Content-Disposition": f"attachment; filename=\"{fallback}\"; filename*=UTF-8''{quote(name)}",
+            "Cache-Control": "no-store"})
 
     async def poses(request: Request) -> Response:
         if walk is None:
             return JSONResponse({"error": "no gait: start `esm simulate` with --gait"}, status_code=404)
         history = history_of(current["session"])  # taken now: the session may move meanwhile
         try:
-            # The inverse kinematics takes a while: in a worker thread, the other clicks go on.
-            return JSONResponse(await run_in_threadpool(walk, history))
+            # The inverse kinematics takes a while: the other clicks go on, and Ctrl-C too.
+            return JSONResponse(await _in_thread(lambda: walk(history)))
         except EsmError as exc:
             return JSONResponse({"error": str(exc)}, status_code=400)
 
@@ -124,63 +193,170 @@ def make_app(session: Session, token: str, extras: dict[str, Any] | None = None,
         Route("/api/back", act(lambda s, b: s.back()), methods=["POST"]),
         Route("/api/forward", act(lambda s, b: s.forward()), methods=["POST"]),
         Route("/api/reset", act(lambda s, b: s.reset()), methods=["POST"]),
-        Route("/api/random", act(lambda s, b: s.random_run(_int(b, "count"), _seed(b))),
-              methods=["POST"]),
+        Route("/api/random", act(random_run), methods=["POST"]),
         Route("/api/load", act(load), methods=["POST"]),
         Route("/api/reload", reread, methods=["POST"]),
     ]
-    app = Starlette(routes=routes)
-    return _Guard(app, token)
+    app = Starlette(routes=routes, exception_handlers={
+        _Refused: lambda request, exc: _answer(request.scope, exc.status, str(exc))})
+    return _Guard(app, token, say)
 
 
 class _Guard:
-    """ASGI middleware: 403 unless the request has the token and names a loopback host."""
+    """ASGI middleware: the checks of the module's docstring before the app, and the app's own
+    failures as one line (a bug: 500) instead of a traceback."""
 
-    def __init__(self, app, token: str):
-        self.app, self.token = app, token
+    def __init__(self, app, token: str, say: Callable[[str], None]):
+        self.app, self.token, self.say = app, token, say
 
     async def __call__(self, scope, receive, send) -> None:
-        refusal = self._refusal(scope) if scope["type"] == "http" else None
-        if refusal is not None:
-            await PlainTextResponse(f"403 forbidden: {refusal}\n", status_code=403)(scope, receive, send)
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
             return
-        await self.app(scope, receive, send)
+        started = False
 
-    def _refusal(self, scope) -> str | None:
-        """Why the request is refused (None: it is not)."""
-        headers = {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope["headers"]}
-        host = headers.get("host", "").rsplit(":", 1)[0].strip("[]")
-        if host not in LOOPBACK_HOSTS:
-            return (f"the Host header {host[:80]!r} is refused: this esm simulate session answers only "
-                    f"to {' or '.join(LOOPBACK_HOSTS)} (protection against DNS rebinding); open the "
-                    "URL it printed")
-        if not self._has_token(headers, scope):
-            return "this esm simulate session needs the token of the URL it printed"
-        return None
+        async def sending(message) -> None:
+            nonlocal started
+            started = started or message["type"] == "http.response.start"
+            await send(message)
 
-    def _has_token(self, headers: dict[str, str], scope) -> bool:
+        try:
+            self._check(scope)
+            await self.app(scope, receive, sending)
+        except _Refused as refused:
+            if not started:
+                await _answer(scope, refused.status, str(refused))(scope, receive, send)
+        except Exception as exc:
+            if os.environ.get("ESM_DEBUG"):
+                raise
+            self.say(f"esm simulate: internal error: {type(exc).__name__}: {exc} (a bug in esm, not in "
+                     "your input; run again with ESM_DEBUG=1 for the traceback and report it)")
+            if not started:
+                await _answer(scope, 500, "internal error (see the terminal)")(scope, receive, send)
+
+    def _check(self, scope) -> None:
+        """Raise _Refused unless the request names this server and carries its token."""
+        headers: dict[str, str] = {}
+        for key, value in scope["headers"]:
+            headers.setdefault(key.decode("latin-1").lower(), value.decode("latin-1"))
+        port = scope["server"][1] if scope.get("server") else None
+        here = [f"{host}:{port}" for host in LOOPBACK_HOSTS]
+        host = headers.get("host", "")
+        if host not in here:
+            raise _Refused(403, f"the Host header {host[:80]!r} is refused: this esm simulate session "
+                                f"answers only to {' or '.join(here)} (protection against DNS "
+                                "rebinding); open the URL it printed")
+        origin = headers.get("origin")
+        if origin is not None and origin != f"http://{host}":
+            raise _Refused(403, f"a request from the page of another site ({origin[:80]!r}) is refused: "
+                                "only the simulator's own page may use it")
+        if not self._has_token(headers, scope, port):
+            raise _Refused(403, "this esm simulate session needs the token of the URL it printed"
+                                + self._query_hint(scope))
+        length = headers.get("content-length", "0")
+        if not length.isdigit() or int(length) > MAX_BODY:
+            raise _Refused(413, f"a request body is at most {MAX_BODY // 2**20} MiB")
+
+    def _has_token(self, headers: dict[str, str], scope, port) -> bool:
+        """The token of the header, else the cookie, else (for the page only) the query string."""
         given = headers.get(TOKEN_HEADER.lower())
         if given is None:
-            from urllib.parse import parse_qs
+            given = _cookie(headers.get("cookie", ""), cookie_name(port))
+        if given is None and scope["method"] == "GET" and scope["path"] == "/":
+            given = _query_token(scope)
+        return given is not None and secrets.compare_digest(given.encode(), self.token.encode())
 
-            given = (parse_qs(scope.get("query_string", b"").decode("latin-1")).get("token") or [""])[0]
-        return secrets.compare_digest(given.encode(), self.token.encode())
+    @staticmethod
+    def _query_hint(scope) -> str:
+        if scope["path"] != "/" and _query_token(scope) is not None:
+            return (f" (in the `{TOKEN_HEADER}` header or the page's cookie: a token in the query "
+                    "string opens the page, nothing else)")
+        return ""
+
+
+def _query_token(scope) -> str | None:
+    found = parse_qs(scope.get("query_string", b"").decode("latin-1")).get("token")
+    return found[0] if found else None
+
+
+def _cookie(header: str, name: str) -> str | None:
+    """The value of cookie `name` in a Cookie header (None: not there)."""
+    for part in header.split(";"):
+        key, _, value = part.strip().partition("=")
+        if key == name:
+            return value
+    return None
+
+
+def _answer(scope, status: int, reason: str) -> Response:
+    """A refusal: JSON for the API (the page shows its `error`), text for the page."""
+    if scope["path"].startswith("/api/"):
+        return JSONResponse({"error": reason}, status_code=status)
+    return PlainTextResponse(f"{status} {'forbidden' if status == 403 else 'refused'}: {reason}\n",
+                             status_code=status)
+
+
+async def _in_thread(work: Callable[[], T]) -> T:
+    """`work()` in a thread of its own, awaited: the event loop serves meanwhile, and the thread
+    is a daemon, so that Ctrl-C does not wait for it."""
+    loop = asyncio.get_running_loop()
+    future: asyncio.Future = loop.create_future()
+
+    def settle(result: Any, error: BaseException | None) -> None:
+        if not future.done():
+            future.set_exception(error) if error is not None else future.set_result(result)
+
+    def run() -> None:
+        try:
+            outcome: tuple[Any, BaseException | None] = (work(), None)
+        except BaseException as exc:  # handed to the awaiting request, which says what it was
+            outcome = (None, exc)
+        try:
+            loop.call_soon_threadsafe(settle, *outcome)
+        except RuntimeError:  # the server has stopped meanwhile: nobody waits for it
+            pass
+
+    threading.Thread(target=run, name="esm simulate work", daemon=True).start()
+    return await future
 
 
 async def _body(request: Request) -> dict[str, Any]:
-    if request.method != "POST":
+    """The request's JSON object: MAX_BODY bytes at most (a body longer than its Content-Length
+    said too), UTF-8; no body is no fields (`curl -X POST`)."""
+    chunks, size = [], 0
+    async for chunk in request.stream():
+        size += len(chunk)
+        if size > MAX_BODY:
+            raise _Refused(413, f"a request body is at most {MAX_BODY // 2**20} MiB")
+        chunks.append(chunk)
+    raw = b"".join(chunks)
+    if not raw.strip():
         return {}
+    body = _parse_json(raw, "the request")
+    if not isinstance(body, dict):
+        raise _Refused(400, f"the request must be a JSON object, not {type(body).__name__}")
+    return body
+
+
+def _parse_json(raw: bytes, what: str) -> Any:
+    """JSON from bytes, each way of being malformed a 400 with its reason."""
     try:
-        body = json.loads(await request.body() or b"{}")
-    except json.JSONDecodeError:
-        return {}
-    return body if isinstance(body, dict) else {}
+        return json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise _Refused(400, f"{what} is not UTF-8 text (byte {exc.start + 1})") from None
+    except json.JSONDecodeError as exc:
+        raise _Refused(400, f"{what}:{exc.lineno}:{exc.colno}: not valid JSON: {exc.msg}") from None
+    except RecursionError:
+        raise _Refused(400, f"{what}: arrays or objects nested too deep to read") from None
+    except ValueError as exc:  # an integer of more digits than Python converts (4,300)
+        raise _Refused(400, f"{what}: not readable JSON: {exc}") from None
 
 
 def _int(body: dict[str, Any], key: str) -> int:
     value = body.get(key)
-    if not isinstance(value, int) or isinstance(value, bool):
-        raise InputError(f"`{key}` must be a whole number, not {json.dumps(value)}")
+    if not isinstance(value, int) or isinstance(value, bool) or not -2**63 <= value < 2**63:
+        raise InputError(f"`{key}` must be a whole number from {-2**63} to {2**63 - 1}, "
+                         f"not {_SHORT.repr(value)}")
     return value
 
 

@@ -14,10 +14,16 @@ def _static(name: str) -> str:
     return files(__package__).joinpath("static", name).read_text(encoding="utf-8")
 
 
+# In the JSON of the data block, the characters by which HTML would end or bend the script
+# element it sits in (`</script`, and `<!--` followed by `<script`, which makes the parser skip
+# the element's end), written as JSON escapes: the same string for JSON.parse, nothing for HTML.
+_HTML_SAFE = str.maketrans({"<": "\\u003c", ">": "\\u003e", "&": "\\u0026"})
+
+
 def render_page(data: dict[str, Any]) -> str:
-    """The page with `data` embedded. `</` is escaped in the JSON so that no string in it (a
-    spec's comment, a file name) can close the script element it sits in."""
-    blob = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
+    """The page with `data` embedded. No string in the data (a spec's comment, a file name)
+    can end or bend the script element it sits in: `<`, `>` and `&` are JSON escapes there."""
+    blob = json.dumps(data, separators=(",", ":")).translate(_HTML_SAFE)
     title = f"esm simulate — {data.get('view', {}).get('system', '')}"
     return (_static("page.html")
             .replace("{{title}}", _escape(title))

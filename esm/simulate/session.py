@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import random
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Iterator
 
 from ..base.errors import InputError
 from ..check.product import Product, RuntimeFault, State, Step
@@ -22,10 +22,12 @@ from ..check.trace import Trace, queue_text, step_label, step_values, ticks_of
 from ..check.verdicts import failing_invariants
 from ..lang.model import System
 
-__all__ = ["Session", "StepChoice", "MAX_RANDOM_STEPS"]
+__all__ = ["Session", "StepChoice", "MAX_RANDOM_STEPS", "MAX_HISTORY"]
 
 HISTORY_WINDOW = 400  # steps of the history sent with each view (the page says which)
 MAX_RANDOM_STEPS = 100_000  # a random run longer than this is a typo, and a page of history nobody reads
+# The most steps a history holds: some 300 bytes a step in memory, 800 in an exported trace.
+MAX_HISTORY = 100_000
 
 
 @dataclass(frozen=True)
@@ -71,6 +73,10 @@ class Session:
         """Replace the history by a trace (a counterexample, say), with the cursor at its start."""
         if trace.system is not self.system and trace.system.name != self.system.name:
             raise InputError(f"the trace is of system `{trace.system.name}`, not `{self.system.name}`")
+        if len(trace.steps) > MAX_HISTORY:
+            raise InputError(f"the trace has {len(trace.steps):,} steps, more than the {MAX_HISTORY:,} "
+                             "a simulation's history holds; `esm animate --trace` and `esm diagram "
+                             "--trace` read it whole")
         self.steps = list(trace.steps)
         self._loaded = list(trace.steps)
         self.loop_start = trace.loop_start
@@ -108,6 +114,10 @@ class Session:
         if self.cursor < len(self.steps) and _same(self.steps[self.cursor], taken):
             self.cursor += 1
             return
+        if self.cursor >= MAX_HISTORY:
+            raise InputError(f"the history is full: {MAX_HISTORY:,} steps, the most a simulation keeps; "
+                             "export it (Export trace), or go back to an earlier step and go on "
+                             "from there (the steps after it are dropped), or reset")
         del self.steps[self.cursor:]
         self.steps.append(taken)
         self.cursor += 1
@@ -137,16 +147,28 @@ class Session:
 
     def random_run(self, count: int, seed: int | None = None) -> int:
         """Take up to `count` random enabled steps (fewer at a deadlock or where every enabled
-        step faults); the number taken."""
+        step faults); the number taken. A history that fills up is an InputError, with the
+        steps taken until then kept."""
+        taken = 0
+        for taken in self.random_steps(count, seed):
+            pass
+        return taken
+
+    def random_steps(self, count: int, seed: int | None = None) -> Iterator[int]:
+        """random_run one step at a time: the number of steps taken so far, after each (so that
+        the server can answer other requests during a long run)."""
         if not 0 <= count <= MAX_RANDOM_STEPS:
-            raise InputError(f"a random run takes 0 to {MAX_RANDOM_STEPS} steps, not {count}")
+            raise InputError(f"a random run takes 0 to {MAX_RANDOM_STEPS:,} steps, not {count}")
         rng = random.Random(seed)
-        for taken in range(count):
+        for taken in range(1, count + 1):
             possible = [i for i, c in enumerate(self.choices()) if c.after is not None]
             if not possible:
-                return taken
-            self.take(rng.choice(possible))
-        return count
+                return
+            try:
+                self.take(rng.choice(possible))
+            except InputError as full:
+                raise InputError(f"the random run stopped after {taken - 1:,} steps: {full}") from None
+            yield taken
 
     # -- what the page shows
 

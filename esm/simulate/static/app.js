@@ -4,31 +4,37 @@
 // written by --html, a LocalSession over the product embedded in the page.
 
 const DATA = JSON.parse(document.getElementById("esm-data").textContent);
+// The token of the printed URL opens the page; the server's answer set it as a cookie (HttpOnly,
+// SameSite=Strict), which every later request carries. It is taken out of the address bar, so
+// that it is in no bookmark or screenshot; a reload of the page goes by the cookie.
 const TOKEN = new URLSearchParams(location.search).get("token") || "";
+if (TOKEN && DATA.mode === "server") history.replaceState(null, "", location.pathname);
 const $ = (id) => document.getElementById(id);
 
 // ---------------------------------------------------------------- backends
 
 class ServerBackend {
+  headers(extra = {}) {
+    return TOKEN ? Object.assign({ "X-Esm-Token": TOKEN }, extra) : extra;
+  }
   async call(action, body = {}) {
     const response = await fetch(`/api/${action}`, {
-      method: "POST",
-      headers: { "Content-Type": "application/json", "X-Esm-Token": TOKEN },
-      body: JSON.stringify(body),
+      method: "POST", headers: this.headers({ "Content-Type": "application/json" }), body: JSON.stringify(body),
     });
-    const data = await response.json();
+    return await this.answer(response);
+  }
+  // The server's JSON, or its refusal as { error } (a 403 after the server was restarted, say).
+  async answer(response) {
+    let data;
+    try { data = await response.json(); } catch (e) { data = { error: `the server answered ${response.status}` }; }
     if (!response.ok) throw data;
     return data;
   }
-  async exportTrace() {
-    const response = await fetch("/api/trace", { headers: { "X-Esm-Token": TOKEN } });
-    return await response.text();
+  exportTrace() {
+    download("/api/trace");  // a link, not a fetch: the browser writes the streamed file as it comes
   }
   async walk() {
-    const response = await fetch("/api/walk", { headers: { "X-Esm-Token": TOKEN } });
-    const data = await response.json();
-    if (!response.ok) throw data;
-    return data;
+    return await this.answer(await fetch("/api/walk", { headers: this.headers() }));
   }
 }
 
@@ -110,7 +116,10 @@ class LocalSession {
       violation: this.fromTrace ? m.violation : null, from_trace: this.fromTrace,
     };
   }
-  async exportTrace() {
+  exportTrace() {
+    download(URL.createObjectURL(new Blob([this.traceText()], { type: "application/json" })));
+  }
+  traceText() {
     // The esm-trace/1 form of esm/check/trace.py (Trace.to_dict), built from the embedded states.
     const m = this.m, decoded = (id) => Object.fromEntries(m.trace_vars.map((n, k) => [n, m.states[id].d[k]]));
     const out = [];
@@ -145,6 +154,12 @@ function el(tag, attrs = {}, ...children) {
   }
   for (const child of children) node.append(child);
   return node;
+}
+
+// Save the history's trace file from `href`, named after the system.
+function download(href) {
+  const link = el("a", { href, download: `${current.system}-trace.json` });
+  document.body.append(link); link.click(); link.remove();
 }
 
 function stepText(step) {
@@ -409,20 +424,18 @@ $("reload").addEventListener("click", async () => {
     showMessage(failure.error || String(failure));
   }
 });
-$("export").addEventListener("click", async () => {
-  const text = await backend.exportTrace();
-  const link = el("a", { href: URL.createObjectURL(new Blob([text], { type: "application/json" })),
-    download: `${current.system}-trace.json` });
-  document.body.append(link); link.click(); link.remove();
-});
+$("export").addEventListener("click", () => backend.exportTrace());
 if (DATA.mode === "server") {
   $("load").addEventListener("change", async (event) => {
     const file = event.target.files[0];
     if (!file) return;
-    const text = await file.text();
-    let trace;
-    try { trace = JSON.parse(text); } catch (e) { showMessage(`${file.name}: not valid JSON: ${e.message}`); return; }
-    await act("load", { trace, text, name: file.name });
+    if (file.size > DATA.max_body) {
+      showMessage(`${file.name}: ${file.size.toLocaleString("en")} bytes, more than the ${DATA.max_body.toLocaleString("en")} `
+        + "a trace loaded in the page may have; start esm simulate with --trace instead");
+      event.target.value = "";
+      return;
+    }
+    await act("load", { text: await file.text(), name: file.name });
     event.target.value = "";
   });
 } else {
