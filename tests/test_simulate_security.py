@@ -5,6 +5,7 @@ break the page. Loopback only; every loop is bounded and every server stops by i
 from __future__ import annotations
 
 import json
+import os
 import re
 import signal
 import socket
@@ -27,6 +28,8 @@ from esm.simulate.tracefile import trace_pieces
 
 BIPED = "specs/biped.esm"
 TOGGLE = "esm A {\n  activity x : {S, T} = S\n  events go, back\n  actions {\n    S -> T : go\n    T -> S : back\n  }\n}\n"
+# A full history (the 1M steps of the report are above the bound) with ESM_HEAVY=1 (`make test-all`).
+LONG = 100_000 if os.environ.get("ESM_HEAVY") else 25_000
 posix = pytest.mark.skipif(not hasattr(signal, "SIGKILL"), reason="POSIX processes and signals")
 
 
@@ -163,8 +166,8 @@ def test_a_host_header_of_another_port_is_refused(host):
 
 
 @pytest.mark.parametrize("body, reason", [
-    (b"[" * 100_000 + b"]" * 100_000, "nested too deep"),
-    (b'{"index": 1' + b"0" * 4300 + b"}", "not readable JSON"),
+    (b"[" * 100_000 + b"]" * 100_000, "the request:1:100000: arrays or objects nested too deep"),
+    (b'{"index": 1' + b"0" * 4300 + b"}", "the request:1:11: an integer of 4,301 digits, more than the 4,300"),
     (b'{"index": "\xff\xfe"}', "not UTF-8"),
     (b'{"index": 0', "not valid JSON"),
     (b"[0]", "must be a JSON object"),
@@ -181,7 +184,7 @@ def test_a_malformed_body_is_400_with_its_reason(body, reason):
 def test_a_malformed_trace_file_loaded_in_the_page_is_400():
     with serving(BIPED) as served:
         status, reply = served.call("/api/load", {"text": "[" * 100_000, "name": "deep.json"})
-        assert status == 400 and reply["error"] == "deep.json: arrays or objects nested too deep to read"
+        assert status == 400 and reply["error"].startswith("deep.json:1:100000: arrays or objects nested too deep")
         status, reply = served.call("/api/load", {"text": '{"format": ', "name": "cut.json"})
         assert status == 400 and reply["error"].startswith("cut.json:1:12: not valid JSON")
     quiet(served)
@@ -280,7 +283,7 @@ def test_a_long_export_does_not_hold_the_other_requests(tmp_path):
     spec.write_text(TOGGLE)
     with serving(str(spec)) as served:
         session = served.session
-        long = long_history(spec, 40_000)
+        long = long_history(spec, LONG)
         session.steps, session.cursor = long.steps, long.cursor
         got = {}
 
@@ -291,7 +294,7 @@ def test_a_long_export_does_not_hold_the_other_requests(tmp_path):
 
         times = watch_while(threading.Thread(target=export), served)
         status, data = got["status"], json.loads(got["body"])
-    assert status == 200 and len(data["steps"]) == 40_000 and data["steps"][-1]["index"] == 40_000
+    assert status == 200 and len(data["steps"]) == LONG and data["steps"][-1]["index"] == LONG
     assert trace_from_dict(session.system, data).states[-1] == session.state
     assert len(times) >= 3 and max(times) < 1.0, times
 

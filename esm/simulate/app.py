@@ -23,6 +23,7 @@ from __future__ import annotations
 import asyncio
 import json
 import os
+import re
 import reprlib
 import secrets
 import sys
@@ -37,6 +38,7 @@ from starlette.responses import HTMLResponse, JSONResponse, PlainTextResponse, R
 from starlette.routing import Route
 
 from ..base.errors import EsmError, InputError, SpecError
+from ..base.nesting import offset_pos, too_deep
 from ..check.trace import Trace, trace_from_dict
 from .figure import history_of
 from .page import render_page
@@ -53,6 +55,9 @@ SLICE_SECONDS = 0.05  # a random run gives the event loop a turn this often
 T = TypeVar("T")
 _SHORT = reprlib.Repr()  # a bad value in a message: its start, however long or deep it is
 _SHORT.maxstring = _SHORT.maxlong = _SHORT.maxother = 40
+_JSON_TOKENS = re.compile(r'"(?:[^"\\]|\\.)*"|[\[\]{}]')  # strings (brackets in them do not count), brackets
+_MAX_DIGITS = sys.get_int_max_str_digits() if hasattr(sys, "get_int_max_str_digits") else 4300
+_LONG_INTEGER = re.compile(r"\d{%d,}" % (_MAX_DIGITS + 1))
 
 
 def new_token() -> str:
@@ -339,17 +344,27 @@ async def _body(request: Request) -> dict[str, Any]:
 
 
 def _parse_json(raw: bytes, what: str) -> Any:
-    """JSON from bytes, each way of being malformed a 400 with its reason."""
+    """JSON from bytes, each way of being malformed a 400 with its reason (and its place)."""
     try:
-        return json.loads(raw.decode("utf-8"))
+        text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise _Refused(400, f"{what} is not UTF-8 text (byte {exc.start + 1})") from None
+    try:
+        return json.loads(text)
     except json.JSONDecodeError as exc:
         raise _Refused(400, f"{what}:{exc.lineno}:{exc.colno}: not valid JSON: {exc.msg}") from None
-    except RecursionError:
-        raise _Refused(400, f"{what}: arrays or objects nested too deep to read") from None
-    except ValueError as exc:  # an integer of more digits than Python converts (4,300)
-        raise _Refused(400, f"{what}: not readable JSON: {exc}") from None
+    except RecursionError:  # json recurses once per level and does not say where
+        raise _Refused(400, f"{_at(what, text, too_deep(text, _JSON_TOKENS, 0))}: arrays or objects "
+                            "nested too deep to read (here is the deepest)") from None
+    except ValueError:  # an integer of more digits than Python converts
+        long = _LONG_INTEGER.search(text)
+        digits = f"{len(long.group()):,} digits" if long else "too many digits"
+        raise _Refused(400, f"{_at(what, text, long and offset_pos(text, long.start()))}: an integer "
+                            f"of {digits}, more than the {_MAX_DIGITS:,} a number may have") from None
+
+
+def _at(what: str, text: str, pos) -> str:
+    return f"{what}:{pos.line}:{pos.column}" if pos else what
 
 
 def _int(body: dict[str, Any], key: str) -> int:
