@@ -117,6 +117,22 @@ def test_a_connection_that_sends_no_complete_request_is_closed_and_said_once():
     assert sum("sent no complete request for 0.3 s" in line for line in served.log) == 1
 
 
+def test_requests_that_are_not_http_are_400_and_not_said():
+    """A TLS hello, a request head of 1 MB: refused (400, or cut while it is still being sent),
+    nothing on the terminal, and the page still served."""
+    def refused(junk: bytes) -> bool:
+        try:
+            return status_of(served.raw(junk)) == 400
+        except ConnectionResetError:  # answered and closed before the rest was read
+            return True
+
+    with serving(BIPED) as served:
+        assert all(refused(b"\x16\x03\x01\x02\x00\x01\x00\x01\xfc\r\n\r\n") for _ in range(20))
+        assert all(refused(b"GET / HTTP/1.1\r\nX: " + b"y" * 1_000_000 + b"\r\n\r\n") for _ in range(5))
+        assert served.call("/api/view")[0] == 200
+    assert served.log == []
+
+
 # ---------------------------------------------------------------- token, cookie, Origin, Host
 
 

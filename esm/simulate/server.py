@@ -11,9 +11,9 @@ fill the terminal:
   connection — the user's — always gets its turn;
 - such closings, and the event loop's own errors, are said once on the terminal, not per
   connection.
-uvicorn's own options cover the rest: request heads up to 16 KiB (h11), 5 s keep-alive; its
-`limit_concurrency` is not used, as it counts the idle connections too and would answer the
-user 503 while they are open.
+uvicorn's own options cover the rest: a request head growing past 16 KiB unfinished is 400
+(h11), 5 s keep-alive; its `limit_concurrency` is not used, as it counts the idle connections
+too and would answer the user 503 while they are open.
 """
 from __future__ import annotations
 
@@ -21,6 +21,7 @@ import asyncio
 import errno
 import logging
 import socket
+import sys
 from typing import Callable, TextIO
 
 from ..base.errors import InputError
@@ -75,8 +76,6 @@ class _Once:
         if text in self.said:
             return
         self.said.add(text)
-        import sys
-
         print(f"esm simulate: {text}", file=self.log if self.log is not None else sys.stderr, flush=True)
 
 
@@ -96,7 +95,7 @@ def _protocol(limit: int, header_seconds: float, say: _Once):
             if len(live) > limit:
                 oldest = next(iter(idle))
                 say(f"more than {limit} connections are open at once: the oldest ones that send no "
-                    "request are closed (is another program connecting to this port?)")
+                    "request are closed (said once; is another program connecting to this port?)")
                 oldest._drop()
 
         def connection_lost(self, exc) -> None:
@@ -115,9 +114,7 @@ def _protocol(limit: int, header_seconds: float, say: _Once):
             """Start the clock when nothing is being answered on this connection, stop it else."""
             busy = self.cycle is not None and not self.cycle.response_complete
             if busy or self.transport.is_closing():
-                timer = idle.pop(self, None)
-                if timer is not None:
-                    timer.cancel()
+                self._stop_clock()
             elif self not in idle:
                 idle[self] = self.loop.call_later(header_seconds, self._too_slow)
 
@@ -133,6 +130,9 @@ def _protocol(limit: int, header_seconds: float, say: _Once):
 
         def _forget(self) -> None:
             live.discard(self)
+            self._stop_clock()
+
+        def _stop_clock(self) -> None:
             timer = idle.pop(self, None)
             if timer is not None:
                 timer.cancel()
