@@ -20,7 +20,7 @@ import esm
 import esm.simulate.app as app_module
 import esm.simulate.session as session_module
 from esm.base.errors import InputError
-from esm.check.trace import trace_from_dict
+from esm.check.trace import fold_ticks, trace_from_dict
 from esm.cli.exits import EXIT_INTERRUPTED
 from esm.simulate.page import render_page
 from esm.simulate.session import Session
@@ -275,8 +275,8 @@ def test_the_export_is_the_trace_in_pieces(tmp_path):
         (tmp_path / name).write_text(text)
         session = Session(esm.load(tmp_path / name).system())
         session.random_run(257, seed=5)
-        trace = session.trace()
-        assert json.loads("".join(trace_pieces(trace, per_piece=50))) == json.loads(trace.to_json())
+        for trace in (session.trace(), fold_ticks(session.trace())):  # a run of ticks as one step too
+            assert json.loads("".join(trace_pieces(trace, per_piece=50))) == json.loads(trace.to_json())
     empty = Session(esm.load(tmp_path / "toggle.esm").system()).trace()
     assert json.loads("".join(trace_pieces(empty))) == json.loads(empty.to_json())
 
