@@ -151,3 +151,95 @@ def test_a_family_members_warnings_at_one_position_are_one_warning():
     (w,) = spec.warnings
     assert (w.pos.line, w.pos.column) == (6, 17)
     assert "`m[0]!go` in `Leg[0]`" in w.message and "and 3 more from this line" in w.message
+
+
+# A token ring whose messages carry two fields: each member receives from its predecessor on an
+# indexed channel, and a constant first field selects the message (`cmd[i]?(Clear, ahead)`).
+RING_FAMILY = """
+const N = 3
+esm Node[i : 0..N-1] {
+  activity s : {Idle, Busy} = if i = 0 then Busy else Idle
+  data k : 0..2 = 0
+  data v : 0..3 = 0
+  channels c[i], c[(i + N - 1) % N]
+  actions {
+    Busy -> Idle : c[i]!(1, (v + 1) % 4)
+    Idle -> Busy : c[(i + N - 1) % N]?(k, v)
+  }
+}
+esm Boss {
+  activity b : {On, Off} = On
+  data gap : 0..3 = 0
+  channels cmd[0..1]
+  events Clear, Set
+  actions {
+    On -> Off : cmd[0]!(Clear, 2)
+    Off -> On : cmd[1]!(Set, 1)
+  }
+}
+esm Desk[i : 0..1] {
+  activity d : {W, D} = W
+  data ahead : 0..3 = 0
+  channels cmd[i]
+  events Clear, Set
+  actions {
+    W -> D : cmd[i]?(Clear, ahead)
+    W -> D : cmd[i]?(Set, ahead)
+    D -> W
+  }
+}
+property bounded : always forall j in 0..N-1 : Node[j].k <= 1
+property cleared : reachable Desk[0].ahead = 2
+"""
+
+
+def _written_out(n: int) -> str:
+    """RING_FAMILY with every member written out by hand."""
+    nodes = "".join(f"""
+esm Node_{i} {{
+  activity s : {{Idle, Busy}} = {'Busy' if i == 0 else 'Idle'}
+  data k : 0..2 = 0
+  data v : 0..3 = 0
+  channels c_{i}, c_{(i + n - 1) % n}
+  actions {{
+    Busy -> Idle : c_{i}!(1, (v + 1) % 4)
+    Idle -> Busy : c_{(i + n - 1) % n}?(k, v)
+  }}
+}}""" for i in range(n))
+    desks = "".join(f"""
+esm Desk_{i} {{
+  activity d : {{W, D}} = W
+  data ahead : 0..3 = 0
+  channels cmd_{i}
+  events Clear, Set
+  actions {{
+    W -> D : cmd_{i}?(Clear, ahead)
+    W -> D : cmd_{i}?(Set, ahead)
+    D -> W
+  }}
+}}""" for i in range(2))
+    boss = """
+esm Boss {
+  activity b : {On, Off} = On
+  data gap : 0..3 = 0
+  channels cmd_0, cmd_1
+  events Clear, Set
+  actions {
+    On -> Off : cmd_0!(Clear, 2)
+    Off -> On : cmd_1!(Set, 1)
+  }
+}"""
+    props = (f"\nproperty bounded : always {' and '.join(f'Node_{i}.k <= 1' for i in range(n))}"
+             "\nproperty cleared : reachable Desk_0.ahead = 2\n")
+    return nodes + boss + desks + props
+
+
+def test_a_family_receives_several_fields_on_an_indexed_channel_as_written_out():
+    family, flat = load(RING_FAMILY), load(_written_out(3))
+    ours, theirs = explore(family.system(), stop_early=False), explore(flat.system(), stop_early=False)
+    assert (ours.states, ours.transitions) == (theirs.states, theirs.transitions)
+    for spec in (family, flat):
+        result = spec.check()
+        assert result.verdict("bounded").holds is True and result.verdict("cleared").holds is True
+    labels = {a.op_text for m in family.system().machines for a in m.actions if a.op == "receive"}
+    assert {"c[2]?(k, v)", "c[0]?(k, v)", "cmd[0]?(Clear, ahead)", "cmd[1]?(Set, ahead)"} <= labels

@@ -126,9 +126,15 @@ def _operation(op: S.Operation, env: dict[str, int]) -> str:
     if op.kind == "assign":
         parts = ", ".join(f"{_name(t, env)} : {_show(e, env, 0)}" for t, e, _ in op.assignments)
         return f"{_name(op.label, env)}[{parts}]"  # type: ignore[arg-type]
-    if op.kind == "send":
-        message = _show(op.message, env, 0)
-        if isinstance(op.message, (S.UnaryOp, S.BinaryOp, S.Quantifier, S.IfThenElse)):
-            message = f"({message})"  # `k!(2 * n + b)`: the message reads as one value
-        return f"{_name(op.channel, env)}!{message}"  # type: ignore[arg-type]
-    return f"{_name(op.channel, env)}?{_name(op.target, env)}"  # type: ignore[arg-type]
+    mark = "!" if op.kind == "send" else "?"
+    return f"{_name(op.channel, env)}{mark}{_fields(op.fields, env)}"  # type: ignore[arg-type]
+
+
+def _fields(fields: list, env: dict[str, int]) -> str:
+    """A message's fields: `m`, `(2 * n + b)` (one value that reads as one), or `(k, v)`."""
+    if len(fields) == 1:
+        text = _show(fields[0], env, 0)
+        if isinstance(fields[0], (S.UnaryOp, S.BinaryOp, S.Quantifier, S.IfThenElse)):
+            text = f"({text})"  # `k!(2 * n + b)`: the message reads as one value
+        return text
+    return f"({', '.join(_show(f, env, 0) for f in fields)})"
