@@ -127,10 +127,79 @@ def test_an_assignment_to_a_run_time_member_has_its_type():
               "to `y[…]`: expected an integer, got a boolean")
 
 
-@pytest.mark.parametrize("word", ["if", "min", "max", "abs", "reachable", "then", "else"])
+@pytest.mark.parametrize("word", ["if", "reachable", "then", "else"])
 def test_the_new_words_are_reserved(word):
     the_error(machine("P -> Q").replace("data b :", f"data {word} :"), word,
               message=f"`{word}` is a reserved word")
+
+
+# Lamport's bakery as BEEM writes it names a variable `max`: a function's name is a name except
+# where a call follows it.
+BAKERY_NAMES = dedent("""
+    channel len : fifo 1
+    esm A {
+      activity x : {P, Q} = P
+      data max, min, abs, count : 0..3 = 0
+      events own
+      actions {
+        P -> Q : [max < 3 and min = 0] own[max : max(max + 1, abs(min - 2))]
+        Q -> P : len!max { count := min(count + 1, 3), abs := max }
+      }
+    }
+    esm B {
+      activity y : {R} = R
+      data got : 0..3 = 0
+      actions { R -> R : [not empty(len) and len(len) = 1] len?got }
+    }
+    property bounded : always max <= 3 and count <= 3 and abs = max or A@Q
+    property counted : reachable count = 2 and max = 3 and B.got = 3
+""")
+
+
+def test_function_names_are_names_where_no_call_follows():
+    result = esm.loads(BAKERY_NAMES, "t.esm").check()
+    assert result.verdict("bounded").holds is True
+    assert result.verdict("counted").holds is True
+
+
+def test_in_and_broadcast_are_names_where_their_constructs_do_not_stand():
+    src = dedent("""
+        broadcast go
+        esm A {
+          activity x : {P, Q} = P
+          data in, broadcast : 0..3 = 0
+          channels go
+          actions {
+            P -> Q : [in < 3] go!in { broadcast := in + 1 }
+            Q -> P : { in := broadcast }
+          }
+        }
+        fair weak
+        broadcast bye
+        esm B {
+          activity y : {R} = R
+          data got : 0..3 = 0
+          channels go
+          actions { for in in 0..0 { R -> R : go?got } }
+        }
+        property p : always forall in in 0..3 : A.in >= 0 and count(i in 0..1 : A.broadcast = i) <= 1
+        property q : reachable A.in = 3 and B.got = 2
+    """)
+    result = esm.loads(src, "t.esm").check()
+    assert result.verdict("p").holds is True and result.verdict("q").holds is True
+
+
+@pytest.mark.parametrize("call, needle, message, hint", [
+    ("maxx(n, 1)", "maxx", "unknown function `maxx`", "did you mean `max`?"),
+    ("frob(n)", "frob", "unknown function `frob`", "the functions are `min`, `max`, `abs`"),
+    ("max(n)", "max(n)", "`max` takes two arguments", "write `max(a, b)`"),
+    ("abs(n, 1)", "abs(", "`abs` takes one argument", "write `abs(a)`"),
+    ("len(1)", "1)", "expected a name here", "write `len(k)`"),
+    ("min(i in 0..2 : n = i)", "min(i", "`min` takes no `i in …`", "only `count(i in LO..HI"),
+])
+def test_a_call_of_an_unknown_function_or_with_the_wrong_arguments_is_an_error(call, needle, message,
+                                                                                 hint):
+    the_error(machine(f"P -> Q : ev[n : {call}]"), needle, message=message, hint=hint)
 
 
 PROPERTY = machine("P -> Q : ev[k : 1]\n    Q -> P")

@@ -17,17 +17,17 @@ from lark.exceptions import (
 )
 from lark.visitors import Transformer_NonRecursive
 
-from ..base.errors import Diagnostic, Pos, SpecError, normalise_newlines, source_lines
+from ..base.errors import Diagnostic, Pos, SpecError, did_you_mean, normalise_newlines, source_lines
 from . import syntax as S
 from .limits import MAX_CONST, MAX_CONST_BITS, MAX_NESTING, MAX_TOKENS
 
 _MAX_DIGITS = len(str(MAX_CONST))
 KEYWORDS = frozenset(
     "esm activity data channels events actions system property always eventually next until "
-    "never not and or true false type tipo init fair const for in forall exists count bool TRUE FALSE "
-    "shared sync broadcast channel fifo lossy len empty full uncontrollable end"
+    "never not and or true false type tipo init fair const for forall exists bool TRUE FALSE "
+    "shared sync channel fifo lossy uncontrollable end"
     .split()
-) | frozenset("if then else min max abs reachable".split())  # part two, section 13 and 14
+) | frozenset("if then else reachable".split())  # part two, section 13 and 14
 KEYWORDS |= {"within", "timeunit", "inf"}  # section 16 (time)
 
 
@@ -241,25 +241,36 @@ class _ToSyntax(Transformer_NonRecursive):
         return S.Quantifier("exists", str(children[0]), children[1], children[2], _pos(meta))
 
     def count_where(self, meta, children):
-        return S.Quantifier("count", str(children[0]), children[1], children[2], _pos(meta))
+        function, var, rng, body = children
+        if function != "count":
+            raise _Positioned(f"`{function}` takes no `{var} in …`", _pos(function),
+                              "only `count(i in LO..HI : condition)` counts over a range")
+        return S.Quantifier("count", str(var), rng, body, _pos(meta))
 
-    def queue_query(self, meta, children):
-        return S.QueueQuery(str(children[0]), children[1], _pos(meta))
+    def call(self, meta, children):
+        """A call of one of the functions (section 13: `min`, `max`, `abs`; 8: `count(Family, A)`;
+        12: `len`, `empty`, `full` of a fifo channel). Their names are names elsewhere."""
+        function, *args = children
+        name, pos = str(function), _pos(meta)
+        arity, usage = _FUNCTIONS.get(name, (None, None))
+        if arity is None:
+            raise _Positioned(f"unknown function `{name}`", _pos(function),
+                              did_you_mean(name, list(_FUNCTIONS)) or
+                              f"the functions are {', '.join(f'`{f}`' for f in _FUNCTIONS)}")
+        if len(args) != arity:
+            raise _Positioned(f"`{name}` takes {_ARGUMENTS[arity]}", pos, f"write `{usage}`")
+        if name in ("min", "max", "abs"):
+            return S.Call(name, args, pos)
+        names = [_plain_name(a, usage) for a in args]
+        if name == "count":
+            if names[0].indexes:
+                raise _Positioned("`count` takes a family's name, without an index", names[0].pos,
+                                  f"write `{usage}`")
+            return S.CountFamily(names[0].ident, names[1], pos)
+        return S.QueueQuery(name, names[0], pos)
 
     def cond(self, meta, children):
         return S.IfThenElse(children[0], children[1], children[2], _pos(meta))
-
-    def min_(self, meta, children):
-        return S.Call("min", list(children), _pos(meta))
-
-    def max_(self, meta, children):
-        return S.Call("max", list(children), _pos(meta))
-
-    def abs_(self, meta, children):
-        return S.Call("abs", list(children), _pos(meta))
-
-    def count_family(self, meta, children):
-        return S.CountFamily(str(children[0]), children[1], _pos(meta))
 
     # -- temporal formulas
 
@@ -513,6 +524,20 @@ class _ToSyntax(Transformer_NonRecursive):
         return spec
 
 
+# Each function: how many arguments it takes, and how it is written.
+_FUNCTIONS = {"min": (2, "min(a, b)"), "max": (2, "max(a, b)"), "abs": (1, "abs(a)"),
+              "count": (2, "count(Family, Activity)"), "len": (1, "len(k)"), "empty": (1, "empty(k)"),
+              "full": (1, "full(k)")}
+_ARGUMENTS = {1: "one argument", 2: "two arguments"}
+
+
+def _plain_name(arg, usage: str) -> S.Name:
+    """The name an argument of `count`, `len`, `empty` or `full` must be (`k`, `c[1]`, `T`)."""
+    if isinstance(arg, S.Qualified) and arg.machine is None:
+        return arg.name
+    raise _Positioned("expected a name here", _node_pos(arg), f"write `{usage}`")
+
+
 _TYPE_NODES = (S.EnumTypeExpr, S.RangeTypeExpr, S.BoolTypeExpr, S.TypeOf, S.NamedType)
 
 
@@ -539,7 +564,7 @@ _TOKEN_WORDS = {
     "RPAR": "`)`", "LSQB": "`[`", "RSQB": "`]`", "COLON": "`:`", "COMMA": "`,`", "_SEP": "a new line or `;`",
     "EQUAL": "`=`", "COMPARE": "a comparison", "MORETHAN": "`>`", "__ANON_0": "`->`",
     "$END": "the end of the file", "DOT": "`.`", "BANG": "`!`", "QMARK": "`?`",
-    "QUEUE_FN": "`len`/`empty`/`full`", "TRUE": "`true`", "FALSE": "`false`",
+    "TRUE": "`true`", "FALSE": "`false`",
 }
 
 
