@@ -7,6 +7,7 @@ from collections import deque
 from pathlib import Path
 
 import pytest
+from frontend_helpers import at
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -199,6 +200,76 @@ def test_a_sync_step_that_assigns_one_variable_twice_is_an_error():
                         "esm C { activity c : {S, T} = S\n  events go\n  actions { S -> T : go { n := 2 } } }")
     d = one_error(text)
     assert "assigned twice in one step" in d.message
+
+
+STEP_TOGETHER = """
+shared z[0..1] : 0..3 = 0
+shared k : 0..1 = 0
+{more}
+esm S {{ activity s : {{A, B}} = A
+  channels c
+  events m, n
+  actions {{ {send} }} }}
+esm R {{ activity r : {{A, B}} = A
+  channels c
+  events m, n
+  actions {{ {receive} }} }}
+esm Q {{ activity q : {{A, B}} = A
+  channels c
+  events m, n
+  actions {{ {third} }} }}
+"""
+
+
+@pytest.mark.parametrize("more, send, receive, third, twice", [
+    ("", "A -> B : c!m { z[0] := 1 }", "A -> B : c?m { z[0] := 2 }", "A -> B", "z[0]"),
+    ("", "A -> B : c!(1, 2) { z[1] := 1 }", "A -> B : c?(1, k) { z[1] := 2, k := 0 }", "A -> B",
+     "z[1]"),
+    ("broadcast c", "A -> B : c!m { z[0] := 1 }", "A -> B : c?m { z[0] := 2 }", "A -> B", "z[0]"),
+    ("broadcast c", "A -> B : c!m", "A -> B : c?m { z[0] := 2 }", "A -> B : c?m { z[0] := 3 }",
+     "z[0]"),
+    ("broadcast c", "A -> B : c!(1, 2)", "A -> B : c?(1, k) { z[1] := 1 }",
+     "A -> B : c?(1, z[0]) { z[1] := 2 }", "z[1]"),
+])
+def test_two_actions_that_step_together_may_not_assign_one_variable(more, send, receive, third, twice):
+    text = STEP_TOGETHER.format(more=more, send=send, receive=receive, third=third)
+    d = one_error(text)
+    assert d.message.startswith(f"`{twice}` is assigned twice in one step: by `")
+    assert (d.pos.line, d.pos.column) == at(text, receive if third == "A -> B" else third)
+
+
+@pytest.mark.parametrize("more, send, receive, third", [
+    # different labels, constant fields that differ: the two never step together
+    ("", "A -> B : c!m { z[0] := 1 }", "A -> B : c?n { z[0] := 2 }", "A -> B"),
+    ("", "A -> B : c!(1, 2) { z[1] := 1 }", "A -> B : c?(0, k) { z[1] := 2 }", "A -> B"),
+    ("broadcast c", "A -> B : c!(1, 2)", "A -> B : c?(1, k) { z[0] := 1 }",
+     "A -> B : c?(0, k) { z[0] := 2 }"),
+    # two members chosen at run time: checked when the step is taken
+    ("", "A -> B : c!m { z[k] := 1 }", "A -> B : c?m { z[1 - k] := 2 }", "A -> B"),
+    # a receive stores a value that the other side's update then overwrites (section 18)
+    ("", "A -> B : c!m { k := 1 }", "A -> B : c?m", "A -> B"),
+])
+def test_actions_that_never_assign_one_variable_in_one_step_are_accepted(more, send, receive, third):
+    esm.loads(STEP_TOGETHER.format(more=more, send=send, receive=receive, third=third)).system()
+
+
+def test_a_double_assignment_by_members_chosen_at_run_time_is_a_run_time_error():
+    text = STEP_TOGETHER.format(more="", send="A -> B : c!m { z[k] := 1 }",
+                                receive="A -> B : c?m { z[0] := 2 }", third="A -> B")
+    ex = explore(esm.loads(text).system())
+    assert ex.runtime_error.message == ("`z[0]` is assigned twice in handshake `A -> B : c!m` / "
+                                        "`A -> B : c?m`")
+
+
+def test_esm_check_refuses_a_handshake_that_assigns_one_variable_twice(tmp_path, capsys):
+    from esm.cli import main
+    path = tmp_path / "twice.esm"
+    text = STEP_TOGETHER.format(more="", send="A -> B : c!m { z[0] := 1 }",
+                                receive="A -> B : c?m { z[0] := 2 }", third="A -> B")
+    path.write_text(text)
+    assert main(["check", str(path)]) == 2
+    line, column = at(text, "A -> B : c?m")
+    assert f"{path}:{line}:{column}: error: `z[0]` is assigned twice in one step" in capsys.readouterr().err
 
 
 BROADCAST = """

@@ -101,6 +101,7 @@ class Systems:
         self._channel_rules(system, parts)
         self._sync_rules(system)
         system.handshakes = self._handshakes(system, quiet)
+        self._no_double_assignment(system)
         system.properties = self._properties(system, parts, slot_of, lost)
         system.ends = self._ends(self._end_scope, [*self.spec.ends, *(own_ends or [])])
         system.uncontrollable = list(self.part2.uncontrollable)
@@ -181,8 +182,7 @@ class Systems:
                                        "declare the message's types: `channel k : fifo N of (T1, T2)`")
 
     def _sync_rules(self, system: M.System) -> None:
-        """A sync event that only one machine of the system has is its local event: a warning. The
-        updates of the actions that step together may not assign one variable twice."""
+        """A sync event that only one machine of the system has is its local event: a warning."""
         for event in system.syncs:
             having = [m for m in system.machines if any(a.event == event for a in m.actions)]
             # A plant (a file with `uncontrollable`) shares its events with the supervisor to come.
@@ -190,22 +190,18 @@ class Systems:
                 a = next(a for a in having[0].actions if a.event == event)
                 self.warning(f"sync event `{event}` is used only by `{having[0].name}`: it is a local "
                              "event of that machine", a.pos, "a sync event steps every machine that has it")
-            for i, m in enumerate(having):
-                for other in having[i + 1:]:
-                    self._no_double_assignment(
-                        [a for a in m.actions if a.event == event],
-                        [a for a in other.actions if a.event == event], system)
 
-    def _no_double_assignment(self, left: list[M.Action], right: list[M.Action], system: M.System):
-        for a in left:
-            slots = {s for s, _ in a.assignments}
-            for b in right:
-                twice = slots & {s for s, _ in b.assignments}
-                if twice:
-                    var = system.variables[min(twice)]
-                    self.error(f"`{var.qualname}` is assigned twice in one step: by `{a.text}` in "
-                               f"`{a.machine}` and by `{b.text}` in `{b.machine}`", b.pos,
-                               "the updates of a step are made together: let one action assign it")
+    def _no_double_assignment(self, system: M.System) -> None:
+        """Two actions that step together may not both assign one variable named by constants
+        (sections 10 and 18): every step that takes both would assign it twice. Members chosen at
+        run time (`fork[k] := …`) are checked when the step is taken."""
+        for a, b in _stepping_together(system):
+            twice = _constant_targets(a) & _constant_targets(b)
+            if twice:
+                var = system.variables[min(twice)]
+                self.error(f"`{var.qualname}` is assigned twice in one step: by `{a.text}` in "
+                           f"`{a.machine}` and by `{b.text}` in `{b.machine}`", b.pos,
+                           "the updates of a step are made together: let one action assign it")
 
     def _channel_rules(self, system: M.System, parts: list[_Instance]) -> None:
         senders: dict[str, list[M.Action]] = {}
@@ -514,3 +510,42 @@ def _unmatched_message(a: M.Action, system: M.System) -> str:
     peer = "receive" if a.op == "send" else "send"
     return (f"{verb} `{a.op_text}` in `{a.machine}` can never happen: no {peer} on `{a.channel}` in "
             f"system `{system.name}` matches it")
+
+
+def _stepping_together(system: M.System):
+    """Each pair of actions, of two machines, that some step takes together: a handshake's send
+    and a receive it meets; two actions of one sync event; a broadcast's send and a receive it
+    meets, and two receives (of two machines) that one send meets."""
+    yield from ((h.send, h.receive) for h in system.handshakes if _may_meet(h.send, h.receive))
+    for event in system.syncs:
+        having = [[a for a in m.actions if a.event == event] for m in system.machines]
+        having = [group for group in having if group]
+        for i, group in enumerate(having):
+            for other in having[i + 1:]:
+                yield from ((a, b) for a in group for b in other)
+    seen: set[tuple[int, int]] = set()
+    for name, ch in system.channels.items():
+        if ch.kind != "broadcast":
+            continue
+        actions = [a for m in system.machines for a in m.actions if a.channel == name]
+        for s in (a for a in actions if a.op == "send"):
+            met = [r for r in actions if r.op == "receive" and r.machine != s.machine and _may_meet(s, r)]
+            yield from ((s, r) for r in met)
+            for i, r in enumerate(met):
+                for q in met[i + 1:]:
+                    if q.machine != r.machine and (id(r), id(q)) not in seen:
+                        seen.add((id(r), id(q)))
+                        yield r, q
+
+
+def _may_meet(send: M.Action, receive: M.Action) -> bool:
+    """Whether a receive can take a send's message: their fields agree, and no constant field of the receive differs from a constant the send sends there."""
+    if not M.fields_match(send.fields, receive.fields):
+        return False
+    return not any(rf.kind == "match" and isinstance(sf.expr, M.Const) and isinstance(rf.expr, M.Const)
+                   and sf.expr.value != rf.expr.value for sf, rf in zip(send.fields, receive.fields))
+
+
+def _constant_targets(action: M.Action) -> set[int]:
+    """The slots an action's updates assign, where the names and their indexes are constants."""
+    return {target for target, _ in action.assignments if isinstance(target, int)}
