@@ -135,6 +135,49 @@ def test_a_variable_assigned_twice_in_one_action_is_an_error():
     assert "assigned twice" in d.message
 
 
+LOOPED = """
+const N = 3
+shared flag[0..N-1] : bool = false
+esm A {{
+  activity x : {{P, Q}} = P
+  data y[0..N-1] : 0..3 = 1
+  data n : 0..2 = 0
+  actions {{
+    P -> Q : {{ {updates} }}
+    Q -> P
+  }}
+}}
+"""
+
+
+def test_a_for_loop_in_an_update_block_assigns_each_member():
+    system = esm.loads(LOOPED.format(updates="n := 2, for k in 0..N-1 { y[k] := k, flag[k] := k > 0 }, "
+                                     "for k in 1..0 { n := 1 }")).system()
+    _, state = only_step(system)
+    values = system.decode(state)
+    assert [values[f"A.y[{k}]"] for k in range(3)] == [0, 1, 2] and values["A.n"] == 2
+    assert [values[f"flag[{k}]"] for k in range(3)] == [False, True, True]
+
+
+def test_nested_for_loops_in_an_update_block_read_the_state_before_the_step():
+    system = esm.loads(LOOPED.format(updates="for k in 0..N-1 { for j in k..k { y[j] := y[(j + n + 1) % N] + j } }"
+                                     ", n := 1")).system()
+    _, state = only_step(system)
+    assert [system.decode(state)[f"A.y[{k}]"] for k in range(3)] == [1, 2, 3]
+
+
+@pytest.mark.parametrize("updates, needle, message", [
+    ("for k in 0..1 { n := k }", "n := k", "`n` is assigned twice in one action"),
+    ("for N in 0..1 { y[N] := 0 }", "for N", "`N` already names a constant or an index here"),
+    ("for k in 0..999 { for j in 0..99 { n := 0 } }", "for j", "nested `for` loops repeat these updates "
+     "100,000 times; at most 10,000 can be expanded"),
+])
+def test_a_for_loop_in_an_update_block_keeps_the_rules_of_updates(updates, needle, message):
+    text = LOOPED.format(updates=updates)
+    d = one_error(text)
+    assert d.message.startswith(message) and (d.pos.line, d.pos.column) == at(text, needle)
+
+
 def test_the_activity_cannot_be_updated():
     d = one_error(PAIR.format(a_actions="S -> T : c!x { a := T }", b_actions="S -> T : c?y"))
     assert "`a`" in d.message and "destination" in (d.hint or "")

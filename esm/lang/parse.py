@@ -364,6 +364,10 @@ class _ToSyntax(Transformer_NonRecursive):
         target, value = children
         return (target, value, target.pos)
 
+    def for_updates(self, meta, children):
+        var, rng, *body = children
+        return S.ForUpdates(str(var), rng, list(body), _pos(meta))
+
     def update_block(self, meta, children):
         return ("updates", list(children))
 

@@ -203,7 +203,8 @@ class ActionDecl:
     op_text: str = ""
     guard_slot_op: Optional[Operation] = None
     pos: Pos = NOWHERE
-    updates: list[tuple[Name, Node, Pos]] = field(default_factory=list)  # `{ y := e, … }`
+    # `{ y := e, for k in 0..2 { z[k] := e }, … }`
+    updates: list[Union[tuple[Name, Node, Pos], "ForUpdates"]] = field(default_factory=list)
     within: Optional["Within"] = None  # section 16: `within [l, u]`
 
 
@@ -221,6 +222,16 @@ class ForActions:
     var: str
     range: Range
     body: list[Union["ActionDecl", "ForActions"]]
+    pos: Pos = NOWHERE
+
+
+@dataclass
+class ForUpdates:
+    """`for k in LO..HI { z[k] := e, … }` inside an update block: each update once per value."""
+
+    var: str
+    range: Range
+    body: list[Union[tuple[Name, Node, Pos], "ForUpdates"]]
     pos: Pos = NOWHERE
 
 

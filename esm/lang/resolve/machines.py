@@ -8,7 +8,7 @@ from ...base.errors import Pos, did_you_mean
 from .. import model as M
 from .. import syntax as S
 from ..evaluate import EvalError, compile_expr
-from ..limits import MAX_ACTIONS, MAX_FAMILY, MAX_MACHINES
+from ..limits import MAX_ACTIONS, MAX_EXPANSION, MAX_FAMILY, MAX_MACHINES
 from ..unparse import as_written
 from .common import _Bail, _Instance, _negative_index_hint, _Scope
 from .expressions import _slots_in
@@ -355,9 +355,13 @@ class Machines:
                  assigned: set[str] | None = None) -> tuple[tuple[int, M.Expr], ...]:
         """Assignments `y := e` (or the paper's `alpha[y : e]`) to data or shared variables; a
         variable assigned twice in one action is an error (section 10)."""
-        out = []
+        out: list = []
         targets: set[str] = set() if assigned is None else assigned
-        for target_name, value, pos in items:
+        for item in items:
+            if isinstance(item, S.ForUpdates):
+                out += self._loop_updates(inst, item, env, scope, targets)
+                continue
+            target_name, value, pos = item
             if self.runtime_indexed(target_name, scope):  # `y[k] := e`: the member chosen at run time
                 out.append(self._indexed_assignment(inst, target_name, value, scope))
                 continue
@@ -379,6 +383,27 @@ class Machines:
                 self.type_mismatch(value, var.type, etype, f"assignment to `{tname}`", var)
             out.append((self._slot_of_target(inst, var), expr))
         return tuple(out)
+
+    def _loop_updates(self, inst: _Instance, loop: S.ForUpdates, env: dict[str, int], scope: _Scope,
+                      targets: set[str]) -> list:
+        """`for k in LO..HI { … }` in an update block: its updates once for each value of `k`
+        (an empty range: none). Nested loops multiply, and are refused past MAX_EXPANSION."""
+        try:
+            self._fresh_bound_name(loop.var, env, loop.pos)
+            values = self.const_range(loop.range, env, empty_ok=True)
+        except _Bail:
+            return []
+        if scope.weight * len(values) > MAX_EXPANSION:
+            self.error(f"nested `for` loops repeat these updates {scope.weight * len(values):,} times; "
+                       f"at most {MAX_EXPANSION:,} can be expanded", loop.pos,
+                       "nested `for` loops multiply; use fewer or smaller ranges")
+            return []
+        out: list = []
+        for v in values:
+            inner = {**env, loop.var: v}
+            out += self._updates(inst, loop.body, inner, replace(scope, env={**scope.env, loop.var: v},
+                                 weight=scope.weight * len(values)), targets)
+        return out
 
     def _slot_of_target(self, inst: _Instance, var: M.Variable) -> int:
         return self.shared_slot(var) if var.kind == "shared" else self._local_slot(inst, var)
