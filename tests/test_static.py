@@ -403,7 +403,13 @@ def test_unknown_names_in_property():
 
 def test_machine_outside_the_system_in_property():
     src = TWO + "system Z = A\nproperty p : always B@S\n"
-    the_error(src, "B@S", message="unknown machine `B`", hint="not part of this system")
+    the_error(src, "B@S", message="system `Z` has no machine `B`", hint="add `B` to `Z`")
+
+
+def test_a_property_naming_a_machine_absent_from_one_of_two_systems_says_which():
+    src = TWO + "system Y = A || B\nsystem Z = A\nproperty p : always B@S or A@S\n"
+    the_error(src, "B@S", message="system `Z` has no machine `B`",
+              hint="`B` is in `Y`; properties apply to every system of the file")
 
 
 def test_property_must_be_boolean_and_say_when():

@@ -49,6 +49,7 @@ class _Scope:
     weight: int = 1  # how many times this expression is expanded: the enclosing quantifiers' sizes
     subject: Optional[M.Variable] = None  # the variable whose type the expression must have
     incomplete: bool = False  # the system lost a machine to an error: names of it are no new error
+    system: str = ""  # for properties: the name of the system they are checked on
 
 
 def _negative_index_hint(name: str) -> str | None:

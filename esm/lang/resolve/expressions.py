@@ -323,12 +323,21 @@ class Expressions:
         if (inst is None or inst.machine is None) and scope.incomplete:
             raise _Bail  # the system lost a machine to an error: that error is the one to fix
         if inst is None or inst.machine is None:
-            hint = did_you_mean(mname, scope.machines)
-            if mname in self.instances:
-                hint = f"`{mname}` is not part of this system"
-            self.error(f"unknown machine `{mname}`", name.pos, hint)
+            if mname in self.instances and scope.system:
+                self._outside_system(mname, name.pos, scope.system)
+            else:
+                self.error(f"unknown machine `{mname}`", name.pos, did_you_mean(mname, scope.machines))
             raise _Bail
         return inst
+
+    def _outside_system(self, machine: str, pos: Pos, system: str) -> None:
+        """A property names a machine that one of the file's systems lacks: say which, and where
+        the machine is."""
+        having = self.systems_with(machine)  # type: ignore[attr-defined]
+        where = (f"`{machine}` is in {', '.join(f'`{s}`' for s in having)}; " if having else "")
+        self.error(f"system `{system}` has no machine `{machine}`", pos,
+                   f"{where}properties apply to every system of the file: add `{machine}` to "
+                   f"`{system}`, or check the systems in separate files")
 
     def _compile_qualified_var(self, node: S.Qualified, scope: _Scope):
         if scope.machines is None:  # a machine's own expression naming another machine's variable

@@ -63,6 +63,17 @@ class Systems:
                 parts.append(inst)
         return parts, lost
 
+    def systems_with(self, machine: str) -> list[str]:
+        """The declared systems that have `machine`."""
+        having = []
+        for d in self.spec.systems:
+            try:
+                if any(machine in self._part_names(part) for part in d.parts):
+                    having.append(d.name)
+            except _Bail:
+                continue
+        return having
+
     def _part_names(self, part: S.SystemPart) -> list[str]:
         if not part.indexes:
             if part.name in self.families:
@@ -284,7 +295,7 @@ class Systems:
             if inst.decl.params:
                 families.setdefault(inst.decl.name, []).append(inst)
         scope = _Scope(dict(self.consts), visible, slot_of, {i.name: i for i in parts}, families,
-                       ambiguous, "property", incomplete=lost)
+                       ambiguous, "property", incomplete=lost, system=system.name)
         self._end_scope = scope  # `end FORMULA` reads what properties read
         props: list[M.Property] = []
         names: set[str] = set()
