@@ -77,3 +77,80 @@ def test_receiving_a_constant_takes_only_that_value():
     system = esm.loads(src).system()
     receive = next(a for a in system.machine("CONTROLADOR").actions if a.op == "receive")
     assert [f.kind for f in receive.fields] == ["match"]
+
+
+# ---------------------------------------------------------------- hints that name the real cause
+
+TWO_MACHINES = """esm A {
+  activity x : {P, Q} = P
+  actions { P -> Q ; Q -> P }
+}
+esm B {
+  activity y : {R} = R
+  actions { R -> R }
+}
+"""
+
+
+def where_and_what(src: str) -> list[tuple[tuple[int, int], str, str | None]]:
+    return [((d.pos.line, d.pos.column), d.message, d.hint) for d in diagnostics(src)]
+
+
+def test_a_syntax_error_does_not_hide_an_earlier_reserved_word():
+    src = TWO_MACHINES.replace("activity x", "activity data").replace("R -> R", "R -> -> R")
+    assert where_and_what(src) == [
+        (at(src, "data"), "`data` is a reserved word", "choose another name"),
+        (at(src, "-> R", 0), "unexpected `->`", "expected a name")]
+
+
+def test_every_reserved_word_used_as_a_name_is_reported():
+    src = TWO_MACHINES.replace("activity x", "activity data").replace("activity y", "activity if")
+    assert [(w, m) for w, m, _ in where_and_what(src)] == [
+        (at(src, "data"), "`data` is a reserved word"), (at(src, "if"), "`if` is a reserved word")]
+
+
+@pytest.mark.parametrize("old, new, needle, message, hint", [
+    ("activity x", "activty x", "activty", "unknown keyword `activty`", "did you mean `activity`?"),
+    ("actions { R", "acions { R", "acions", "unknown keyword `acions`", "did you mean `actions`?"),
+    ("", "property p : eventualy A@Q\n", "eventualy", "unknown word `eventualy`",
+     "did you mean `eventually`?"),
+    ("", "property p : alway A@P\n", "alway", "unknown word `alway`", "did you mean `always`?"),
+    ("", "system S = A | B\n", "|", "unexpected character '|'", "joined by `||`: `system S = A || B`"),
+    ("", "system S = A, B\n", ", B", "unexpected `,`", "joined by `||`"),
+    ("", "property p : always A@P | B@R\n", "|", "unexpected character '|'", "write `and` / `or`"),
+    ("", "property p : E<> A@Q\n", "E<>", "`E<>` is UPPAAL's notation", "write `reachable P`"),
+    ("", "property p : A[] (A@P or A@Q)\n", "A[]", "`A[]` is UPPAAL's notation", "write `always P`"),
+    ("", "property p : A<> A@Q\n", "A<>", "`A<>` is UPPAAL's notation", "write `eventually P`"),
+    ("", "property p : E [ ] A@Q\n", "E [ ]", "`E[]` is UPPAAL's notation", "esm has no `E[]`"),
+])
+def test_a_misspelt_or_foreign_word_is_named_with_what_was_meant(old, new, needle, message, hint):
+    src = TWO_MACHINES.replace(old, new) if old else TWO_MACHINES + new
+    ((pos, got, got_hint),) = where_and_what(src)
+    assert (pos, got) == (at(src, needle), message) and hint in got_hint, got_hint
+
+
+def test_a_missing_comma_is_suggested_only_where_a_comma_may_stand():
+    src = TWO_MACHINES.replace("activity x", "zzz x")
+    ((_, message, hint),) = where_and_what(src)
+    assert message == "unexpected `zzz`" and "`,`" not in hint
+    src = TWO_MACHINES.replace("actions { R -> R }", "events a b\n  actions { R -> R }")
+    ((_, message, hint),) = where_and_what(src)
+    assert message == "unexpected `b`" and hint.endswith("is a `,` missing?")
+
+
+def test_a_family_over_an_empty_range_is_one_error_that_says_so():
+    src = ("const N = 0\nesm F[i : 0..N-1] {\n  activity x : {P, Q} = P\n  actions { P -> Q }\n}\n"
+           + TWO_MACHINES.split("esm B")[0].replace("esm A", "esm G")
+           + "property p : always count(F, P) >= 0 and G@P\n")
+    ((pos, message, hint),) = where_and_what(src)
+    assert pos == at(src, "0..N-1") and message == "family `F` has no members: `i` ranges over 0..-1"
+    assert hint == "a family has at least one member; for none, leave the family out of the system"
+
+
+@pytest.mark.parametrize("kind, hint", [("0..N-1", "its upper bound, -1, is below its lower bound, 0"),
+                                        ("3..1", "write 1..3?")])
+def test_an_empty_range_says_why_it_is_empty(kind, hint):
+    src = "const N = 0\n" + TWO_MACHINES.replace("activity y : {R} = R",
+                                                 f"activity y : {{R}} = R\n  data d : {kind} = 0")
+    (d,) = diagnostics(src)
+    assert (d.message, d.hint) == (f"empty type {'0..-1' if 'N' in kind else '3..1'}", hint)

@@ -37,7 +37,13 @@ class _ActionLines:
 
     always_accept = ("NEWLINE", "COMMA")  # a comma between actions is made a separator here
 
+    def __init__(self) -> None:
+        # The reserved words that the last parse read as names, in order: each is an error, and
+        # each is reported even when a later syntax error stops the parse.
+        self.reserved_names: list[Token] = []
+
     def process(self, stream: Iterator[Token]) -> Iterator[Token]:
+        self.reserved_names = []
         stack: list[str] = []
         previous = ""
         pending_for = False  # a `for` was met in an actions block: its `{` opens more actions
@@ -54,6 +60,8 @@ class _ActionLines:
                     yield tok  # a stray `;` is a syntax error, reported where it stands
                 continue
             value = tok.value
+            if tok.type == "NAME" and value in KEYWORDS:
+                self.reserved_names.append(tok)
             if value == "for" and stack and stack[-1] == "actions":
                 pending_for = True
             if value == "{":
@@ -596,6 +604,8 @@ def _syntax_error(exc: UnexpectedInput, source: str, filename: str) -> Diagnosti
         hint = None
         if char == "=" and source[exc.pos_in_stream: exc.pos_in_stream + 2] == "==":
             hint = "equality is a single `=`"
+        elif char in "&|" and _IN_SYSTEM.match(source_lines(source)[exc.line - 1]):
+            hint = _JOIN_MACHINES
         elif char in "&|":
             hint = "write `and` / `or`"
         elif char == "!":
@@ -614,9 +624,12 @@ def _syntax_error(exc: UnexpectedInput, source: str, filename: str) -> Diagnosti
     assert isinstance(exc, UnexpectedToken)
     tok = exc.token
     before = (getattr(exc, "token_history", None) or [None])[-1]
-    timed = _time_syntax_error(tok, before, source, filename)
-    if timed is not None:
-        return timed
+    acceptable = _acceptable(exc, parser)
+    known = (_time_syntax_error(tok, before, source, filename)
+             or _foreign_syntax_error(tok, source, filename)
+             or _misspelt_word(tok, before, acceptable, filename))
+    if known is not None:
+        return known
     if isinstance(before, Token) and before.type == "NAME" and before.value in KEYWORDS:
         # The contextual lexer read a keyword as a name because the keyword cannot stand here.
         word = before.value
@@ -628,9 +641,11 @@ def _syntax_error(exc: UnexpectedInput, source: str, filename: str) -> Diagnosti
             hint = "it is a reserved word; choose another name"
         return Diagnostic("error", f"`{word}` cannot stand here", _pos(before), hint, filename)
     found = "a new line" if tok.type == "_SEP" and tok.value != ";" else f"`{tok.value}`"
-    expected = _expected_text(set(exc.expected), parser)
+    expected = _expected_text(acceptable, parser)
     hint = f"expected {expected}"
-    if tok.type == "NAME" and "COMMA" in exc.expected:
+    if tok.value == "," and _IN_SYSTEM.match(source_lines(source)[(tok.line or 1) - 1]):
+        hint = _JOIN_MACHINES
+    elif tok.type == "NAME" and "COMMA" in acceptable:
         hint += "; is a `,` missing?"
     pos = _pos(tok)
     start = tok.start_pos or 0
@@ -643,6 +658,57 @@ def _syntax_error(exc: UnexpectedInput, source: str, filename: str) -> Diagnosti
     elif tok.value == "!":
         hint = "`!` sends on a channel (`c!m`); for inequality write `!=`, for negation `not`"
     return Diagnostic("error", f"unexpected {found}", pos, hint, filename)
+
+
+_IN_SYSTEM = re.compile(r"\s*system\b")
+_JOIN_MACHINES = "the machines of a system are joined by `||`: `system S = A || B`"
+# Words that an operand follows (`eventually P`): misspelt, they read as a name and a name follows.
+_PREFIX_WORDS = ("always", "never", "eventually", "next", "reachable", "not", "forall", "exists", "if")
+
+
+def _acceptable(exc: UnexpectedToken, parser: Lark) -> set[str]:
+    """The terminals the parser could take where it stopped: its table's, not the lexer's (which
+    always accepts a new line and a comma, so a comma looked expected everywhere)."""
+    terminals = {t.name for t in parser.terminals} | {"$END"}
+    try:
+        return {t for t in exc.interactive_parser.choices() if t in terminals}
+    except Exception:  # an exception without its parser: the set lark gives
+        return set(exc.expected)
+
+
+def _misspelt_word(tok: Token, before, acceptable: set[str], filename: str) -> Diagnostic | None:
+    """A name where a keyword stands (`activty x`), or a name read where a misspelt prefix word
+    stood (`eventualy A@Q`): say it is an unknown word and which one was meant."""
+    if tok.type == "NAME":
+        words = [_describe(t, _parser()).strip("`") for t in acceptable]
+        meant = did_you_mean(tok.value, [w for w in words if w.isidentifier()])
+        if meant is not None:
+            return Diagnostic("error", f"unknown keyword `{tok.value}`", _pos(tok), meant, filename)
+    if isinstance(before, Token) and before.type == "NAME" and before.value not in KEYWORDS:
+        meant = did_you_mean(before.value, _PREFIX_WORDS)
+        if meant is not None:
+            return Diagnostic("error", f"unknown word `{before.value}`", _pos(before), meant, filename)
+    return None
+
+
+# UPPAAL's path quantifiers, and what esm writes for each
+_UPPAAL = {"E<>": "write `reachable P`: some reachable state satisfies P",
+           "A[]": "write `always P`", "A<>": "write `eventually P`: every path reaches P",
+           "E[]": "esm has no `E[]`: `always` and `eventually` speak of every path, `reachable` "
+                  "of one state"}
+_UPPAAL_AT_END = re.compile(r"(?<![\w.@\]])([EA])\s*(<\s*>|\[\s*\])$")
+
+
+def _foreign_syntax_error(tok: Token, source: str, filename: str) -> Diagnostic | None:
+    """UPPAAL's `E<> P` and `A[] P`, said in esm's words."""
+    end = tok.end_pos if tok.end_pos is not None else None
+    found = _UPPAAL_AT_END.search(source[:end]) if end is not None else None
+    if found is None:
+        return None
+    quantifier = found.group(1) + re.sub(r"\s", "", found.group(2))
+    where = _offset_pos(source, found.start())
+    return Diagnostic("error", f"`{quantifier}` is UPPAAL's notation", Pos(where.line, where.column,
+                      where.line, where.column + len(found.group(0))), _UPPAAL[quantifier], filename)
 
 
 def _time_syntax_error(tok: Token, before, source: str, filename: str) -> Diagnostic | None:
@@ -723,7 +789,8 @@ def parse(source: str, filename: str = "<input>") -> S.SpecFile:
     try:
         tree = _parser().parse(source)
     except UnexpectedInput as exc:
-        raise SpecError([_syntax_error(exc, source, filename)], source) from None
+        error = _syntax_error(exc, source, filename)
+        raise SpecError([*_reserved_name_errors(source, filename, before=error.pos), error], source) from None
     except _Positioned as exc:  # from the post-lexer
         raise SpecError([Diagnostic("error", exc.message, exc.pos, exc.hint, filename)], source) from None
     try:
@@ -731,7 +798,7 @@ def parse(source: str, filename: str = "<input>") -> S.SpecFile:
     except VisitError as exc:
         inner = exc.orig_exc
         if isinstance(inner, _Keyword):
-            raise SpecError([_keyword_error(inner.tok, source, filename)], source) from None
+            raise SpecError(_reserved_name_errors(source, filename), source) from None
         if isinstance(inner, VisitError) and isinstance(inner.orig_exc, _Positioned):
             inner = inner.orig_exc
         if isinstance(inner, _Positioned):
@@ -743,6 +810,15 @@ def parse(source: str, filename: str = "<input>") -> S.SpecFile:
         raise SpecError([deep], source)
     spec.filename, spec.source = filename, source
     return spec
+
+
+def _reserved_name_errors(source: str, filename: str, before: Pos | None = None) -> list[Diagnostic]:
+    """An error for each reserved word the parse read as a name (before a syntax error at
+    `before`, which is reported itself): every one of them in one run."""
+    names = _parser().options.postlex.reserved_names
+    if before is not None:
+        names = [t for t in names if (t.line, t.column) < (before.line, before.column)]
+    return [_keyword_error(tok, source, filename) for tok in names]
 
 
 def _keyword_error(tok: Token, source: str, filename: str) -> Diagnostic:

@@ -473,6 +473,8 @@ class Expressions:
             self.error("`count` over a family is for properties", node.pos)
             raise _Bail
         members = scope.families.get(node.family)
+        if not members and (scope.incomplete or node.family in self.refused_machines):
+            raise _Bail  # the family was refused, with its own error
         if not members:
             self.error(f"no family `{node.family}` in this system", node.pos,
                        did_you_mean(node.family, scope.families or {}))

@@ -46,6 +46,13 @@ class Machines:
     def _family_members(self, decl: S.EsmDecl) -> list[tuple[dict[str, int], tuple[int, ...]]]:
         if not decl.params:
             return [({}, ())]
+        for p in decl.params:
+            lo, hi = self.const_int(p.range.lo, dict(self.consts)), self.const_int(p.range.hi, dict(self.consts))
+            if hi < lo:
+                self.error(f"family `{decl.name}` has no members: `{p.name}` ranges over {lo}..{hi}",
+                           p.range.pos, "a family has at least one member; for none, leave the family "
+                           "out of the system")
+                raise _Bail
         ranges = [self.const_range(p.range, dict(self.consts), MAX_FAMILY) for p in decl.params]
         names = [p.name for p in decl.params]
         combos = list(itertools.islice(itertools.product(*ranges), MAX_FAMILY + 1))

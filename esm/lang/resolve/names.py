@@ -83,7 +83,7 @@ class Names:
         if hi < lo and empty_ok:
             return range(0)
         if hi < lo:
-            self.error(f"empty range {lo}..{hi}", rng.pos, f"write {hi}..{lo}?")
+            self.error(f"empty range {lo}..{hi}", rng.pos, empty_range_hint(rng, lo, hi))
             raise _Bail
         if limit is not None and hi - lo + 1 > limit:
             self.error(f"range {lo}..{hi} has {hi - lo + 1} members; at most {limit} can be expanded",
@@ -145,7 +145,7 @@ class Names:
         if isinstance(texpr, S.RangeTypeExpr):
             lo, hi = (self.const_int(texpr.range.lo, env), self.const_int(texpr.range.hi, env))
             if hi < lo:
-                self.error(f"empty type {lo}..{hi}", texpr.pos, f"write {hi}..{lo}?")
+                self.error(f"empty type {lo}..{hi}", texpr.pos, empty_range_hint(texpr.range, lo, hi))
                 raise _Bail
             if lo < -MAX_INT or hi > MAX_INT:
                 self.error(f"type {lo}..{hi} is too large: bounds must lie within ±2^62",
@@ -189,3 +189,11 @@ class Names:
         return var
 
 
+
+
+def empty_range_hint(rng: S.Range, lo: int, hi: int) -> str:
+    """Written the wrong way round (`5..1`): the other way. Computed (`0..N-1` with N = 0): what
+    its bounds came to."""
+    if all(isinstance(b, S.IntLit) for b in (rng.lo, rng.hi)):
+        return f"write {hi}..{lo}?"
+    return f"its upper bound, {hi}, is below its lower bound, {lo}"
