@@ -375,3 +375,18 @@ def test_thousands_of_errors_print_the_first_fifty_and_a_count(tmp_path, capsys)
     err = capsys.readouterr().err
     assert err.count(": error: ") == 50
     assert err.rstrip().endswith("… and 70 more (the first 50 are shown; fix these first)")
+
+
+def test_check_reads_the_spec_from_standard_input_given_as_a_dash(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+
+    def check(text: str, *more: str):
+        return subprocess.run([sys.executable, "-m", "esm", "check", "-", *more], cwd=tmp_path, env=env,
+                              input=text, capture_output=True, text=True, timeout=60)
+
+    done = check(BIPED, "--json")
+    assert done.returncode == 0, done.stderr
+    assert '"file": "<stdin>"' in done.stdout and '"states": 14' in done.stdout
+    bad = check(BIPED.replace("L2 -> L1", "L2 -> L9"))
+    assert bad.returncode == EXIT_INPUT and bad.stderr.startswith("<stdin>:")
+    assert "`L9` is not an activity of `CONTROLADOR`" in bad.stderr

@@ -17,7 +17,7 @@ def register(sub) -> None:
     p = sub.add_parser("check", help="check a spec's properties and deadlock freedom",
                        description="Explore the synchronous product of a system breadth-first; report "
                                    "each property, deadlocks and run-time errors with shortest traces.")
-    p.add_argument("file", metavar="FILE", help="the .esm spec")
+    p.add_argument("file", metavar="FILE", help="the .esm spec (`-`: read it from standard input)")
     p.add_argument("--system", metavar="NAME", help="the system to check (default: the file's last system)")
     p.add_argument("--property", action="append", dest="properties", metavar="NAME",
                    help="check only this property (repeatable)")
@@ -90,13 +90,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from ..api import load
     from ..base.files import atomic_output, check_outputs
     from ..base.progress import Progress
     from ..check.report import format_json, format_text
 
-    check_outputs([("--trace-out", args.trace_out)], [("the spec", args.file)])
-    spec = load(args.file)
+    check_outputs([("--trace-out", args.trace_out)], [("the spec", _STDIN if args.file == "-" else args.file)])
+    spec = _load(args.file)
     if not args.quiet:
         for w in spec.warnings:
             print(w.render(spec.source), file=sys.stderr)
@@ -121,12 +120,26 @@ def _check(args: argparse.Namespace) -> int:
     elif args.trace_out and not args.quiet:
         print(f"esm: no counterexample or witness, so {args.trace_out} was not written", file=sys.stderr)
     try:
-        print(format_json(result, args.file) if args.json else format_text(result, sys.stdout))
+        print(format_json(result, spec.filename) if args.json else format_text(result, sys.stdout))
     except BrokenPipeError:  # `esm check … | head`: the verdict still decides the exit code
         from .main import flush_stdout
 
         flush_stdout()
     return exit_code(result)
+
+
+_STDIN = "/dev/stdin"
+
+
+def _load(path: str):
+    """The spec named on the command line; `-` reads it from standard input (bounded as a file
+    is), named `<stdin>` in messages, as compilers name it."""
+    from ..api import load, loads
+    from ..base.files import read_text
+
+    if path != "-":
+        return load(path)
+    return loads(read_text(_STDIN), "<stdin>")
 
 
 OUT_OF_MEMORY = ("esm: error: out of memory while checking; lower --max-memory (or --max-states) "
