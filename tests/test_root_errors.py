@@ -154,3 +154,13 @@ def test_an_empty_range_says_why_it_is_empty(kind, hint):
                                                  f"activity y : {{R}} = R\n  data d : {kind} = 0")
     (d,) = diagnostics(src)
     assert (d.message, d.hint) == (f"empty type {'0..-1' if 'N' in kind else '3..1'}", hint)
+
+
+@pytest.mark.parametrize("guard, word, hint", [
+    ("[for k in 0..1 : x = P]", "for", "in an expression, write `forall k in 0..N : …`"),
+    ("[x = P -> forall k in 0..1 : x = Q]", "forall", "inside `and`, `or`, `->` or `not` needs parentheses"),
+])
+def test_a_loop_or_quantifier_where_it_cannot_stand_says_where_it_can(guard, word, hint):
+    src = TWO_MACHINES.replace("P -> Q ;", f"P -> Q : {guard} ;")
+    ((pos, message, got),) = where_and_what(src)
+    assert (pos, message) == (at(src, word), f"`{word}` cannot stand here") and hint in got

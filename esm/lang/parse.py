@@ -634,7 +634,11 @@ def _syntax_error(exc: UnexpectedInput, source: str, filename: str) -> Diagnosti
         # The contextual lexer read a keyword as a name because the keyword cannot stand here.
         word = before.value
         if word in ("forall", "exists"):
-            hint = f"a quantifier inside `and`, `or` or `not` needs parentheses: `… and ({word} i in 0..N : …)`"
+            hint = (f"a quantifier inside `and`, `or`, `->` or `not` needs parentheses: "
+                    f"`… and ({word} i in 0..N : …)`")
+        elif word == "for":
+            hint = ("`for` repeats actions inside `actions { … }` and updates inside an update block "
+                    "`{ for k in 0..N { y[k] := 0 } }`; in an expression, write `forall k in 0..N : …`")
         elif word in ("always", "never", "eventually", "next", "until", "reachable"):
             hint = "temporal operators apply to whole formulas (`always P`), not inside an expression"
         else:
