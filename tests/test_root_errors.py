@@ -164,3 +164,13 @@ def test_a_loop_or_quantifier_where_it_cannot_stand_says_where_it_can(guard, wor
     src = TWO_MACHINES.replace("P -> Q ;", f"P -> Q : {guard} ;")
     ((pos, message, got),) = where_and_what(src)
     assert (pos, message) == (at(src, word), f"`{word}` cannot stand here") and hint in got
+
+
+@pytest.mark.parametrize("old, new, needle", [
+    ("actions { R -> R }", "events nexts foo\n  actions { R -> R }", "foo"),  # a comma is missing
+    ("", "property p : always count(i : A@P) > 0\n", ": A@P"),  # `in` is missing
+])
+def test_a_name_near_a_keyword_is_no_misspelling_where_the_keyword_cannot_stand(old, new, needle):
+    src = TWO_MACHINES.replace(old, new) if old else TWO_MACHINES + new
+    ((pos, message, hint),) = where_and_what(src)
+    assert pos == at(src, needle) and message.startswith("unexpected") and "did you mean" not in hint

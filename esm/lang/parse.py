@@ -667,7 +667,7 @@ def _syntax_error(exc: UnexpectedInput, source: str, filename: str) -> Diagnosti
 _IN_SYSTEM = re.compile(r"\s*system\b")
 _JOIN_MACHINES = "the machines of a system are joined by `||`: `system S = A || B`"
 # Words that an operand follows (`eventually P`): misspelt, they read as a name and a name follows.
-_PREFIX_WORDS = ("always", "never", "eventually", "next", "reachable", "not", "forall", "exists", "if")
+_PREFIX_WORDS = ("always", "never", "eventually", "next", "reachable", "not", "forall", "exists")
 
 
 def _acceptable(exc: UnexpectedToken, parser: Lark) -> set[str]:
@@ -688,7 +688,9 @@ def _misspelt_word(tok: Token, before, acceptable: set[str], filename: str) -> D
         meant = did_you_mean(tok.value, [w for w in words if w.isidentifier()])
         if meant is not None:
             return Diagnostic("error", f"unknown keyword `{tok.value}`", _pos(tok), meant, filename)
-    if isinstance(before, Token) and before.type == "NAME" and before.value not in KEYWORDS:
+    # `@` may follow only a name in an expression: there a misspelt prefix word is read as a name.
+    if isinstance(before, Token) and before.type == "NAME" and before.value not in KEYWORDS \
+            and "AT" in acceptable and len(before.value) > 2:
         meant = did_you_mean(before.value, _PREFIX_WORDS)
         if meant is not None:
             return Diagnostic("error", f"unknown word `{before.value}`", _pos(before), meant, filename)
