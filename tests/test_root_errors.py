@@ -174,3 +174,13 @@ def test_a_name_near_a_keyword_is_no_misspelling_where_the_keyword_cannot_stand(
     src = TWO_MACHINES.replace(old, new) if old else TWO_MACHINES + new
     ((pos, message, hint),) = where_and_what(src)
     assert pos == at(src, needle) and message.startswith("unexpected") and "did you mean" not in hint
+
+
+def test_every_mistake_found_while_reading_is_reported_in_one_run():
+    src = TWO_MACHINES.replace("activity x", "activity data").replace(
+        "activity y : {R} = R", "activity y : {R} = R\n  data n : 0..3 = maxx(1, 2)\n  data m : 0..3 = "
+        + "9" * 90).replace("R -> R", "R -> R : [B.n@R]")
+    assert [(w, m) for w, m, _ in where_and_what(src)] == [
+        (at(src, "data :"), "`data` is a reserved word"), (at(src, "maxx"), "unknown function `maxx`"),
+        (at(src, "9" * 90), "the number has 90 digits; numbers lie within ±2^256 (78 digits)"),
+        (at(src, "B.n"), "expected a machine before `@`, not a variable")]

@@ -152,11 +152,6 @@ _FAIR_ACTIONS = object()  # marks `fair KIND actions …` in the transformer's c
 _LOSSY = object()  # marks `lossy` in a channel declaration
 
 
-class _Keyword(Exception):
-    def __init__(self, tok: Token):
-        self.tok = tok
-
-
 @v_args(meta=True)
 class _ToSyntax(Transformer_NonRecursive):
     """Parse tree → `syntax` dataclasses. Non-recursive, so that a chain of ten thousand `->` is
@@ -165,16 +160,24 @@ class _ToSyntax(Transformer_NonRecursive):
     def __init__(self, source: str):
         super().__init__()
         self.lines = source_lines(source)
+        self.mistakes: list[_Positioned] = []
+
+    def _call_userfunc(self, tree, new_children=None):
+        """A mistake found while building a node (a number too long, an unknown function) is kept,
+        and a number stands in for the expression, so that the build goes on and every such
+        mistake is reported in one run. (Reserved words used as names are kept by the post-lexer.)"""
+        try:
+            return super()._call_userfunc(tree, new_children)
+        except VisitError as exc:
+            if not isinstance(exc.orig_exc, _Positioned):
+                raise
+            self.mistakes.append(exc.orig_exc)
+            return S.IntLit(0, exc.orig_exc.pos)
 
     def text(self, meta) -> str:
         return _slice(self.lines, _pos(meta))
 
     # -- names
-
-    def NAME(self, tok: Token):
-        if tok.value in KEYWORDS:
-            raise _Keyword(tok)
-        return tok
 
     def name(self, meta, children):
         ident, *indexes = children
@@ -234,9 +237,8 @@ class _ToSyntax(Transformer_NonRecursive):
     def in_activity(self, meta, children):
         qual, activity = children
         if qual.machine is not None:
-            raise VisitError("in_activity", None, _Positioned(
-                "expected a machine before `@`, not a variable", qual.pos,
-                "write `M@A` with M a machine name, e.g. `P_E@S_E`"))
+            raise _Positioned("expected a machine before `@`, not a variable", qual.pos,
+                              "write `M@A` with M a machine name, e.g. `P_E@S_E`")
         return S.InActivity(qual.name, activity, _pos(meta))
 
     def range(self, meta, children):
@@ -799,18 +801,12 @@ def parse(source: str, filename: str = "<input>") -> S.SpecFile:
         raise SpecError([*_reserved_name_errors(source, filename, before=error.pos), error], source) from None
     except _Positioned as exc:  # from the post-lexer
         raise SpecError([Diagnostic("error", exc.message, exc.pos, exc.hint, filename)], source) from None
-    try:
-        spec = _ToSyntax(source).transform(tree)
-    except VisitError as exc:
-        inner = exc.orig_exc
-        if isinstance(inner, _Keyword):
-            raise SpecError(_reserved_name_errors(source, filename), source) from None
-        if isinstance(inner, VisitError) and isinstance(inner.orig_exc, _Positioned):
-            inner = inner.orig_exc
-        if isinstance(inner, _Positioned):
-            raise SpecError([Diagnostic("error", inner.message, inner.pos, inner.hint, filename)],
-                            source) from None
-        raise
+    builder = _ToSyntax(source)
+    spec = builder.transform(tree)
+    mistakes = [*_reserved_name_errors(source, filename),
+                *(Diagnostic("error", m.message, m.pos, m.hint, filename) for m in builder.mistakes)]
+    if mistakes:
+        raise SpecError(sorted(mistakes, key=lambda d: (d.pos.line, d.pos.column)), source)
     deep = _depth_error(spec, filename)
     if deep:
         raise SpecError([deep], source)
