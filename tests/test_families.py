@@ -45,7 +45,7 @@ def test_a_property_naming_a_member_outside_the_system_is_an_error():
     with pytest.raises(SpecError) as info:
         load(LEGS + "system X = Leg[0..2]\nproperty p : never Leg[3]@T\n")
     [d] = info.value.diagnostics
-    assert d.message == "system `X` has no machine `Leg[3]`" and (d.pos.line, d.pos.column) == (11, 20)
+    assert d.message == "unknown machine `Leg[3]` in system `X`" and (d.pos.line, d.pos.column) == (11, 20)
     assert "add `Leg[3]` to `X`" in d.hint
 
 

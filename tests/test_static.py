@@ -403,13 +403,19 @@ def test_unknown_names_in_property():
 
 def test_machine_outside_the_system_in_property():
     src = TWO + "system Z = A\nproperty p : always B@S\n"
-    the_error(src, "B@S", message="system `Z` has no machine `B`", hint="add `B` to `Z`")
+    the_error(src, "B@S", message="unknown machine `B` in system `Z`", hint="add `B` to `Z`")
+
+
+def test_an_end_of_a_system_naming_a_machine_it_lacks_says_where_the_machine_is():
+    src = TWO + "system Y = A || B\nsystem Z = A { end B@S }\n"
+    the_error(src, "B@S", message="unknown machine `B` in system `Z`",
+              hint="`B` is in `Y`, not in `Z`; an `end` inside a system's declaration names only")
 
 
 def test_a_property_naming_a_machine_absent_from_one_of_two_systems_says_which():
     src = TWO + "system Y = A || B\nsystem Z = A\nproperty p : always B@S or A@S\n"
-    the_error(src, "B@S", message="system `Z` has no machine `B`",
-              hint="`B` is in `Y`; properties apply to every system of the file")
+    the_error(src, "B@S", message="unknown machine `B` in system `Z`",
+              hint="`B` is in `Y`, not in `Z`; properties and top-level `end`s apply to every system")
 
 
 def test_property_must_be_boolean_and_say_when():

@@ -324,20 +324,25 @@ class Expressions:
             raise _Bail  # the system lost a machine to an error: that error is the one to fix
         if inst is None or inst.machine is None:
             if mname in self.instances and scope.system:
-                self._outside_system(mname, name.pos, scope.system)
+                self._outside_system(mname, name.pos, scope)
             else:
                 self.error(f"unknown machine `{mname}`", name.pos, did_you_mean(mname, scope.machines))
             raise _Bail
         return inst
 
-    def _outside_system(self, machine: str, pos: Pos, system: str) -> None:
-        """A property names a machine that one of the file's systems lacks: say which, and where
-        the machine is."""
+    def _outside_system(self, machine: str, pos: Pos, scope: _Scope) -> None:
+        """A property or an `end` names a machine that a system of the file lacks: say which, and
+        where the machine is."""
+        system = scope.system
         having = self.systems_with(machine)  # type: ignore[attr-defined]
-        where = (f"`{machine}` is in {', '.join(f'`{s}`' for s in having)}; " if having else "")
-        self.error(f"system `{system}` has no machine `{machine}`", pos,
-                   f"{where}properties apply to every system of the file: add `{machine}` to "
-                   f"`{system}`, or check the systems in separate files")
+        where = (f"`{machine}` is in {', '.join(f'`{s}`' for s in having)}, not in `{system}`; "
+                 if having else "")
+        if scope.where == "system end":
+            hint = f"{where}an `end` inside a system's declaration names only that system's machines"
+        else:
+            hint = (f"{where}properties and top-level `end`s apply to every system of the file: add "
+                    f"`{machine}` to `{system}`, or check the systems in separate files")
+        self.error(f"unknown machine `{machine}` in system `{system}`", pos, hint)
 
     def _compile_qualified_var(self, node: S.Qualified, scope: _Scope):
         if scope.machines is None:  # a machine's own expression naming another machine's variable

@@ -114,7 +114,8 @@ class Systems:
         system.handshakes = self._handshakes(system, quiet)
         self._no_double_assignment(system)
         system.properties = self._properties(system, parts, slot_of, lost)
-        system.ends = self._ends(self._end_scope, [*self.spec.ends, *(own_ends or [])])
+        system.ends = (self._ends(self._end_scope, self.spec.ends)
+                       + self._ends(replace(self._end_scope, where="system end"), own_ends or []))
         system.uncontrollable = list(self.part2.uncontrollable)
         self.lay_out_timers(system)  # type: ignore[attr-defined]
         system.fairness = self._fairness(system)
