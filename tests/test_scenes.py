@@ -263,7 +263,7 @@ def test_povray_renders_tiny_frames_and_keeps_the_seeds_files(tmp_path):
     files = sorted(p.name for p in (tmp_path / "pov").iterdir())
     assert "scene.pov" in files and "frame00000.inc" in files and "frame00001.inc" in files
     inc = (tmp_path / "pov" / "frame00000.inc").read_text()
-    assert "#declare pendulum_bob = array[1]" in inc
+    assert "#declare P_pendulum_bob = array[1]" in inc
     assert not np.array_equal(first, second)  # the bob moved
     assert first[..., :3].std() > 10  # a shaded picture, not a blank one
 
@@ -275,7 +275,7 @@ def test_povray_draws_a_walk_in_3d(tmp_path, capsys):
                  "-o", str(out), "--renderer", "povray", "--duration", "0.2", "--fps", "10", "--size", "64x64",
                  "--pov-dir", str(tmp_path / "pov"), "-q"]) == 0
     inc = (tmp_path / "pov" / "frame00001.inc").read_text()
-    assert inc.count("#declare leg_") == 6 and "#declare CameraX" in inc and "#declare body" in inc
+    assert inc.count("#declare P_leg_") == 6 and "#declare CameraX" in inc and "#declare P_body" in inc
     import imageio.v3 as iio
 
     assert len(list(iio.imread(out, index=None))) == 2

@@ -9,9 +9,11 @@ picture, so z changes sign on the way out.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import tempfile
+import unicodedata
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
@@ -21,7 +23,8 @@ from ..actors.shapes import BALL, BOX, POLYLINE, Part
 from ..actors.stage import Stage
 from ..base.errors import InputError
 
-__all__ = ["find_povray", "PovrayRenderer", "scene_text", "frame_text", "TEXTURES"]
+__all__ = ["find_povray", "PovrayRenderer", "scene_text", "frame_text", "TEXTURES", "part_identifiers",
+           "sdl_comment"]
 
 TEXTURES = {
     "metal": "pigment { color rgb <0.55, 0.58, 0.62> } finish { metallic specular 0.6 roughness 0.02 reflection 0.25 }",
@@ -32,6 +35,37 @@ TEXTURES = {
     "frame": "pigment { color rgb <0.75, 0.77, 0.80> } finish { metallic specular 0.5 reflection 0.2 }",
 }
 LOOKAHEAD = 4  # frames handed to POV-Ray ahead of the one asked for
+# The scene file's own identifiers, which no part may take (`I` counts a polyline's points).
+OWN_IDENTIFIERS = frozenset({"CameraX", "Violated", "I"})
+IDENTIFIER_LENGTH = 40  # of the name's part of an identifier; longer names are cut (and numbered)
+_NOT_IDENTIFIER = re.compile(r"[^A-Za-z0-9_]")
+
+
+def part_identifiers(parts: list[Part]) -> list[str]:
+    """A POV-Ray identifier for each part, in order: `P_` then the part's name with accents
+    dropped and every other character that an identifier cannot hold made `_`, numbered
+    (`_2`, `_3`, …) when it would equal an earlier one. A part's name comes from the scene file
+    (an actor's name is any string), so it is never pasted into the SDL itself. The prefix starts
+    with a capital letter, and every word POV-Ray reserves is lower-case."""
+    taken = set(OWN_IDENTIFIERS)
+    out = []
+    for part in parts:
+        plain = unicodedata.normalize("NFKD", part.name).encode("ascii", "ignore").decode("ascii")
+        base = "P_" + _NOT_IDENTIFIER.sub("_", plain)[:IDENTIFIER_LENGTH]
+        ident, number = base, 1
+        while ident in taken:
+            number += 1
+            ident = f"{base}_{number}"
+        taken.add(ident)
+        out.append(ident)
+    return out
+
+
+def sdl_comment(text: str) -> str:
+    """`text` as the body of a `//` comment: one line of printable ASCII, since a line break of
+    any kind would end the comment and let the rest be read as SDL."""
+    ascii_text = text.encode("ascii", "backslashreplace").decode("ascii")
+    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in ascii_text)
 
 
 def find_povray() -> str:
@@ -74,7 +108,9 @@ def scene_text(stage: Stage, size: tuple[int, int]) -> str:
     """The fixed scene file: it draws every part from the arrays a frame's include declares."""
     centre, eye, extent = _camera(stage)
     width, height = size
-    lines = ["// esm: the fixed scene; each frame's data comes from frameNNNNN.inc (+HI)",
+    idents = part_identifiers(stage.parts)
+    lines = [f"// esm: {sdl_comment(stage.title)}, the fixed scene; each frame's data comes from "
+             "frameNNNNN.inc (+HI)",
              "#version 3.7;",
              "global_settings { assumed_gamma 1.0 }",
              "#ifndef (CameraX) #declare CameraX = 0; #end",
@@ -86,9 +122,9 @@ def scene_text(stage: Stage, size: tuple[int, int]) -> str:
              "background { color rgb (Violated ? <0.96, 0.71, 0.71> : <0.53, 0.81, 0.92>) }",
              "plane { y, 0 pigment { checker color rgb <0.80, 0.25, 0.2> color rgb <0.95, 0.85, 0.3> "
              f"scale {max(extent / 6, 0.1):.4f} }} finish {{ diffuse 0.8 }} }}"]
-    for part in stage.parts:
+    for part, name in zip(stage.parts, idents):
         texture = TEXTURES.get(part.style, TEXTURES["body"])
-        name = part.name
+        lines.append(f"// {name}: {sdl_comment(part.name)}")
         if part.shape == BALL:
             lines.append(f"sphere {{ {name}[0], {part.radius:.5f} {texture} }}")
         elif part.shape == BOX:
@@ -110,9 +146,9 @@ def frame_text(stage: Stage, index: int) -> str:
              f"#declare Violated = {1 if stage.violated[index] else 0};"]
     if stage.camera_x is not None:
         lines.append(f"#declare CameraX = {float(stage.camera_x[index]):.5f};")
-    for part in stage.parts:
+    for part, name in zip(stage.parts, part_identifiers(stage.parts)):
         pts = part.points[index]
-        lines.append(f"#declare {part.name} = array[{len(pts)}] {{{', '.join(_vec(p) for p in pts)}}};")
+        lines.append(f"#declare {name} = array[{len(pts)}] {{{', '.join(_vec(p) for p in pts)}}};")
     return "\n".join(lines) + "\n"
 
 
