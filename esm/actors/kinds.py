@@ -21,7 +21,7 @@ from .path import Circle, NoPath, plan_path, potential_field
 from .damper import Damper
 from .integration import StepTooLarge
 from .pendulum import EXTREMES, Pendulum
-from .rotation import RigidBody, box_inertia, euler_parameters, rotation_matrix
+from .rotation import FASTEST_SPIN, RigidBody, box_inertia, euler_parameters, rotation_matrix
 from .shapes import BALL, BOX, POLYLINE, Part
 
 __all__ = ["Param", "Mode", "ActorKind", "KINDS", "register", "kind_names"]
@@ -94,6 +94,18 @@ class ActorKind:
         """Problems between the actor's values, as (key, message, hint); none by default."""
         return []
 
+    def size_problem(self) -> tuple[str, str, str] | None:
+        """(key, message, hint) when moving the actor up to its horizon would take more work or
+        memory than a kind allows; None by default."""
+        return None
+
+    def refuse_oversized(self) -> None:
+        """Raise the size problem as an ActorProblem: a --duration longer than the scene's shows
+        it only when the actor moves, after the scene file was checked."""
+        problem = self.size_problem()
+        if problem is not None:
+            raise ActorProblem(problem[1], (), problem[0], problem[2])
+
     def meet(self, others: list["ActorKind"], gait: Any) -> None:
         """Called once all the scene's actors (`others`, self among them) and its gait (or None)
         exist: an actor that depends on others (a path on the obstacles) looks at them here."""
@@ -132,6 +144,28 @@ TORQUE = Bounds(-1e9, 1e9, "N·m")
 SPIN = Bounds(-1000.0, 1000.0, "rad/s")
 STEP = Bounds(0.0, 1.0, "seconds", open_low=True)
 TOLERANCE = Bounds(0.0, 100.0, "metres", open_low=True)
+# The work an integrating kind may do, bounded before its arrays are allocated: an hour (the
+# longest duration) at the default step fits each.
+MAX_DAMPER_SAMPLES = 4_000_000  # x_i of one mode by 3.6 (32 MB, a tenth of a second)
+MAX_ROTATION_STEPS = 400_000  # Runge–Kutta steps of one run (about 0.2 ms each, with the check)
+MAX_GRID_POINTS = 160_000  # of a path's potential field: 400 × 400 takes 4 s and 360 MB
+THINNEST_BOX = 1e-12  # the least principal moment of inertia of a box over the largest
+
+
+def _significant(value: float, up: bool) -> float:
+    """`value` to two significant digits, rounded up or down, so that a hint's value passes."""
+    if not (math.isfinite(value) and value > 0):
+        return value
+    scale = 10 ** (math.floor(math.log10(value)) - 1)
+    return (math.ceil if up else math.floor)(value / scale * (1 - 1e-12 if up else 1 + 1e-12)) * scale
+
+
+def _too_many(samples: float, limit: int, what: str, horizon: float) -> str | None:
+    """The words for `samples` steps over the horizon when they are more than `limit`, else None."""
+    if samples <= limit:
+        return None
+    shown = "too many" if not math.isfinite(samples) else f"{samples:.3g}"
+    return f"{shown} {what} over the {horizon:g} s animated, more than the {limit:,} allowed"
 
 
 @register
@@ -210,6 +244,11 @@ class _Segments:
     def add(self, segment: _Segment) -> None:
         while self.items and self.items[-1].start >= segment.start - 1e-12:
             self.items.pop()  # a mode left at the instant it was entered
+        if self.items:  # the last mode's motion past this one's start is never read: let it go
+            last = self.items[-1]
+            keep = int(math.ceil((segment.start - last.start) / last.step)) + 2
+            if keep < len(last.values):
+                last.values = last.values[:keep].copy()
         self.items.append(segment)
 
     def at(self, times: np.ndarray) -> np.ndarray:
@@ -253,16 +292,40 @@ class DamperKind(ActorKind):
         super().__init__(name, values, horizon)
         self.model = Damper(values["mass"], values["stiffness"], values["damping"])
         step = values["step"]
-        self.step = step if step > 0 else min(0.001, self.model.largest_step())
+        # (a hair under the largest step, which the check, rounding differently, may find too coarse)
+        self.step = step if step > 0 else min(0.001, self.model.largest_step() * (1 - 1e-9))
         self.motion = _Segments()
         self.motion.add(_Segment(0.0, self.step, np.zeros((1, 1))))
 
     def check(self) -> list[tuple[str, str, str]]:
+        too_long = self.size_problem()
+        if too_long is not None:
+            return [too_long]
         try:
             self.model.check_step(self.step)
         except StepTooLarge as exc:
             return [("step", str(exc), f"use step = {exc.suggested:g} or less (or leave it out)")]
         return []
+
+    def size_problem(self) -> tuple[str, str, str] | None:
+        """(key, message, hint) when a mode's x_i over the horizon would be more than
+        MAX_DAMPER_SAMPLES: a step given that fine, or a mass so light (a spring so stiff) that
+        the step 3.6 can trust is (1 ms or less, ω_n·Δt ≤ 0.0163)."""
+        samples = self.horizon / self.step if self.step > 0 else math.inf
+        over = _too_many(samples, MAX_DAMPER_SAMPLES, "steps of eq. 3.6", self.horizon)
+        if over is None:
+            return None
+        finest = self.horizon / MAX_DAMPER_SAMPLES  # the finest step that fits
+        if self.values["step"] > 0:
+            return ("step", f"the step {self.step:g} s makes {over}",
+                    f"use step = {_significant(finest, up=True):g} or more, or a shorter duration")
+        m, k = self.model.mass, self.model.stiffness
+        trusted = Damper(1.0, 1.0, 0.0).largest_step()  # ω_n·Δt of the coarsest step 3.6 can trust
+        return ("mass", f"with mass {m:g} kg and stiffness {k:g} N/m the step eq. 3.6 can trust is "
+                        f"{self.step:.3g} s, which makes {over}",
+                f"a mass of at least {_significant(k * (finest / trusted) ** 2, up=True):g} kg, a "
+                f"stiffness of at most {_significant(m * (trusted / finest) ** 2, up=False):g} N/m, "
+                "or a shorter duration")
 
     def state(self, now: float) -> tuple[float, float]:
         """x and x' at `now` (x' from the backward difference over one step, 3.3)."""
@@ -270,6 +333,7 @@ class DamperKind(ActorKind):
         return float(x1), float((x1 - x0) / self.step)
 
     def enter(self, mode: Mode, now: float) -> float | None:
+        self.refuse_oversized()
         x, v = self.state(now)
         force = self.mode_value(mode, "force")
         count = max(1, int(math.ceil((self.horizon - now) / self.step)) + 1)
@@ -345,7 +409,12 @@ class RotatingBodyKind(ActorKind):
 
     def __init__(self, name: str, values: dict[str, Any], horizon: float):
         super().__init__(name, values, horizon)
-        self.model = RigidBody(box_inertia(values["mass"], values["size"]))
+        # Euler's equations with the inertia and the torque divided by one scale, m·(largest
+        # side)², are the same equations: integrated so, a box of 1e-300 kg or 1e-300 m neither
+        # underflows nor overflows.
+        longest = max(values["size"])
+        self.model = RigidBody(box_inertia(1.0, [side / longest for side in values["size"]]))
+        self.torque_scale = values["mass"] * longest * longest
         self.step = values["step"]
         a, b, c = values["orientation"]
         eps = _quaternion_product(_quaternion_product(euler_parameters([1, 0, 0], a), euler_parameters([0, 1, 0], b)),
@@ -354,11 +423,51 @@ class RotatingBodyKind(ActorKind):
         self.motion.add(_Segment(0.0, self.step, np.concatenate([values["angular_velocity"], eps])[None]))
         self.pending: tuple[float, tuple[float, ...]] | None = None  # (start, torque) of the open mode
 
+    def check(self) -> list[tuple[str, str, str]]:
+        problems = []
+        moments = np.diag(self.model.inertia)
+        if moments.min() < THINNEST_BOX * moments.max():  # the root problem: no torque can turn it
+            return [("size", f"the box {list(self.values['size'])} m is too thin to turn: its "
+                                     f"moments of inertia are {moments.min() / moments.max():.2g} of one "
+                                     "another, and Euler's equations divide by them",
+                             "make no side a million times shorter than another")]
+        over = self.size_problem()
+        if over is not None:
+            problems.append(over)
+        for activity, mode in self.modes.items():
+            # ω grows by up to |N|/I_min a second: past FASTEST_SPIN the run blows up at any step.
+            with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+                gain = float(np.linalg.norm(self._torque(mode)) / moments.min() * self.horizon)
+            if "torque" in mode.values and not gain <= FASTEST_SPIN:
+                problems.append(((("modes", activity), "torque"),
+                                 f"a torque of {list(mode.values['torque'])} N·m on a box of "
+                                 f"{self.values['mass']:g} kg and sides {list(self.values['size'])} m would "
+                                 f"spin it faster than {FASTEST_SPIN:g} rad/s within the {self.horizon:g} s "
+                                 "animated", "a smaller torque, or a heavier or larger box"))
+        return problems  # type: ignore[return-value]
+
+    def size_problem(self) -> tuple[str, str, str] | None:
+        """(key, message, hint) when the run over the horizon would take more than
+        MAX_ROTATION_STEPS steps."""
+        over = _too_many(self.horizon / self.step, MAX_ROTATION_STEPS, "Runge–Kutta steps", self.horizon)
+        if over is None:
+            return None
+        return ("step", f"the step {self.step:g} s makes {over}",
+                f"use step = {_significant(self.horizon / MAX_ROTATION_STEPS, up=True):g} or more, or a "
+                "shorter duration")
+
+    def _torque(self, mode: Mode) -> np.ndarray:
+        """The mode's torque on the scaled box (infinite where it overflows)."""
+        torque = np.asarray(self.mode_value(mode, "torque"), dtype=float)
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            return np.where(torque == 0, 0.0, torque / self.torque_scale)
+
     def enter(self, mode: Mode, now: float) -> float | None:
         # Integrated lazily: a mode is integrated up to when the next one begins (or to the
         # horizon when the parts are asked for), so a mode left at once costs nothing.
+        self.refuse_oversized()
         self._integrate_until(now)
-        self.pending = (now, tuple(self.mode_value(mode, "torque")))
+        self.pending = (now, tuple(self._torque(mode)))
         return None
 
     def _integrate_until(self, end: float) -> None:
@@ -792,6 +901,9 @@ class PathKind(ActorKind):
             self.problem = ("region", "the region must be (xmin, zmin, xmax, zmax) with xmin < xmax and "
                             "zmin < zmax", "e.g. region = [-1, -2, 6, 2]")
             return
+        self.problem = self.size_problem()
+        if self.problem is not None:
+            return
         try:
             field = potential_field(v["region"], obstacles, resolution=v["resolution"])
             path = plan_path(field, v["start"], v["goal"], clearance=v["clearance"], alpha=v["alpha"])
@@ -809,6 +921,21 @@ class PathKind(ActorKind):
 
     def check(self) -> list[tuple[str, str, str]]:
         return [self.problem] if self.problem else []
+
+    def size_problem(self) -> tuple[str, str, str] | None:
+        """(key, message, hint) when the potential field's grid would have more than
+        MAX_GRID_POINTS points (its direct solution takes memory faster than the points)."""
+        x0, z0, x1, z1 = self.values["region"]
+        resolution = self.values["resolution"]
+        points = ((x1 - x0) / resolution + 1) * ((z1 - z0) / resolution + 1)
+        if points <= MAX_GRID_POINTS:
+            return None
+        coarsest = math.sqrt((x1 - x0) * (z1 - z0) / MAX_GRID_POINTS) * 1.05  # the +1s and rounding
+        key = "region" if resolution == self.params["resolution"].default else "resolution"
+        return (key, f"the region {x1 - x0:g} × {z1 - z0:g} m at a resolution of {resolution:g} m is a "
+                     f"grid of {points:.3g} points, more than the {MAX_GRID_POINTS:,} allowed for the "
+                     "potential field (solved directly: about 2.5 KB a point)",
+                f"use resolution = {_significant(coarsest, up=True):g} or more, or a smaller region")
 
     @property
     def length(self) -> float:

@@ -15,9 +15,10 @@ import numpy as np
 
 from .integration import StepTooLarge
 
-__all__ = ["RigidBody", "box_inertia", "rotation_matrix", "euler_parameters", "TOLERANCE"]
+__all__ = ["RigidBody", "box_inertia", "rotation_matrix", "euler_parameters", "TOLERANCE", "FASTEST_SPIN"]
 
 TOLERANCE = 1e-6  # relative change of ω and ε over a run when the step is halved
+FASTEST_SPIN = 1e12  # rad/s: a body spinning faster has blown up (the step, or the torque on it)
 
 
 def box_inertia(mass: float, size) -> np.ndarray:
@@ -73,7 +74,7 @@ class RigidBody:
             state = tuple(a + h / 6 * (b + 2 * c + 2 * d + e) for a, b, c, d, e in zip(state, k1, k2, k3, k4))
             norm = math.sqrt(sum(v * v for v in state[3:]))
             state = state[:3] + tuple(v / norm for v in state[3:])
-            if not all(math.isfinite(v) and abs(v) < 1e12 for v in state[:3]):
+            if not all(math.isfinite(v) and abs(v) < FASTEST_SPIN for v in state[:3]):
                 raise StepTooLarge(f"the rotation blew up after {i} steps of {step:g} s", step, step / 10)
             out[i] = state
         return out[:, :3], out[:, 3:]
