@@ -33,7 +33,7 @@ from ..check.verdicts import failing_invariants
 from ..lang.model import Action, Machine, System
 
 __all__ = ["DEFAULT_MAX_NODES", "FORMATS", "DiagramTooLarge", "GraphvizMissing", "ProductView",
-           "action_label", "channel_ends", "machines_graph", "machines_svg", "merge_self_loops",
+           "action_label", "channel_ends", "step_text", "machines_graph", "machines_svg", "merge_self_loops",
            "product_graph", "render", "svg"]
 
 DEFAULT_MAX_NODES = 200
@@ -59,23 +59,33 @@ class GraphvizMissing(EsmError):
 # ---------------------------------------------------------------- labels
 
 
+def _updates(action: Action) -> str:
+    """The action's update block as written, `{ y := e }`, or ""."""
+    return f"{{ {action.update_text} }}" if action.update_text else ""
+
+
 def action_label(action: Action) -> str:
-    """`[guard] operation` as written; `[guard]` or `operation` alone; `τ` for a bare internal step."""
+    """`[guard] operation { updates }` as written, each part only when there is one; `τ` for a
+    bare internal step."""
     guard = f"[{action.guard_text}]" if action.guard_text else ""
-    label = " ".join(part for part in (guard, action.op_text) if part) or "τ"
+    label = " ".join(part for part in (guard, action.op_text, _updates(action)) if part) or "τ"
     return f"{label} {action.bounds_text}" if action.timed else label  # section 16: `press [2, 4]`
 
 
-def _product_step_label(step: Step, system: System) -> str:
-    """The event or handshake of a step; an internal step shows its guard, since `τ` alone
-    would not tell apart a machine's several internal steps."""
-    label = step_label(step, system)
-    if step.kind != "local":
-        return label
-    action = step.actions[0]
-    if not action.op_text and action.guard_text:
-        return f"τ [{action.guard_text}]"
-    return label
+def step_text(step: Step, system: System) -> str:
+    """A step as the product view and the simulator's step buttons show it: the trace's label
+    (the event, the handshake, every participant's operation) with each action's update block;
+    an internal step without an operation shows its guard, since `τ` alone would not tell
+    apart a machine's several internal steps."""
+    if step.kind in ("tick", "drop") or not step.actions:
+        return step_label(step, system)
+    parts = []
+    for action in step.actions:
+        operation = action.op_text or ("" if action.update_text else "τ")
+        if step.kind == "local" and not action.op_text and action.guard_text:
+            operation = f"{operation} [{action.guard_text}]" if operation else f"[{action.guard_text}]"
+        parts.append(" ".join(p for p in (operation, _updates(action)) if p))
+    return " / ".join(parts)
 
 
 def _numbered(label: str, numbers: Sequence[int]) -> str:
@@ -333,7 +343,7 @@ def _view(system: System, graph: StateGraph, machines: list[str] | None
     edges: dict[tuple, _Edge] = {}
     for src, step, dst in graph.edges:
         ident = _edge_ident(system, keys[src], step, keys[dst], machines)
-        edge = edges.setdefault(ident, _Edge(keys[src], keys[dst], _product_step_label(step, system)))
+        edge = edges.setdefault(ident, _Edge(keys[src], keys[dst], step_text(step, system)))
         edge.count += 1
     return nodes, edges
 
@@ -344,7 +354,7 @@ def _edge_ident(system: System, src: Hashable, step: Step, dst: Hashable,
     in a quotient."""
     if machines is None:
         return (src, _step_key(step), dst)
-    return (src, _product_step_label(step, system), dst)
+    return (src, step_text(step, system), dst)
 
 
 def _violations(system: System, states: list[State]) -> list[list[str]]:

@@ -267,6 +267,7 @@ class Action:
     text: str = ""  # as written, for reports and diagrams
     guard_text: str = ""  # the guard as written ("" when omitted)
     op_text: str = ""  # the operation as written ("" when none)
+    update_text: str = ""  # the update block's assignments as written, `y := e, x := 0` ("" when none)
     pos: Pos = NOWHERE
     fields: tuple["Field", ...] = ()  # every field of a send or receive (part two: several)
     lower: int = 0  # section 16: `within [lower, upper]` in ticks; upper None is `inf`

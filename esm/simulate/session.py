@@ -20,6 +20,7 @@ from ..check.reference import valid_end
 from ..check.report import moves_text, show_value
 from ..check.trace import Trace, queue_text, step_label, step_values, ticks_of
 from ..check.verdicts import failing_invariants
+from ..drawing.diagram import step_text  # the product view's wording: update blocks and guards too
 from ..lang.model import System
 
 __all__ = ["Session", "StepChoice", "MAX_RANDOM_STEPS", "MAX_HISTORY"]
@@ -276,7 +277,7 @@ class Session:
         system = self.system
         index = {m.name: i for i, m in enumerate(system.machines)}
         return {
-            "label": step_label(step, system),
+            "label": step_text(step, system),
             "values": [show_value(v) for v in step_values(step, system)],
             "machines": list(step.machines),
             "moves": moves_text(step, system),

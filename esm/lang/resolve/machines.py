@@ -9,7 +9,7 @@ from .. import model as M
 from .. import syntax as S
 from ..evaluate import EvalError, compile_expr
 from ..limits import MAX_ACTIONS, MAX_EXPANSION, MAX_FAMILY, MAX_MACHINES
-from ..unparse import as_written
+from ..unparse import as_written, unparse
 from .common import _Bail, _Instance, _negative_index_hint, _Scope
 from .expressions import _slots_in
 
@@ -290,6 +290,7 @@ class Machines:
             guard_node = None  # `[i = 0]` for this member: the action as if unguarded
         action.guard_text = self._as_written(guard_node, env) if guard_node is not None else ""
         action.op_text = self._as_written(op, env) if op is not None else ""
+        action.update_text = self._updates_text(a.updates, env)
         activity = inst.variables[inst.decl.activities[0].name]  # type: ignore[index]
         guard_part = f"[{action.guard_text}] " if action.guard_text else ""
         tail = f"{guard_part}{action.op_text}".strip()
@@ -321,6 +322,18 @@ class Machines:
         if lines is None:
             lines = self._source_lines = self.spec.source.split("\n")
         return as_written(node, env, lines, {k for k in env if k not in self.consts})
+
+    def _updates_text(self, items, env: dict[str, int]) -> str:
+        """An update block's items as written, for diagrams: `y := e, for k in 0..2 { z[k] := 0 }`."""
+        parts = []
+        for item in items:
+            if isinstance(item, S.ForUpdates):
+                parts.append(f"for {item.var} in {unparse(item.range, env)} "
+                             f"{{ {self._updates_text(item.body, env)} }}")
+            else:
+                target, value, _ = item
+                parts.append(f"{unparse(target, env)} := {self._as_written(value, env)}")
+        return ", ".join(parts)
 
     def _quad_slots(self, inst: _Instance, a: S.ActionDecl, env: dict[str, int]):
         """In the paper's form an event label or a receive in the guard slot is the operation."""

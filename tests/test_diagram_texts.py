@@ -1,0 +1,44 @@
+"""The pictures hide nothing: every action's update block is on its diagram edge and its step
+button (Peterson's `{ flag[0] := true }` was a bare `τ`), and a timed product's states show
+their timers (biped-timed's 126 states had 6 labels)."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+import esm
+from esm.drawing.diagram import machines_graph, product_graph
+from esm.simulate.session import Session
+
+from diagram_helpers import button_texts_vs_action_texts, dot_label, edge_texts_vs_action_texts
+
+ROOT = Path(__file__).resolve().parent.parent
+SPECS = sorted(str(p.relative_to(ROOT)) for p in [*(ROOT / "specs").glob("*.esm"), *(ROOT / "examples").glob("*.esm")])
+
+
+def systems(path: str):
+    return list(esm.load(ROOT / path).systems.values())
+
+
+@pytest.mark.parametrize("path", SPECS)
+def test_every_actions_text_is_on_its_edge_and_its_button(path):
+    for system in systems(path):
+        assert edge_texts_vs_action_texts(system) == []
+        assert button_texts_vs_action_texts(system, steps=60) == []
+
+
+def test_petersons_update_blocks_are_drawn_not_tau():
+    system = esm.load(ROOT / "specs/peterson.esm").system()
+    labels = [dot_label(m[1]) for line in machines_graph(system).body
+              if (m := re.search(r'label=("(?:[^"\\]|\\.)*"|[^\s\]]+) class=action', line))]
+    assert "{ flag[0] := true }" in labels and "{ turn := 1 - 1 }" in labels and "τ" not in labels
+    buttons = [s["label"] for s in Session(system).view()["enabled"]]
+    assert buttons == ["{ flag[0] := true }", "{ flag[1] := true }"]
+
+
+def state_labels(system) -> list[str]:
+    graph = product_graph(system, max_nodes=1000)
+    return [dot_label(m[1]) for line in graph.body
+            if (m := re.match(r'\s*s\d+ \[label=("(?:[^"\\]|\\.)*"|[^\s\]]+)', line))]
