@@ -42,3 +42,14 @@ def state_labels(system) -> list[str]:
     graph = product_graph(system, max_nodes=1000)
     return [dot_label(m[1]) for line in graph.body
             if (m := re.match(r'\s*s\d+ \[label=("(?:[^"\\]|\\.)*"|[^\s\]]+)', line))]
+
+
+def test_a_timed_products_states_all_look_different():
+    labels = state_labels(esm.load(ROOT / "specs/biped-timed.esm").system())
+    assert len(labels) == 126 == len(set(labels))
+    assert any("timers alpha_D=2 Down→Ok=2" in label for label in labels)
+
+
+def test_an_untimed_product_has_no_timer_line():
+    labels = state_labels(esm.load(ROOT / "specs/biped.esm").system())
+    assert not any("timers" in label for label in labels)

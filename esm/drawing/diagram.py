@@ -425,7 +425,7 @@ def _state_lines(system: System, graph: StateGraph, key: Hashable, node: _Node,
     if machines is None:
         state = graph.states[node.states[0]]
         lines = [" ".join(system.activity_of(state, m.name) for m in system.machines),
-                 _data_line(system, state)]
+                 _data_line(system, state), _timer_line(system, state)]
     else:
         lines = [" ".join(key), count(len(node.states), "state")]  # type: ignore[arg-type]
     # In a quotient, a mark says how many of the group's states it concerns.
@@ -448,6 +448,25 @@ def _data_line(system: System, state: State) -> str:
     parts += [f"{name}={queue_text(system, ch, state)}" for name, ch in system.channels.items()
               if ch.kind == "fifo"]
     return " ".join(parts)
+
+
+def _timer_line(system: System, state: State) -> str:
+    """`timers alpha_E=12 Down→Ok=3`: the timers that are counting (section 16), each named by its
+    action's operation (or its arrow, for an action without one), machine-qualified only where
+    that is not unique. A timer at 0 is left out: it is the state's only part not shown, and
+    every other timer is, so states that differ look different."""
+    names = _timer_names(system)
+    counting = [f"{names[v.slot]}={v.show(state[v.slot])}" for v in system.timers if state[v.slot]]
+    return "timers " + " ".join(counting) if counting else ""
+
+
+def _timer_names(system: System) -> dict[int, str]:
+    """Each timer's slot with a short name for it (see _timer_line)."""
+    owners = [(m, a) for m in system.machines for a in m.actions if a.timer is not None]
+    short = {a.timer: a.op_text or f"{m.activity.show(a.source)}→{m.activity.show(a.dest)}" for m, a in owners}
+    taken = [short[a.timer] for _, a in owners]
+    return {a.timer: short[a.timer] if taken.count(short[a.timer]) == 1 else f"{m.name}.{short[a.timer]}"
+            for m, a in owners}  # type: ignore[misc]
 
 
 def _tooltip(node: _Node) -> str:
