@@ -120,3 +120,13 @@ def test_a_part_name_with_a_newline_renders(tmp_path):
                   ["caption\n#fopen"], np.zeros(1, bool), "", "title\n#fopen F")
     with PovrayRenderer(stage, (32, 24), keep=tmp_path, antialias=None, quality=2) as pov:
         assert pov.render(0).shape == (24, 32, 4)
+
+
+@needs_povray
+def test_a_point_that_overflowed_renders_out_of_the_picture(tmp_path):
+    points = np.array([[[0.0, 1.0, 0.0], [np.inf, 1.0, 0.0], [np.nan, -np.inf, 1e300]]])
+    stage = Stage(np.zeros(1), [Part("rod", "polyline", "metal", 0.05, points),
+                                Part("ball", BALL, "glass", 0.3, points[:, :1])], [""], np.zeros(1, bool))
+    assert "inf" not in frame_text(stage, 0) and "nan" not in frame_text(stage, 0)
+    with PovrayRenderer(stage, (32, 24), keep=tmp_path, antialias=None, quality=2) as pov:
+        assert pov.render(0).shape == (24, 32, 4)

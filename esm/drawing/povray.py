@@ -78,8 +78,14 @@ def find_povray() -> str:
     return found
 
 
+FAR = 1e9  # metres: where a coordinate that overflowed (a spring of 1e-300 N/m pushed) is drawn
+
+
 def _vec(p) -> str:
-    return f"<{p[0]:.5f}, {p[1]:.5f}, {-p[2]:.5f}>"
+    """A world point as a POV-Ray vector; SDL has no `inf` or `nan`, so an overflowed coordinate
+    is drawn FAR away (out of the picture) and an undefined one at 0."""
+    x, y, z = np.nan_to_num(np.asarray(p, dtype=float), nan=0.0, posinf=FAR, neginf=-FAR).clip(-FAR, FAR)
+    return f"<{x:.5f}, {y:.5f}, {-z:.5f}>"
 
 
 def _camera(stage: Stage) -> tuple[np.ndarray, np.ndarray, float]:
