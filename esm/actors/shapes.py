@@ -20,7 +20,8 @@ class Part:
 
     `points` is (frames, n, 3): a polyline's n points; a ball's centre (n = 1); a box's centre
     followed by its three half-edge vectors (n = 4). `radius` is a polyline's thickness or a
-    ball's radius (metres). `name` is unique within the scene (it names the POV-Ray objects)."""
+    ball's radius (metres). `name` says whose part it is, `ACTOR_PART`: any text, since an actor's
+    name is any string (POV-Ray gets an identifier of its own for each part)."""
 
     name: str
     shape: str
