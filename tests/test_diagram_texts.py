@@ -6,8 +6,6 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-import pytest
-
 import esm
 from esm.drawing.diagram import machines_graph, product_graph
 from esm.simulate.session import Session
@@ -15,18 +13,8 @@ from esm.simulate.session import Session
 from diagram_helpers import button_texts_vs_action_texts, dot_label, edge_texts_vs_action_texts
 
 ROOT = Path(__file__).resolve().parent.parent
-SPECS = sorted(str(p.relative_to(ROOT)) for p in [*(ROOT / "specs").glob("*.esm"), *(ROOT / "examples").glob("*.esm")])
-
-
-def systems(path: str):
-    return list(esm.load(ROOT / path).systems.values())
-
-
-@pytest.mark.parametrize("path", SPECS)
-def test_every_actions_text_is_on_its_edge_and_its_button(path):
-    for system in systems(path):
-        assert edge_texts_vs_action_texts(system) == []
-        assert button_texts_vs_action_texts(system, steps=60) == []
+# Every spec of specs/ and examples/ goes through edge_texts_vs_action_texts and
+# button_texts_vs_action_texts in the seam matrix (tests/test_seams.py, its diagram cell).
 
 
 def test_petersons_update_blocks_are_drawn_not_tau():
@@ -36,6 +24,7 @@ def test_petersons_update_blocks_are_drawn_not_tau():
     assert "{ flag[0] := true }" in labels and "{ turn := 1 - 1 }" in labels and "τ" not in labels
     buttons = [s["label"] for s in Session(system).view()["enabled"]]
     assert buttons == ["{ flag[0] := true }", "{ flag[1] := true }"]
+    assert edge_texts_vs_action_texts(system) == [] and button_texts_vs_action_texts(system) == []
 
 
 def state_labels(system) -> list[str]:

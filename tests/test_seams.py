@@ -152,23 +152,19 @@ def simulate_offers_the_engines_successors(row: Row, tmp_path: Path) -> None:
 
 
 def diagrams_show_every_action(row: Row, tmp_path: Path) -> None:
-    """Both views are drawn; each action's text is on its edge of the machines view."""
-    from esm.drawing.diagram import DiagramTooLarge, action_label, machines_graph, product_graph
+    """Both views are drawn; each action's text as written (guard, operation, update block) is
+    on its edge of the machines view, and on the simulator's step buttons."""
+    from esm.drawing.diagram import DiagramTooLarge, product_graph
+
+    from diagram_helpers import button_texts_vs_action_texts, edge_texts_vs_action_texts
 
     system = row.system()
-    source = machines_graph(system).source
-    for machine in system.machines:
-        for action in machine.actions:
-            label = action_label(action)
-            assert _dot_escaped(label) in source or label in source, (machine.name, label)
+    assert edge_texts_vs_action_texts(system) == []
+    assert button_texts_vs_action_texts(system, steps=60) == []
     try:
         product_graph(system)
     except DiagramTooLarge:
         pass  # past the view's size bound the command says so; the bound is tested elsewhere
-
-
-def _dot_escaped(text: str) -> str:
-    return text.replace("\\", "\\\\").replace('"', '\\"')
 
 
 def _is_plant(row: Row) -> bool:
