@@ -207,3 +207,31 @@ def test_every_kinds_keys_at_their_range_ends_run_or_are_errors(scene):
                                                                   scene=scene, heavy=HEAVY)],
                          capture_output=True, text=True, cwd=ROOT, timeout=1200)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+
+
+# ---------------------------------------------------------------- modes that end too often
+
+PENDULUM = (ROOT / "scenes/pendulum-clock.toml").read_text()
+
+
+def test_a_pendulum_too_short_is_an_error_at_its_length_with_one_that_fits():
+    """A string of 1e-100 m swings 3 million times a second: each swing is a step of the timed
+    run, which would not end."""
+    text = PENDULUM.replace("length = 3.0", "length = 1e-100").replace("radius = 1.0", "radius = 1e-12")
+    error = the_error(text)
+    at_line_of(error, text, "length = 1e-100")
+    assert "swings that end a mode" in error.message
+    enough = hinted(error, r"a length of at least (\S+) m")
+    fits = parse_scene(text.replace("length = 1e-100", f"length = {enough!r}"))
+    if HEAVY:  # the estimate is the run's: 20,000 events at 0.5 ms each
+        assert 15_000 < len(plan_scene(system("pendulum-clock"), fits, None, 5).events) < 20_000
+
+
+def test_an_actor_whose_events_fire_too_often_stops_the_run_at_the_event(monkeypatch):
+    import esm.actors.stage
+
+    monkeypatch.setattr(esm.actors.stage, "MAX_ACTOR_EVENTS", 10)
+    error = the_error(PENDULUM, duration=60.0, spec="pendulum-clock")
+    assert "fired its modes' events 10 times" in error.message
+    lines = PENDULUM.splitlines()
+    assert lines[error.pos.line - 1].startswith("event = ")

@@ -24,7 +24,8 @@ from .pendulum import EXTREMES, Pendulum
 from .rotation import FASTEST_SPIN, RigidBody, box_inertia, euler_parameters, rotation_matrix
 from .shapes import BALL, BOX, POLYLINE, Part
 
-__all__ = ["Param", "Mode", "ActorKind", "KINDS", "register", "kind_names"]
+__all__ = ["Param", "Mode", "ActorKind", "ActorProblem", "KINDS", "register", "kind_names",
+           "MAX_ACTOR_EVENTS"]
 
 
 @dataclass(frozen=True)
@@ -148,6 +149,7 @@ TOLERANCE = Bounds(0.0, 100.0, "metres", open_low=True)
 # longest duration) at the default step fits each.
 MAX_DAMPER_SAMPLES = 4_000_000  # x_i of one mode by 3.6 (32 MB, a tenth of a second)
 MAX_ROTATION_STEPS = 400_000  # Runge–Kutta steps of one run (about 0.2 ms each, with the check)
+MAX_ACTOR_EVENTS = 20_000  # events one actor may fire in a run, each a step of the timed run (~0.5 ms)
 MAX_GRID_POINTS = 160_000  # of a path's potential field: 400 × 400 takes 4 s and 360 MB
 THINNEST_BOX = 1e-12  # the least principal moment of inertia of a box over the largest
 
@@ -195,7 +197,23 @@ class PendulumKind(ActorKind):
         if lowest < -1e-9:
             return [("pivot", f"the bob would swing through the floor: its bottom hangs at "
                               f"y = {lowest:.4g} m", "raise the pivot or shorten the string")]
-        return []
+        too_fast = self.size_problem()
+        return [too_fast] if too_fast else []
+
+    def size_problem(self) -> tuple[str, str, str] | None:
+        """(key, message, hint) when modes ending at an extreme would fire their events more than
+        MAX_ACTOR_EVENTS times over the horizon (up to twice a period): a pendulum too short."""
+        if not any(mode.until in EXTREMES for mode in self.modes.values()):
+            return None
+        period = self.model.period
+        swings = 2 * self.horizon / period if period > 0 else math.inf
+        over = _too_many(swings, MAX_ACTOR_EVENTS, "swings that end a mode", self.horizon)
+        if over is None:
+            return None
+        slowest = 2 * self.horizon / MAX_ACTOR_EVENTS  # the shortest period that fits
+        string = self.model.gravity * (slowest / (2 * math.pi)) ** 2 - self.model.radius
+        return ("length", f"a period of {period:.3g} s makes {over}",
+                f"a length of at least {_significant(string, up=True):g} m, or a shorter duration")
 
     def enter(self, mode: Mode, now: float) -> float | None:
         # The swing is the same in every mode; a mode only chooses where its end event fires.

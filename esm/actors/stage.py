@@ -24,7 +24,7 @@ from ..motion.timed import EPS, LegEvent, TimedRun, run_timers, schedule_timers
 from ..base.errors import InputError
 from ..motion.walk import FrameViolation, Walk, captions, check_frames, frame_times, plan_walk
 from .integration import StepTooLarge
-from .kinds import FREE, ActorKind, ActorProblem, Mode
+from .kinds import FREE, MAX_ACTOR_EVENTS, ActorKind, ActorProblem, Mode
 from .scenefile import ActorSpec, Scene, bind_scene
 from .shapes import BOX, POLYLINE, Part
 
@@ -39,6 +39,7 @@ class ActorTimer:
         self.machine = spec.machine
         self.spec, self.actor = spec, actor
         self.activity = ""
+        self.events = 0  # timed events fired, bounded by MAX_ACTOR_EVENTS
         self.due: float | None = None
         self._again: float | None = None  # a self-loop fired: re-enter the mode at this instant
 
@@ -77,6 +78,14 @@ class ActorTimer:
         # The mode is over; if the machine stays in the activity (a self-loop) it starts again.
         self.due = None
         self._again = now
+        self.events += 1
+        if self.events >= MAX_ACTOR_EVENTS:  # whatever the kind: time moves on only by such events
+            exc = ActorProblem(f"it fired its modes' events {MAX_ACTOR_EVENTS:,} times by t = {now:.4g} s, "
+                               "more than a run may take", ("modes", self.activity)
+                               if self.activity in self.spec.modes else (), "event",
+                               "make its modes last longer, or animate a shorter --duration")
+            exc.actor = self.actor  # type: ignore[attr-defined]
+            raise exc
 
     def entered(self, activity: str, now: float) -> None:
         self._again = None
