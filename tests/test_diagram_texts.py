@@ -42,3 +42,11 @@ def test_a_timed_products_states_all_look_different():
 def test_an_untimed_product_has_no_timer_line():
     labels = state_labels(esm.load(ROOT / "specs/biped.esm").system())
     assert not any("timers" in label for label in labels)
+
+
+def test_a_for_loop_in_an_update_block_is_drawn_as_written():
+    from test_part_two import LOOPED
+
+    system = esm.loads(LOOPED.format(updates="n := 2, for k in 0..N-1 { y[k] := k, flag[k] := k > 0 }")).system()
+    assert system.machines[0].actions[0].update_text == "n := 2, for k in 0..N-1 { y[k] := k, flag[k] := k > 0 }"
+    assert edge_texts_vs_action_texts(system) == [] and button_texts_vs_action_texts(system, 4) == []

@@ -328,7 +328,7 @@ class Machines:
         parts = []
         for item in items:
             if isinstance(item, S.ForUpdates):
-                parts.append(f"for {item.var} in {unparse(item.range, env)} "
+                parts.append(f"for {item.var} in {self._as_written(item.range, env)} "
                              f"{{ {self._updates_text(item.body, env)} }}")
             else:
                 target, value, _ = item
