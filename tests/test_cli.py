@@ -431,3 +431,13 @@ def test_the_json_fairness_keys_are_as_documented(capsys, write, fairness, keys)
     if keys is None:
         keys = {f"{m.name}: {a.text}" for m in system.machines for a in m.actions}
     assert set(data["fairness"]) == keys and set(data["fairness"].values()) == {fairness.split("-")[0]}
+
+
+def test_the_trace_table_shows_an_update_blocks_assignments(capsys):
+    # Peterson's internal steps differ only by their update blocks: each row says which it took.
+    from pathlib import Path
+
+    spec = Path(__file__).resolve().parent.parent / "specs" / "peterson-broken.esm"
+    assert main(["check", str(spec)]) == 1
+    out = capsys.readouterr().out
+    assert "(Looked→Raised { flag[0] := true })" in out

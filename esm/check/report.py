@@ -264,13 +264,15 @@ def _view(system, state) -> dict[str, str]:
 
 
 def moves_text(step: Step, system: System) -> str:
-    """Each moving machine's `source→dest`, with its guard, in the order of the machines column
-    (the trace table's "action" column; the simulator shows it for each step it offers)."""
+    """Each moving machine's `source→dest`, with its guard and its update block, in the order of
+    the machines column (the trace table's "action" column; the simulator shows it for each step
+    it offers): a step that only updates is told from its machine's other internal steps."""
     parts = []
     for a in step.actions:
         activity = system.machine(a.machine).activity
         guard = f"[{a.guard_text}] " if a.guard_text else ""
-        parts.append(f"{guard}{activity.show(a.source)}→{activity.show(a.dest)}")
+        updates = f" {{ {a.update_text} }}" if a.update_text else ""
+        parts.append(f"{guard}{activity.show(a.source)}→{activity.show(a.dest)}{updates}")
     return "; ".join(parts)
 
 
