@@ -249,3 +249,12 @@ def test_an_unreachable_foot_in_a_long_fast_walk_is_refused_at_once():
             .replace("height = 0.76", "height = 0.01"))
     with pytest.raises(SpecError, match="out of reach"):
         plan_walk(esm.load(BIPED_SPEC).system(), parse_gait(text, "g.toml"), None, 5)
+
+
+def test_a_quoted_table_name_holding_a_dot_is_found_again():
+    # `[actors."x.y"]` is the table ("actors", "x.y"): its keys' errors point at their lines.
+    from esm.motion.tomlfile import locate
+
+    source = 'name = "t"\n\n[actors."x.y"]\nkind = "pendulum"\nlength = -1.0\n'
+    assert locate(source, ("actors", "x.y"), "length").line == 5
+    assert locate(source, ("actors", "x.y"), None).line == 3

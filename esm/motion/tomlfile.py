@@ -180,7 +180,17 @@ _HEADER = re.compile(r"^\s*\[\s*([^\[\]]+?)\s*\]\s*(#.*)?$")
 
 
 def _split_dotted(text: str) -> tuple[str, ...]:
-    return tuple(part.strip().strip('"').strip("'") for part in text.split("."))
+    """A header's dotted key as its parts, read by TOML's own rules (`actors."x.y"` is two parts,
+    the second with a dot in it), so that a quoted name holding a dot is found again."""
+    try:
+        parts: list[str] = []
+        level: Any = tomllib.loads(f"{text} = 0")
+        while isinstance(level, dict) and len(level) == 1:
+            (key, level), = level.items()
+            parts.append(key)
+        return tuple(parts)
+    except tomllib.TOMLDecodeError:  # not a key TOML reads: the header is an error reported elsewhere
+        return tuple(part.strip().strip('"').strip("'") for part in text.split("."))
 
 
 def table_spans(source: str) -> list[tuple[tuple[str, ...], int]]:
