@@ -345,3 +345,33 @@ def test_fair_actions_declaration_makes_each_action_a_unit():
     b_units = sorted(u for u in fairness if u.startswith("B: "))
     assert b_units and all(fairness[u] == "weak" for u in b_units)
     assert len(b_units) == len(spec.system().machine("B").actions) and "B" not in fairness
+
+
+def test_a_run_stopping_in_a_valid_end_state_is_not_called_a_deadlock():
+    # `eventually A@Q` fails by the run that stops in Done, a valid end: no deadlock is reported,
+    # so the lasso must not be called one either.
+    import esm as _esm
+
+    spec = _esm.loads("esm A {\n  activity a : {X, Done, Q} = X\n  events fin, q\n"
+                      "  actions {\n    X -> Done : fin\n    X -> Q : q\n  }\n}\n"
+                      "end A@Done or A@Q\nproperty p : eventually A@Q\n")
+    result = spec.check()
+    assert result.deadlock_free is True
+    verdict = result.verdict("p")
+    assert verdict.holds is False and verdict.violation.trace.violation["end"] is True
+    assert "valid end state" in verdict.violation.message and "deadlock" not in verdict.violation.message
+    text = result.report()
+    assert "a valid end state: stuttering" in text and "a deadlock: stuttering" not in text
+
+
+def test_a_small_timed_product_with_a_linear_time_property_runs_on_the_reference_engine():
+    # Under auto, a product this small is done before numba's compiled search would load (the
+    # first run of a 4-state timed spec took 11.6 s compiling; untimed ones already took the
+    # reference).
+    import esm as _esm
+
+    spec = _esm.loads("timeunit 1 s\nesm A {\n  activity a : {X, Done} = X\n  events fin\n"
+                      "  actions {\n    X -> Done : fin within [1, 2]\n  }\n}\n"
+                      "end A@Done\nproperty p : eventually A@Done\n")
+    result = spec.check()
+    assert result.exploration.engine == "reference" and result.verdict("p").holds is True

@@ -105,7 +105,7 @@ def format_text(result: CheckResult, stream: TextIO | None = None) -> str:
         if v.trace.loop_start is not None:
             cycle = len(v.trace) - v.trace.loop_start
             lines.append(style.bad(f"{v.message}") + f" — lasso: a prefix of {_steps(v.trace.loop_start)}, "
-                         + ("then the deadlocked state forever (stuttering):" if cycle == 0
+                         + (f"then the {_stopped(v.trace)} state forever (stuttering):" if cycle == 0
                             else f"then a cycle of {_steps(cycle)}, repeated forever:"))
         else:
             failing = ", then the step that fails" if v.kind == "runtime" else ""
@@ -185,7 +185,8 @@ def format_trace(trace: Trace) -> str:
         if trace.loop_start == i and i < len(trace.steps):
             rows.append(("cycle:", "", "", ""))
     if trace.loop_start is not None:
-        back = (f"the state of step {trace.loop_start} repeats forever (a deadlock: stuttering)"
+        back = (f"the state of step {trace.loop_start} repeats forever "
+                f"({'a valid end state' if _stopped(trace) == 'end' else 'a deadlock'}: stuttering)"
                 if trace.loop_start == len(trace.steps)
                 else f"back to the state of step {trace.loop_start}: the cycle repeats forever")
         rows.append(("↺", "", back, ""))
@@ -274,6 +275,11 @@ def moves_text(step: Step, system: System) -> str:
         updates = f" {{ {a.update_text} }}" if a.update_text else ""
         parts.append(f"{guard}{activity.show(a.source)}→{activity.show(a.dest)}{updates}")
     return "; ".join(parts)
+
+
+def _stopped(trace: Trace) -> str:
+    """How a lasso that stutters stopped: at a valid `end` state or in a deadlock."""
+    return "end" if (trace.violation or {}).get("end") else "deadlocked"
 
 
 def _steps(n: int) -> str:

@@ -13,6 +13,7 @@ from .reference import (
     Violation,
     explore,
     reference_budget,
+    valid_end,
 )
 
 
@@ -399,9 +400,12 @@ def _linear_verdict(system: System, p, result: Exploration, fairness: str | None
         result.checking = ""
     if lasso is None:
         return PropertyVerdict(p.name, p.text, None if partial else True)
+    # A run that stops stutters on its last state (section 19): a deadlock, or a valid end state
+    # (an `end` declaration's), which is no deadlock but still ends the run there.
+    end = lasso.stutter and valid_end(system, lasso.trace.states[-1])
     lasso.trace.violation = {"kind": "ltl", "property": p.name, "loop_start": lasso.trace.loop_start,
-                             "stutter": lasso.stutter}
-    shape = "a deadlock" if lasso.stutter else "a cycle"
+                             "stutter": lasso.stutter, **({"end": True} if end else {})}
+    shape = ("a valid end state" if end else "a deadlock") if lasso.stutter else "a cycle"
     return PropertyVerdict(p.name, p.text, False, Violation(
         "ltl", p.name, f"property `{p.name}` is violated by a run ending in {shape}", lasso.trace))
 
@@ -420,14 +424,17 @@ def _linear_search(system: System, engine: str, linear: list, fairness: str | No
     result (stopped once every check had failed); else the whole product is explored for the
     rest, and a search stopped there by `max_states` still has its failing properties judged
     on the part it expanded. Timed systems are explored whole at once (the zeno check needs the
-    whole graph). A run-time error makes the verdicts found early unknown, as the reference's.
+    whole graph: their one probe only finds a small or whole product). A run-time error makes
+    the verdicts found early unknown, as the reference's.
     Under `auto`, a product of at most SMALL_STATES states is checked by the reference engine:
     its pure-Python search is done before numba's would be loaded (half a second)."""
     explorer, arrays = _linear_engine(system, engine)
     options.update(stop_early=False, keep_graph=True, max_memory=max_memory)
     early: dict[str, PropertyVerdict] = {}
     seconds = 0.0  # of the partial searches
-    for size in PROBES if arrays and not system.timed else ():
+    # A timed system's probes only tell whether the product is small or whole: the zeno check
+    # needs the whole graph, so no verdict is judged on a part of it.
+    for size in (PROBES[:1] if system.timed else PROBES) if arrays else ():
         if max_states <= size:
             break
         probe = explorer(system, max_states=size, partial_graph=True, **options)
@@ -440,6 +447,9 @@ def _linear_search(system: System, engine: str, linear: list, fairness: str | No
             return small, {}
         if probe.complete or probe.interrupted:
             return probe, _unless_faulty(probe, early)
+        if system.timed:
+            seconds = probe.seconds
+            break
         for p in linear:
             if p.name not in early:
                 verdict = _timed(probe, lambda: _interruptible_verdict(

@@ -257,7 +257,7 @@ function drawHistory(view) {
   if (view.loop_start !== null) {
     const n = view.length;
     items.push([null, el("li", { class: "cycle-note", text: view.loop_start === n
-      ? `↺ the state of step ${n} repeats forever (a deadlock: stuttering)`
+      ? `↺ the state of step ${n} repeats forever (${view.violation && view.violation.end ? "a valid end state" : "a deadlock"}: stuttering)`
       : `↺ back to the state of step ${view.loop_start}: the cycle (steps ${view.loop_start + 1}–${n}) repeats forever; Forward goes round it` })]);
   }
   list.replaceChildren(...items.map(([, item]) => item));
