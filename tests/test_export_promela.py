@@ -48,7 +48,7 @@ class Pan:
         (workdir / "model.pml").write_text(pml)
         _run([SPIN, "-o1", "-o2", "-o3", "-a", "model.pml"], workdir)
         _run([GCC, "-O0", "-DNOREDUCE", "-DNOCLAIM", "-o", "count", "pan.c"], workdir)
-        self.has_claims = "\nltl " in pml
+        self.has_claims = "\nltl " in pml or "\nnever " in pml
         if self.has_claims:
             _run([GCC, "-O0", "-DNOREDUCE", "-DNFAIR=8", "-o", "claims", "pan.c"], workdir)
 
@@ -73,6 +73,15 @@ class Pan:
         return int(errors.group(1)) > 0
 
 
+def _claim(pml: str, p) -> str:
+    """The name of the claim (an `ltl` formula, or a `never` claim for `next`) of property `p`."""
+    return re.search(rf"^(?:ltl|never) (\w+) \{{.*/\* {re.escape(_comment_text(p.text)[:40])}", pml, re.M).group(1)
+
+
+def _comment_text(text: str) -> str:
+    return text.replace("*/", "* /")
+
+
 def _agree(system, workdir: Path) -> None:
     """Assert that SPIN, on the export of `system`, finds what esm finds."""
     pml = to_promela(system)
@@ -90,7 +99,7 @@ def _agree(system, workdir: Path) -> None:
         if p.kind == "bounded":  # LTL cannot count ticks: left out, with a comment saying so
             assert f"property {p.name} (" in pml and "is not exported" in pml
             continue
-        claim = re.search(rf"^ltl (\w+) \{{.*/\* {re.escape(p.text[:40])}", pml, re.M).group(1)
+        claim = _claim(pml, p)
         # A `reachable P` is exported as the claim `[] !P`: its violation is P's witness.
         fails = result.verdict(p.name).holds is (True if p.kind == "reachable" else False)
         assert pan.claim_fails(claim) == fails, (p.name, pml)
@@ -106,7 +115,7 @@ def test_weak_fairness_is_spins_f(tmp_path):
     pan = Pan(pml, tmp_path)
     weak = check(system, fairness="weak", engine="reference")
     for p in system.properties:
-        claim = re.search(rf"^ltl (\w+) \{{.*/\* {re.escape(p.text[:40])}", pml, re.M).group(1)
+        claim = _claim(pml, p)
         assert pan.claim_fails(claim, fair=True) == (weak.verdict(p.name).holds is False), p.name
 
 

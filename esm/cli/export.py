@@ -26,7 +26,7 @@ def register(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..api import load
     from ..base.files import atomic_output, check_outputs
-    from ..export.promela import bounded_properties, to_promela
+    from ..export.promela import export_promela
 
     output = args.output or f"{Path(args.file).stem}.pml"
     if output != "-":
@@ -36,11 +36,11 @@ def run(args: argparse.Namespace) -> int:
         for w in spec.warnings:
             print(w.render(spec.source), file=sys.stderr)
     system = spec.system(args.system)
-    text = to_promela(system, source=Path(args.file).name)
+    exported = export_promela(system, Path(args.file).name, spec.source)
+    text = exported.text
     if not args.quiet:
-        for name in bounded_properties(system):
-            print(f"esm: warning: property `{name}` is not exported: LTL cannot count ticks "
-                  "(`eventually within`); `esm check` decides it", file=sys.stderr)
+        for w in exported.warnings:
+            print(w.render(spec.source), file=sys.stderr)
     if output == "-":
         sys.stdout.write(text)
         return EXIT_OK

@@ -24,11 +24,16 @@ states without the claims, `-a -N NAME` to check one claim, `-f` for weak fairne
 """
 from __future__ import annotations
 
-import keyword
 import re
-from dataclasses import dataclass, field
+import textwrap
+from dataclasses import dataclass
 
+from ..base.errors import Diagnostic, SpecError
+from ..check.ltl import TableauTooLarge
 from ..lang.intervals import interval
+from .names import PromelaNames
+from .never import never_claim, uses_next
+from .ranges import overflows, promela_type, unrepresentable
 from ..lang.model import (
     Action,
     Atom,
@@ -50,55 +55,39 @@ from ..lang.model import (
     slots_read,
 )
 
-__all__ = ["PROMELA_KEYWORDS", "to_promela"]
-
-PROMELA_KEYWORDS = frozenset(["active", "assert", "atomic", "bit", "bool", "break", "byte", "chan", "d_step", "D_proctype", "do", "else", "empty", "enabled", "eval", "false", "fi", "full", "goto", "hidden", "if", "init", "int", "len", "local", "mtype", "nempty", "never", "nfull", "od", "of", "pc_value", "printf", "printm", "priority", "proctype", "provided", "run", "short", "skip", "timeout", "true", "typedef", "unless", "unsigned", "xr", "xs", "ltl", "always", "eventually", "until", "weakuntil", "stronguntil", "implies", "equivalent", "release", "select", "return", "inline", "c_code", "c_decl", "c_expr", "c_state", "c_track", "np_", "accept", "progress", "end", "np", "_", "_pid", "_nr_pr", "_last", "STDIN", "pid"])
+__all__ = ["PromelaExport", "export_promela", "to_promela"]
 
 NO_SEND, NO_RECEIVE = 0, 1  # tags that no receive accepts / no send carries
 
 
-@dataclass
-class _Names:
-    """Promela identifiers for esm names: ASCII, no keyword, no two esm names on one identifier."""
-
-    taken: set[str] = field(default_factory=set)
-    given: dict[tuple[str, str], str] = field(default_factory=dict)
-
-    def get(self, kind: str, name: str) -> str:
-        key = (kind, name)
-        if key not in self.given:
-            base = re.sub(r"[^A-Za-z0-9_]", "_", name.replace("[", "_").replace("]", "")
-                          .replace(",", "_").replace(" ", ""))
-            base = "".join(c if c.isascii() else f"u{ord(c):x}" for c in base) or "x"
-            if base[0].isdigit() or base in PROMELA_KEYWORDS or keyword.iskeyword(base):
-                base = "e_" + base
-            candidate, n = base, 1
-            while candidate in self.taken:
-                n += 1
-                candidate = f"{base}_{n}"
-            self.taken.add(candidate)
-            self.given[key] = candidate
-        return self.given[key]
-
-
 def _c_type(t: Type) -> str:
-    if isinstance(t, BoolType):
-        return "bit"
-    lo, hi = t.lo, t.hi
-    if 0 <= lo and hi <= 255:
-        return "byte"
-    if -32768 <= lo and hi <= 32767:
-        return "short"
-    return "int"
+    """The Promela type of a variable (the export refused those that fit none)."""
+    return promela_type(t) or "int"
+
+
+PRODUCT = "product"  # the one process of the product form, and its scope of labels
+
+
+def _expected_names(system: System) -> PromelaNames:
+    """The names of `system`'s file, told before any is given, so that a safe name stays as it
+    is whatever the order in which the translation asks for them."""
+    names = PromelaNames()
+    names.expect([m.name for m in system.machines] + [v.qualname for v in system.variables]
+                 + sorted({a.channel for m in system.machines for a in m.actions if a.channel})
+                 + [p.name for p in system.properties] + [PRODUCT])
+    for m in system.machines:
+        names.expect([v.name for v in m.data] + [f"in_{a}" for a in m.activities], m.name)
+    names.expect(["end_valid", "busy"], PRODUCT)
+    return names
 
 
 class _Translator:
     def __init__(self, system: System):
         self.system = system
-        self.names = _Names()
+        self.names = _expected_names(system)
         self.variables = system.variables
         self.owner: dict[int, Machine] = {v.slot: m for m in system.machines for v in m.variables}
-        self.proc = {m.name: self.names.get("machine", m.name) for m in system.machines}
+        self.proc = {m.name: self.names.proctype(m.name) for m in system.machines}
         self.tags: dict[int, tuple[int, Action]] = {}
         self.by_send: dict[int, list[Handshake]] = {}
         self.by_receive: dict[int, list[Handshake]] = {}
@@ -106,25 +95,19 @@ class _Translator:
             self.by_send.setdefault(id(h.send), []).append(h)
             self.by_receive.setdefault(id(h.receive), []).append(h)
         self.temps: list[tuple[str, str]] = []  # hidden temporaries (name, type)
-        self.scopes: dict[str, _Names] = {}
         self.global_names: list[str] | None = None  # the product form: every slot a global
         self._strict = False  # a property being written computes both branches of its `if`s
         self.post: dict[int, str] | None = None  # slots read after a move (their new values)
+        self.warnings: list[Diagnostic] = []  # what a user of SPIN must know (properties left out)
 
-    # -- names
-
-    def _scope(self, machine: str) -> _Names:
-        """Locals and labels are named within their proctype, so they keep the names in the spec."""
-        if machine not in self.scopes:
-            self.scopes[machine] = _Names(taken={"_"})
-        return self.scopes[machine]
+    # -- names (esm.export.names: one identifier per esm name, safe for SPIN and for C)
 
     def var(self, v: Variable, remote: bool) -> str:
-        local = self._scope(v.machine).get("local", v.name)
+        local = self.names.get("variable", v.name, v.machine)
         return f"{self.proc[v.machine]}:{local}" if remote else local
 
     def label(self, m: Machine, code: int) -> str:
-        return self._scope(m.name).get("label", "in_" + m.activities[code])
+        return self.names.get("label", "in_" + m.activities[code], m.name)
 
     def tag(self, receive: Action) -> int:
         """The message tag of a receive action: what a send must carry to meet it."""
@@ -285,8 +268,9 @@ class _Translator:
         ok = _all([safe, guard, updates_ok])
         # pan refuses an unconditional self-loop; `_nr_pr > 0` is true but not constant.
         ok = ok or ("(_nr_pr > 0)" if a.dest == a.source and not a.assignments else "true")
-        options = [f"{ok} -> {go}" if not a.assignments
-                   else f"d_step {{ {ok}; {self.updates(m, a)} }}; {go}"]
+        # A step with updates is a d_step without its `goto`: `proctype` adds it, one per
+        # destination (SPIN refuses more than 2,046 d_steps followed by a statement).
+        options = [f"{ok} -> {go}" if not a.assignments else f"d_step {{ {ok}; {self.updates(m, a)} }}"]
         fault = _any([_not(safe), _all([guard, _not(updates_ok)]) if updates_ok else None])
         if fault is not None:
             options.append(f"{fault} -> assert(false)  /* a run-time error */")
@@ -355,7 +339,7 @@ class _Translator:
         return "; ".join(first + then)
 
     def _temp(self, i: str) -> str:
-        name = f"tmp_{i}"
+        name = self.names.get("hidden", f"tmp_{i}")
         if name not in {n for n, _ in self.temps}:
             self.temps.append((name, "int"))
         return name
@@ -424,7 +408,7 @@ class _Translator:
         return options
 
     def chan(self, a: Action) -> str:
-        return self.names.get("chan", a.channel)
+        return self.names.get("channel", a.channel)
 
     def action(self, m: Machine, a: Action) -> list[str]:
         if a.op == "send":
@@ -454,10 +438,18 @@ class _Translator:
                 continue
             lines.append(f"{label}:  /* {m.activities[code]} */")
             lines.append("  if")
+            d_steps: dict[int, list[str]] = {}  # by destination: one `goto` after them all
             for a in actions:
                 first, *more = self.action(m, a)
-                lines.append(f"  :: {first}  /* {_comment(a.text)} */")
+                if _updates_locally(a):
+                    d_steps.setdefault(a.dest, []).append(f"{first}  /* {_comment(a.text)} */")
+                else:
+                    lines.append(f"  :: {first}  /* {_comment(a.text)} */")
                 lines += [f"  :: {option}" for option in more]
+            for dest, steps in d_steps.items():
+                go = f"goto {self.label(m, dest)}"
+                lines += ([f"  :: {steps[0].replace('  /*', f'; {go}  /*', 1)}"] if len(steps) == 1 else
+                          ["  :: if"] + [f"     :: {d}" for d in steps] + [f"     fi; {go}"])
             lines.append(f"  fi{end}")
         lines.append("}")
         return lines
@@ -478,6 +470,25 @@ class _Translator:
             return f"({unary[f.op]} {args[0]})"
         binary = {"and": "&&", "or": "||", "implies": "->", "until": "U"}
         return "(" + f" {binary[f.op]} ".join(args) + ")"
+
+
+def _updates_locally(a: Action) -> bool:
+    """Whether `a` is a local step with updates: one d_step in the process form."""
+    return a.op not in ("send", "receive") and bool(a.assignments)
+
+
+# SPIN refuses a file with more than this many d_steps followed by another statement (here a
+# `goto`): "d_step sequence too long" (SPIN 6.5.2, found by bisection).
+SPIN_FOLLOWED_D_STEPS = 2046
+SPIN_PROCESSES = 255  # pan's MAXPROC: "too many processes" past it (the never claim is one)
+SPIN_CHANNELS = 255  # pan's MAXQ
+
+
+def followed_d_steps(system: System) -> int:
+    """How many d_steps followed by a `goto` the process form of `system` has: one per machine,
+    activity and destination of its steps with updates."""
+    return len({(m.name, a.source, a.dest) for m in system.machines for a in m.actions
+                if _updates_locally(a)})
 
 
 def _all(parts: list[str | None]) -> str | None:
@@ -545,10 +556,56 @@ def uses_part_two(system: System) -> bool:
                for m in system.machines for a in m.actions)
 
 
+@dataclass
+class PromelaExport:
+    """A system's Promela model, and what a user of SPIN must know about it (warnings at the
+    lines of the spec: expressions that may pass 32 bits, properties left out)."""
+
+    text: str
+    warnings: list[Diagnostic]
+
+
+def export_promela(system: System, source: str = "", spec_text: str | None = None) -> PromelaExport:
+    """The Promela model of `system` with its warnings; `source` names the spec in the header,
+    `spec_text` is its text (for the lines the diagnostics show). Raises SpecError when a
+    variable cannot be represented in Promela."""
+    errors = unrepresentable(system)
+    if errors:
+        raise SpecError(errors, spec_text)
+    warnings = overflows(system) + [
+        Diagnostic("warning", f"property `{p.name}` is not exported: LTL cannot count ticks "
+                   "(`eventually within`); `esm check` decides it", p.pos, None, system.filename)
+        for p in system.properties if p.kind == "bounded"]
+    text, notes = _promela(system, source)
+    return PromelaExport(text, sorted(warnings + notes, key=lambda d: (d.pos.line, d.pos.column)))
+
+
 def to_promela(system: System, source: str = "") -> str:
     """The Promela model of `system` (see the module's docstring for the correspondence)."""
-    if uses_part_two(system):
-        return _product_promela(system, source)
+    return export_promela(system, source).text
+
+
+def process_form_limit(system: System) -> str | None:
+    """Why the process form of `system` would pass one of SPIN's limits (None: it would not);
+    the product form, one process of d_steps that end their options, passes none of them."""
+    machines = len(system.machines)
+    channels = len({a.channel for m in system.machines for a in m.actions if a.channel})
+    followed = followed_d_steps(system)
+    if machines + 1 > SPIN_PROCESSES:
+        return f"{machines} machines and a never claim are more processes than pan's {SPIN_PROCESSES}"
+    if channels > SPIN_CHANNELS:
+        return f"{channels} channels are more than pan's {SPIN_CHANNELS}"
+    if followed > SPIN_FOLLOWED_D_STEPS:
+        return (f"its {followed:,} groups of steps with updates would be as many d_steps followed by a "
+                f"`goto`, and SPIN refuses more than {SPIN_FOLLOWED_D_STEPS:,} (\"d_step sequence too long\")")
+    return None
+
+
+def _promela(system: System, source: str) -> tuple[str, list[Diagnostic]]:
+    """The model's text, and the warnings its writing gave (properties left out)."""
+    limit = None if uses_part_two(system) else process_form_limit(system)
+    if limit is not None or uses_part_two(system):
+        return _product_promela(system, source, limit)
     t = _Translator(system)
     body: list[str] = []
     for m in system.machines:
@@ -564,13 +621,13 @@ def to_promela(system: System, source: str = "") -> str:
             *_claim_recipe(len(system.machines)),
             *_fairness_note(system),
             " */", ""]
-    decls = [f"chan {t.names.get('chan', c)} = [0] of {{ byte, int }};" for c in channels]
+    decls = [f"chan {t.names.get('channel', c)} = [0] of {{ byte, int }};" for c in channels]
     decls += [f"hidden {kind} {name};" for name, kind in t.temps]
     tags = [f"/* message tags: {NO_SEND} = guard of the send false, {NO_RECEIVE} = guard of the receive false"]
     tags += [f" * {code}..{code + 3} = `{r.op_text}` in {r.machine} (step; run-time errors: sender's guard,"
              " value, receiver's guard)" for code, r in sorted(t.tags.values(), key=lambda cr: cr[0])]
     tags[-1] += " */"
-    return "\n".join(head + tags + decls + [""] + body + claims) + "\n"
+    return "\n".join(head + tags + decls + [""] + body + claims) + "\n", t.warnings
 
 
 def _claims(t: "_Translator", system: System) -> list[str]:
@@ -584,13 +641,30 @@ def _claims(t: "_Translator", system: System) -> list[str]:
         if p.kind == "reachable":  # SPIN has no E<>: claim that no state satisfies P
             formula = f"[] (!{t.state_formula(p.formula)})"
             note = " — SPIN has no E<>: a violation of this claim is the witness that P is reachable"
+        elif p.kind != "invariant" and uses_next(p.ltl):
+            claims += _never_claim(t, p)
+            continue
         else:
             formula = f"[] {t.state_formula(p.formula)}" if p.kind == "invariant" else t.ltl(p.ltl)
         claims.append(f"ltl {t.names.get('property', p.name)} {{ {formula} }}  /* {_comment(p.text)}{note} */")
     return claims
 
 
-def _product_promela(system: System, source: str) -> str:
+def _never_claim(t: "_Translator", p) -> list[str]:
+    """A property using `next` as a never claim from esm's automaton (esm.export.never), or,
+    when that automaton is too large to build, a comment and a warning that it is left out."""
+    try:
+        return never_claim(t.names.get("property", p.name), p.ltl, t.state_formula, t.names,
+                           _comment(p.text) + " — `next`, which SPIN's ltl cannot read here: the "
+                           "claim is esm's automaton of the violations")
+    except TableauTooLarge as exc:
+        why = f"its automaton is too large to write ({exc})"
+        t.warnings.append(Diagnostic("warning", f"property `{p.name}` is not exported: {why}; "
+                                     "`esm check` decides it", p.pos, None, t.system.filename))
+        return [f"/* property {p.name} ({_comment(p.text)}) is not exported: {_comment(why)} */"]
+
+
+def _product_promela(system: System, source: str, limit: str | None = None) -> tuple[str, list[Diagnostic]]:
     """Part two's constructs (a step of several machines, a queue that loses any message) have no
     Promela statement of their own: the product is written as one process whose every option is
     one of esm's moves (esm.check.moves) as a `d_step` over global variables, one per slot of
@@ -599,25 +673,30 @@ def _product_promela(system: System, source: str) -> str:
     from ..check.moves import moves_of
 
     t = _Translator(system)
-    t.global_names = [t.names.get("global", v.qualname.replace(".", "_")) for v in system.variables]
+    t.global_names = [t.names.get("variable", v.qualname) for v in system.variables]
+    process = t.names.proctype("product")
     decls = [f"{_c_type(v.type)} {name} = {v.init};  /* {v.qualname} : {v.type} */"
              for v, name in zip(system.variables, t.global_names)]
     ends = _EndLabels(t, system) if system.ends else None
-    options = []
-    for move in moves_of(system):
-        options += _move_options(t, system, move, ends)
+    moves = [_move_options(t, system, move, ends) for move in moves_of(system)]
+    options = [o for steps, fault in moves for o in [d for _, d in steps] + ([fault] if fault else [])]
     if ends is not None:
-        body = ends.body(options)
+        body = ends.body(moves, process)
     elif options:
-        body = ["active proctype product() {", "  do"] + [f"  :: {o}" for o in options] + ["  od", "}"]
+        body = [f"active proctype {process}() {{", "  do"] + [f"  :: {o}" for o in options] + ["  od", "}"]
     else:
-        body = ["active proctype product() {", "  false  /* no step at all */", "}"]
+        body = [f"active proctype {process}() {{", "  false  /* no step at all */", "}"]
     claims = _claims(t, system)
     head = [f"/* esm export of system {system.name}" + (f" ({source})" if source else "") + ".",
             " *",
-            " * The system uses part two of the language (shared variables, update blocks on messages,",
-            " * sync events, broadcast or fifo channels, time, `end`), so it is written in the product form: one",
-            " * process, one global variable per slot of esm's state, one d_step per kind of step.",
+            *([" * The system uses part two of the language (shared variables, update blocks on messages,",
+               " * sync events, broadcast or fifo channels, time, `end`), so it is written in the product form: one",
+               " * process, one global variable per slot of esm's state, one d_step per kind of step."]
+              if limit is None else
+              [" * " + line for line in textwrap.wrap(
+                  "The system is written in the product form (one process, one global variable per slot "
+                  "of esm's state, one d_step per kind of step), as its form of one process per machine "
+                  f"would pass SPIN's limits: {_comment(limit)}.", 92)]),
             " * SPIN's \"states, stored\" is esm's number of reachable states:",
             " *   spin -o1 -o2 -o3 -a FILE.pml && gcc -DNOREDUCE -DNOCLAIM -o pan pan.c && ./pan -E",
             " * Weak fairness of machines has no counterpart here (there is one process).",
@@ -625,7 +704,7 @@ def _product_promela(system: System, source: str) -> str:
             *_end_note(system),
             " */", ""]
     hidden = [f"hidden {kind} {name};" for name, kind in t.temps]
-    return "\n".join(head + decls + hidden + [""] + body + [""] + claims) + "\n"
+    return "\n".join(head + decls + hidden + [""] + body + [""] + claims) + "\n", t.warnings
 
 
 class _EndLabels:
@@ -641,7 +720,8 @@ class _EndLabels:
         from ..check.reference import valid_end
 
         self.t, self.system = t, system
-        self.valid, self.busy = t.names.get("label", "end_valid"), t.names.get("label", "busy")
+        self.valid = t.names.get("label", "end_valid", PRODUCT)
+        self.busy = t.names.get("label", "busy", PRODUCT)
         self.initially = valid_end(system, system.initial_state())
 
     def after(self, move) -> str:
@@ -666,16 +746,26 @@ class _EndLabels:
         finally:
             t.post = None
 
-    def body(self, options: list[str]) -> list[str]:
-        """The process: the copy of the initial state's kind first (it is where SPIN starts)."""
+    def body(self, moves: list[tuple[list[tuple[str, str]], str | None]], process: str) -> list[str]:
+        """The process: the copy of the initial state's kind first (it is where SPIN starts).
+        In each copy, a step that stays in it is a `d_step` ending its option of the loop, and
+        the steps that leave it are one `if` of d_steps followed by one `goto`: SPIN refuses a
+        file with more than 2,046 d_steps followed by a statement ("d_step sequence too long"),
+        and this way there are two, however many steps the product has."""
         order = [self.valid, self.busy] if self.initially else [self.busy, self.valid]
-        lines = ["active proctype product() {"]
+        lines = [f"active proctype {process}() {{"]
         for k, label in enumerate(order):
             more = ";" if k == 0 else ""
-            if not options:
+            if not moves:
                 lines.append(f"{label}: false{more}  /* no step at all */")
                 continue
-            lines += [f"{label}:", "  if"] + [f"  :: {o}" for o in options] + [f"  fi{more}"]
+            other = order[1 - k]
+            lines += [f"{label}:", "  do"]
+            for steps, fault in moves:
+                lines += [f"  :: {d}" for dest, d in steps if dest == label]
+                lines += [f"  :: {fault}"] if fault else []
+            leave = [d for steps, _ in moves for dest, d in steps if dest != label]
+            lines += ["  :: if"] + [f"     :: {d}" for d in leave] + [f"     fi; goto {other}", f"  od{more}"]
         return lines + ["}"]
 
 
@@ -703,11 +793,13 @@ def bounded_properties(system: System) -> list[str]:
     return [p.name for p in system.properties if p.kind == "bounded"]
 
 
-def _move_options(t: "_Translator", system: System, move, ends: "_EndLabels | None" = None) -> list[str]:
-    """A move as the option that takes it, and the option that fails an assertion where esm's
-    product has a run-time error (a guard, a value or an update that cannot be computed, or a
-    value outside its type). With `ends`, the move is two options, by whether the state it
-    leads to is a valid end (`_EndLabels`)."""
+def _move_options(t: "_Translator", system: System, move,
+                  ends: "_EndLabels | None" = None) -> tuple[list[tuple[str | None, str]], str | None]:
+    """A move as the d_steps that take it, each with the label it leads to (None without
+    `ends`), and the option that fails an assertion where esm's product has a run-time error
+    (a guard, a value or an update that cannot be computed, or a value outside its type; None
+    when there is none). With `ends`, the move is two d_steps, by whether the state it leads
+    to is a valid end (`_EndLabels`)."""
     at = _all([f"({t.global_names[slot]} == {src})" for slot, src, _ in move.activities])
     fault_parts, ok_parts = [], [at]
     for guard in move.guards:
@@ -729,15 +821,13 @@ def _move_options(t: "_Translator", system: System, move, ends: "_EndLabels | No
         "time passes" if move.kind == "tick" else f"{move.channel} loses message {move.place + 1}"))
     assignments = _simultaneous(t, move.updates, move.activities)
     if ends is None:
-        options = [f"d_step {{ {ok}; {assignments} }}  /* {move.kind}: {what} */"]
+        steps = [(None, f"d_step {{ {ok}; {assignments} }}  /* {move.kind}: {what} */")]
     else:
         after = ends.after(move)
-        options = [f"d_step {{ {ok} && !{after}; {assignments} }}; goto {ends.busy}  /* {move.kind}: {what} */",
-                   f"d_step {{ {ok} && {after}; {assignments} }}; goto {ends.valid}"]
+        steps = [(ends.busy, f"d_step {{ {ok} && !{after}; {assignments} }}  /* {move.kind}: {what} */"),
+                 (ends.valid, f"d_step {{ {ok} && {after}; {assignments} }}  /* {move.kind}: {what} */")]
     fault = _any(fault_parts)
-    if fault is not None:
-        options.append(f"{fault} -> assert(false)  /* a run-time error of: {what} */")
-    return options
+    return steps, None if fault is None else f"{fault} -> assert(false)  /* a run-time error of: {what} */"
 
 
 def _in_type_global(t: "_Translator", e: Expr, typ) -> str | None:
