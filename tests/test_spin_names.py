@@ -59,9 +59,17 @@ esm SYNC {
 esm X {
   activity X : {V, W} = V
   data ASYNC : 0..1 = 0
+  data show : 0..1 = 0
+  data trace : 0..1 = 0
+  data notrace : 0..1 = 0
+  data get_priority : 0..1 = 0
+  data auto : 0..1 = 0
+  data BASE : 0..1 = 0
+  data WS : 0..1 = 0
+  data EOF : 0..1 = 0
   events U
-  actions { V -> W : U[ASYNC : 1 - ASYNC]
-            W -> V }
+  actions { V -> W : U[ASYNC : 1 - ASYNC, show : ASYNC, trace : 1 - trace]
+            W -> V : [notrace + get_priority + auto + BASE + WS + EOF = 0] }
 }
 system sys = char || SYNC || X
 property U : always char.long <= 2 and SYNC.U <= 2
@@ -70,6 +78,7 @@ property X : always eventually char@auto
 property errno : reachable SYNC.U = 2 and X.ASYNC = 1
 property V : always (char@BASE -> next (char@WS or char@BASE))
 property notrace : always (X@W -> next X@V)
+property show : always (X.show = 1 -> X.ASYNC = 1) and X.trace <= 1
 """
 
 # The product form (shared variables, update blocks, `end`): `product` is a shared variable,
@@ -78,15 +87,16 @@ PRODUCT = """
 shared product : 0..2 = 0
 shared busy : bool = false
 shared _p[0..1] : 0..1 = 0
+shared NULL : 0..1 = 0
 esm long {
   activity switch : {auto, X} = auto
-  actions { auto -> X : { product := (product + 1) % 3, _p[0] := 1 - _p[0] }
+  actions { auto -> X : { product := (product + 1) % 3, _p[0] := 1 - _p[0], NULL := _p[0] }
             X -> auto : [product != 1] { busy := not busy } }
 }
 esm U {
-  activity W : {EOF, NULL} = EOF
-  actions { EOF -> NULL : [_p[0] = 1] { _p[1] := 1 - _p[1] }
-            NULL -> EOF }
+  activity W : {EOF, struct} = EOF
+  actions { EOF -> struct : [_p[0] = 1] { _p[1] := 1 - _p[1] }
+            struct -> EOF : [NULL = 0] }
 }
 system sys = long || U
 end product = 2

@@ -11,12 +11,17 @@ state, so that SPIN's "states, stored" equals esm's reachable states:
   into the message (`c!((g) -> TAG : NO_SEND), v`) and a receive's into what it accepts
   (`c?eval((g) -> TAG : NO_RECEIVE), y`), so neither guard is a transition of its own;
 - a local action with updates is one `d_step` (updates evaluated in the state before the step,
-  through hidden temporaries where one reads another's target);
+  through hidden temporaries where one reads another's target); those of one source and
+  destination share one `goto`, as SPIN refuses more than 2,046 d_steps followed by a statement
+  (past that, or past pan's 255 processes or channels, the product form is written instead);
 - `end F` (section 17): a state without a step that satisfies F is a valid end for SPIN too
   (the product form, `_EndLabels`); `uncontrollable` needs nothing: it only tells synthesis
   which events a supervisor may not prevent, and the product is the same without it;
 - properties become `ltl` claims over remote references (`P@in_A`, `P:y`); `reachable P`, which
-  SPIN cannot say, becomes the claim `[] !P`: SPIN finding it violated is the witness.
+  SPIN cannot say, becomes the claim `[] !P`: SPIN finding it violated is the witness; one
+  with `next`, which Debian's SPIN cannot read in `ltl`, a never claim (esm.export.never);
+- every identifier comes from esm.export.names; a variable that `int` cannot hold is refused,
+  an expression that may pass 32 bits warned about (esm.export.ranges).
 
 SPIN must be run without the optimisations that could merge states esm keeps apart:
 `spin -o1 -o2 -o3 -a FILE.pml; gcc -DNOREDUCE -o pan pan.c; ./pan -E` (add `-DNOCLAIM` to count
@@ -786,11 +791,6 @@ def _time_note(system: System) -> list[str]:
         return []
     return [" * Time (section 16): each timer is a global (ticks its action has been enabled),",
             " * every step resets the timers it must in its d_step, and `tick` is the last option."]
-
-
-def bounded_properties(system: System) -> list[str]:
-    """The properties the export leaves out (bounded response: LTL cannot count ticks)."""
-    return [p.name for p in system.properties if p.kind == "bounded"]
 
 
 def _move_options(t: "_Translator", system: System, move,
