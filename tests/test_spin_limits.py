@@ -160,3 +160,17 @@ def test_spin_rejects_next_in_an_ltl_claim_so_the_claim_must_be_a_never_claim(tm
     if done.returncode == 0:
         pytest.skip("this SPIN reads `X`; the never claim is still right")
     assert "saw 'X'" in done.stdout + done.stderr
+
+
+def test_a_next_property_too_large_to_write_is_left_out_with_a_note(monkeypatch):
+    from esm.check.ltl import TableauTooLarge
+
+    def too_large(f):
+        raise TableauTooLarge("its automaton's tableau needs more than 100,000 steps")
+
+    monkeypatch.setattr("esm.export.never.violation_automaton", too_large)
+    exported = export_promela(esm.loads(NEXT, "next.esm").system())
+    assert "/* property after_p (always (A@P -> next A@Q)) is not exported: its automaton is too large" \
+        in exported.text and "never after_p" not in exported.text and "ltl plain" in exported.text
+    assert [w.pos.line for w in exported.warnings] == [10, 11, 12]
+    assert "property `after_p` is not exported" in exported.warnings[0].message

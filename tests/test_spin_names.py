@@ -58,16 +58,8 @@ esm SYNC {
 }
 esm X {
   activity X : {V, W} = V
-  data ASYNC : 0..1 = 0
-  data show : 0..1 = 0
-  data trace : 0..1 = 0
-  data notrace : 0..1 = 0
-  data get_priority : 0..1 = 0
-  data auto : 0..1 = 0
-  data BASE : 0..1 = 0
-  data WS : 0..1 = 0
-  data EOF : 0..1 = 0
-  events U
+""" + "".join(f"  data {name} : 0..1 = 0\n" for name in
+              "ASYNC show trace notrace get_priority auto BASE WS EOF".split()) + """  events U
   actions { V -> W : U[ASYNC : 1 - ASYNC, show : ASYNC, trace : 1 - trace]
             W -> V : [notrace + get_priority + auto + BASE + WS + EOF = 0] }
 }
