@@ -47,10 +47,11 @@ class Pan:
         self.dir = workdir
         (workdir / "model.pml").write_text(pml)
         _run([SPIN, "-o1", "-o2", "-o3", "-a", "model.pml"], workdir)
-        _run([GCC, "-O0", "-DNOREDUCE", "-DNOCLAIM", "-o", "count", "pan.c"], workdir)
+        vector = re.findall(r"-DVECTORSZ=\d+", pml[:pml.index("*/")])[:1]  # as the header says
+        _run([GCC, "-O0", "-DNOREDUCE", *vector, "-DNOCLAIM", "-o", "count", "pan.c"], workdir)
         self.has_claims = "\nltl " in pml or "\nnever " in pml
         if self.has_claims:
-            _run([GCC, "-O0", "-DNOREDUCE", "-DNFAIR=8", "-o", "claims", "pan.c"], workdir)
+            _run([GCC, "-O0", "-DNOREDUCE", *vector, "-DNFAIR=8", "-o", "claims", "pan.c"], workdir)
 
     def _pan(self, exe: str, *flags: str) -> str:
         cmd = [str(self.dir / exe), "-m200000", *flags]

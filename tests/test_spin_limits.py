@@ -174,3 +174,24 @@ def test_a_next_property_too_large_to_write_is_left_out_with_a_note(monkeypatch)
         in exported.text and "never after_p" not in exported.text and "ltl plain" in exported.text
     assert [w.pos.line for w in exported.warnings] == [10, 11, 12]
     assert "property `after_p` is not exported" in exported.warnings[0].message
+
+
+@pytest.mark.parametrize("src", [
+    "esm A {\n  activity x : {P, Q} = P\n  data v[0..299] : 0..70000 = 0\n  events go\n"
+    "  actions { P -> Q : go[v[0] : 1] }\n}\nproperty p : always v[0] <= 1\n",
+    "shared v[0..299] : 0..70000 = 0\nesm A {\n  activity x : {P, Q} = P\n"
+    "  actions { P -> Q : { v[0] := 1 } }\n}\nproperty p : always v[0] <= 1\n"],
+    ids=["process-form", "product-form"])
+def test_the_header_gives_the_vectorsz_a_large_state_needs(src, tmp_path):
+    """pan's default state vector holds 1,024 bytes ("VECTORSZ too small" past it): the
+    header's gcc lines give a larger one, and pan then counts esm's states."""
+    pml = to_promela(esm.loads(src).system())
+    header = pml[:pml.index("*/")]
+    assert all("-DVECTORSZ=" in line for line in header.splitlines() if "gcc " in line)
+    (tmp_path / "plain").mkdir()
+    (tmp_path / "plain" / "model.pml").write_text(pml)
+    _run([SPIN, "-o1", "-o2", "-o3", "-a", "model.pml"], tmp_path / "plain")
+    _run([GCC, "-DNOREDUCE", "-DNOCLAIM", "-o", "pan", "pan.c"], tmp_path / "plain")
+    out = subprocess.run(["./pan", "-E"], cwd=tmp_path / "plain", capture_output=True, text=True).stdout
+    assert "VECTORSZ too small" in out  # without it
+    _agree(esm.loads(src).system(), tmp_path)  # with it (tests/test_export_promela.py's Pan reads the header)

@@ -617,13 +617,14 @@ def _promela(system: System, source: str) -> tuple[str, list[Diagnostic]]:
         body += t.proctype(m) + [""]
     claims = _claims(t, system)
     channels = sorted({a.channel for m in system.machines for a in m.actions if a.channel})
+    vector = _vector_flag(system, len(system.machines), len(channels))
     head = [f"/* esm export of system {system.name}" + (f" ({source})" if source else "") + ".",
             " *",
             " * One process per machine, its activity the control location, one SPIN transition",
             " * per ESM step: SPIN's \"states, stored\" is esm's number of reachable states.",
-            " *   spin -o1 -o2 -o3 -a FILE.pml && gcc -DNOREDUCE -DNOCLAIM -o pan pan.c && ./pan -E",
+            f" *   spin -o1 -o2 -o3 -a FILE.pml && gcc -DNOREDUCE{vector} -DNOCLAIM -o pan pan.c && ./pan -E",
             " * counts them (drop -E to report deadlocks as invalid end states); for a property:",
-            *_claim_recipe(len(system.machines)),
+            *_claim_recipe(len(system.machines), vector),
             *_fairness_note(system),
             " */", ""]
     decls = [f"chan {t.names.get('channel', c)} = [0] of {{ byte, int }};" for c in channels]
@@ -703,7 +704,8 @@ def _product_promela(system: System, source: str, limit: str | None = None) -> t
                   "of esm's state, one d_step per kind of step), as its form of one process per machine "
                   f"would pass SPIN's limits: {_comment(limit)}.", 92)]),
             " * SPIN's \"states, stored\" is esm's number of reachable states:",
-            " *   spin -o1 -o2 -o3 -a FILE.pml && gcc -DNOREDUCE -DNOCLAIM -o pan pan.c && ./pan -E",
+            f" *   spin -o1 -o2 -o3 -a FILE.pml && gcc -DNOREDUCE{_vector_flag(system, 1, 0)} -DNOCLAIM -o pan pan.c"
+            " && ./pan -E",
             " * Weak fairness of machines has no counterpart here (there is one process).",
             *_time_note(system),
             *_end_note(system),
@@ -866,13 +868,28 @@ def spin_nfair(processes: int) -> int:
     return max(2, -(-(processes + 2) // 4))
 
 
-def _claim_recipe(machines: int) -> list[str]:
+SPIN_VECTOR = 1024  # pan's default VECTORSZ: bytes of state vector it can hold
+
+
+def spin_vectorsz(system: System, processes: int, channels: int) -> int | None:
+    """The -DVECTORSZ pan needs for `system`'s state vector (None: its default holds it): a
+    bound, 8 bytes a variable and 32 a process or channel, the never claim counted."""
+    bound = 64 + 8 * len(system.variables) + 32 * (processes + 1 + channels)
+    return None if bound <= SPIN_VECTOR else -(-bound // SPIN_VECTOR) * SPIN_VECTOR
+
+
+def _vector_flag(system: System, processes: int, channels: int) -> str:
+    vectorsz = spin_vectorsz(system, processes, channels)
+    return "" if vectorsz is None else f" -DVECTORSZ={vectorsz}"
+
+
+def _claim_recipe(machines: int, vector: str = "") -> list[str]:
     """How to check a property, with -DNFAIR when the machines and the claim are too many for
-    pan's default under weak fairness."""
+    pan's default under weak fairness (and `vector`, the -DVECTORSZ the state needs)."""
     nfair = spin_nfair(machines + 1)
     if nfair == 2:
-        return [" *   gcc -DNOREDUCE -o pan pan.c && ./pan -a -N NAME   (add -f for weak fairness)"]
-    return [f" *   gcc -DNOREDUCE -DNFAIR={nfair} -o pan pan.c && ./pan -a -N NAME   (add -f for weak fairness;",
+        return [f" *   gcc -DNOREDUCE{vector} -o pan pan.c && ./pan -a -N NAME   (add -f for weak fairness)"]
+    return [f" *   gcc -DNOREDUCE{vector} -DNFAIR={nfair} -o pan pan.c && ./pan -a -N NAME   (add -f for weak fairness;",
             f" *   with -f, pan allows 6 processes unless compiled so; here {machines} and the claim)"]
 
 
