@@ -10,7 +10,7 @@ name. `PromelaNames` gives one identifier per esm name (per scope), so that
 - a name that SPIN, C or pan reserves gets the prefix `e_` (`char` → `e_char`, `_p` → `e_p`);
 - any other character becomes `_` (`Leg[3]` → `Leg_3`), a letter with an accent loses it
   (`pêndulo` → `pendulo`), and one with no ASCII form its code (`cα` → `c_u3b1`);
-- a name that is taken already gets a number (`c_` then `c_2`);
+- a name that is taken already gets a number (`x` taken: `x_2`);
 - locals (a process's variables and labels) avoid every global name (a local named like a
   proctype is a syntax error in a remote reference `P:x`) and the names of their own scope;
   locals of two processes may share a name.
@@ -18,7 +18,13 @@ name. `PromelaNames` gives one identifier per esm name (per scope), so that
 Names are kept as they are only if no other name of the file translates onto them, whatever the
 order they are asked for: an exporter tells the names it will ask for first (`expect`), and the
 translations avoid every safe name expected. The result is deterministic: the same system gives
-the same file.
+the same file. An exporter uses it as
+
+    names = PromelaNames()
+    names.expect(["Leg[3]", "c"])                  # the global names it will ask for
+    names.expect(["x", "in_Up"], scope="Leg[3]")   # and each process's
+    proc = names.proctype("Leg[3]")                # Leg_3 (and pan's macro PLeg_3 reserved)
+    x = names.get("variable", "x", "Leg[3]")       # a local of that process
 """
 from __future__ import annotations
 
@@ -159,13 +165,17 @@ class PromelaNames:
         self.locals: set[str] = set()  # identifiers given in any local scope
         self.kept_global: set[str] = set()  # safe names expected in the global scope
         self.kept: dict[str, set[str]] = {}  # safe names expected per local scope
+        self.kept_locals: set[str] = set()  # safe names expected in any local scope
         self.proctypes: set[str] = set()  # `P` + each proctype's identifier: macros of pan.h
 
     def expect(self, names: Iterable[str], scope: str | None = None) -> None:
         """Names that will be asked for in `scope` (None: global): the safe ones stay as they
         are, whichever is asked for first."""
         kept = self.kept_global if scope is None else self.kept.setdefault(scope, set())
-        kept.update(n for n in names if self._safe(n))
+        safe = [n for n in names if self._safe(n)]
+        kept.update(safe)
+        if scope is not None:
+            self.kept_locals.update(safe)
 
     def get(self, kind: str, name: str, scope: str | None = None) -> str:
         """The identifier of `name` (of `kind`: machine, variable, label, ...) in `scope`: the
@@ -196,13 +206,12 @@ class PromelaNames:
         name expected there (which only that name may take)."""
         if is_reserved(ident) or ident in self.proctypes or ident in self.globals:
             return False
-        if scope is None:
-            taken = self.locals | (set().union(*self.kept.values()) if expected_too else set())
-        else:
-            taken = self.scopes.get(scope, set()) | (self.kept.get(scope, set()) if expected_too else set())
         if expected_too and ident in self.kept_global:
             return False
-        return ident not in taken
+        if scope is None:
+            return ident not in self.locals and not (expected_too and ident in self.kept_locals)
+        return ident not in self.scopes.get(scope, ()) and not (
+            expected_too and ident in self.kept.get(scope, ()))
 
     def _choose(self, name: str, scope: str | None, proctype: bool = False) -> str:
         def free(ident: str, expected_too: bool) -> bool:

@@ -87,12 +87,13 @@ def _expected_names(system: System) -> PromelaNames:
 
 
 class _Translator:
-    def __init__(self, system: System):
+    def __init__(self, system: System, processes: bool = True):
+        """`processes`: the process form (a proctype per machine); else the product form."""
         self.system = system
         self.names = _expected_names(system)
         self.variables = system.variables
         self.owner: dict[int, Machine] = {v.slot: m for m in system.machines for v in m.variables}
-        self.proc = {m.name: self.names.proctype(m.name) for m in system.machines}
+        self.proc = {m.name: self.names.proctype(m.name) for m in system.machines} if processes else {}
         self.tags: dict[int, tuple[int, Action]] = {}
         self.by_send: dict[int, list[Handshake]] = {}
         self.by_receive: dict[int, list[Handshake]] = {}
@@ -678,7 +679,7 @@ def _product_promela(system: System, source: str, limit: str | None = None) -> t
     run-time errors (as failed assertions)."""
     from ..check.moves import moves_of
 
-    t = _Translator(system)
+    t = _Translator(system, processes=False)
     t.global_names = [t.names.get("variable", v.qualname) for v in system.variables]
     process = t.names.proctype("product")
     decls = [f"{_c_type(v.type)} {name} = {v.init};  /* {v.qualname} : {v.type} */"
