@@ -139,3 +139,69 @@ def test_ctrl_c_taken_inside_compiled_code_is_an_interrupt_not_a_bug(capsys, mon
     assert main(["check", "--engine", "numpy", str(ROOT / "specs" / "philosophers-live.esm")]) == EXIT_INTERRUPTED
     assert "interrupted while checking linear-time properties" in capsys.readouterr().out
     assert is_interrupt(SystemError("x")) is False
+
+
+# ---------------------------------------------------------------- a signal while esm loads
+
+def _caught(pid: int, signum: int) -> bool:
+    """Whether process `pid` has a handler for `signum` (its SigCgt mask in /proc)."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    mask = next((line.split()[1] for line in status.splitlines() if line.startswith("SigCgt:")), "0")
+    return bool(int(mask, 16) >> (signum - 1) & 1)
+
+
+HEAVY = ("numpy", "lark", "esm.lang", "esm.check", "esm.api")
+SPY = """
+import signal, sys
+set_handler = signal.signal
+def spy(signum, handler):
+    if signum == signal.SIGTERM:
+        print(sorted(m for m in sys.modules if m.split(".")[0] in {heavy} or m in {heavy}))
+        signal.signal = set_handler
+    return set_handler(signum, handler)
+signal.signal = spy
+sys.argv = ["esm", "check", {spec!r}]
+from esm.cli import console
+console()
+"""
+
+
+def test_sigterm_is_taken_before_the_heavy_imports(tmp_path):
+    """The entry point takes SIGTERM before it loads the language, the checker, numpy or lark
+    (a third of a second): found by a new user, a SIGTERM in the first 0.3 s of a command
+    killed it with 143 instead of stopping it with 130."""
+    heavy = {m for m in HEAVY}
+    code = SPY.format(heavy=heavy, spec=str(ROOT / "specs/biped.esm"))
+    done = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=120)
+    assert done.stdout.splitlines()[0] == "[]", done.stdout + done.stderr
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads /proc")
+@pytest.mark.parametrize("after", [0.0, 0.02, 0.05, 0.1, 0.2, 0.3])
+@pytest.mark.parametrize("command, done", [(["check", "specs/philosophers.esm"], EXIT_VIOLATION),
+                                           (["diagram", "specs/biped.esm", "-o", "b.svg"], EXIT_OK),
+                                           (["export", "--promela", "specs/biped.esm"], EXIT_OK)],
+                         ids=["check", "diagram", "export"])
+def test_sigterm_in_the_first_instants_is_an_interrupt(tmp_path, command, done, after):
+    """Sent at several instants once the interpreter has started (Python's SIGINT handler is up):
+    exit 130 and `interrupted`, at whatever point of the loading it lands (or the command's own
+    exit code when it was already done)."""
+    import time
+
+    argv = [str(ROOT / a) if a.startswith("specs/") else a for a in command]
+    process = subprocess.Popen([*ESM, *argv], cwd=tmp_path, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True)
+    while not _caught(process.pid, signal.SIGINT) and process.poll() is None:
+        pass
+    while not _caught(process.pid, signal.SIGTERM) and process.poll() is None:
+        pass  # the window before this is the interpreter's own start, which no program controls
+    time.sleep(after)
+    process.send_signal(signal.SIGTERM)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode in (EXIT_INTERRUPTED, done), err
+    if process.returncode == EXIT_INTERRUPTED:
+        assert "interrupted" in err and "Traceback" not in err

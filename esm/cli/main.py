@@ -10,15 +10,18 @@ Exit codes (documented in README.md):
 """
 from __future__ import annotations
 
-import argparse
 import contextlib
 import os
 import signal
 import sys
-from typing import Callable, Iterator, Sequence
+from typing import TYPE_CHECKING, Callable, Iterator, Sequence
 
-from ..base.errors import EsmError, SpecError, is_interrupt
+from . import signals
 from .exits import EXIT_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_OK
+
+# Nothing heavy is imported at the top of this module: `console` takes SIGTERM first (signals.py).
+if TYPE_CHECKING:
+    import argparse
 
 # Each subcommand module exposes `register(subparsers)`, which adds its parser and sets
 # `func=run` where `run(args) -> int`. Adding a command means adding its module here.
@@ -28,6 +31,7 @@ SUBCOMMANDS = ("esm.cli.check", "esm.cli.animate", "esm.cli.diagram", "esm.cli.e
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of `esm`, with every subcommand registered."""
+    import argparse
     import importlib
 
     parser = argparse.ArgumentParser(
@@ -61,6 +65,8 @@ def _version() -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run `esm` with the given arguments and return the exit code (never raises for user errors)."""
+    from ..base.errors import EsmError, SpecError, is_interrupt
+
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -109,15 +115,6 @@ def _complain(text: str) -> None:
         _silence(sys.stdout, sys.stderr)
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM or SIGHUP, raised where the program is so that it stops as on Ctrl-C: partial
-    outputs removed, statistics so far printed, exit 130."""
-
-
-def _raise_terminated(signum: int, frame) -> None:
-    raise Terminated(signal.Signals(signum).name)
-
-
 @contextlib.contextmanager
 def _signals_interrupt() -> Iterator[None]:
     """Handle SIGTERM and SIGHUP like SIGINT while a command runs (only the main thread can)."""
@@ -126,8 +123,7 @@ def _signals_interrupt() -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    wanted = [getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name)]
-    previous = {s: signal.signal(s, _raise_terminated) for s in wanted}
+    previous = signals.install()
     try:
         yield
     finally:
@@ -155,5 +151,13 @@ def _silence(*streams) -> None:
 
 
 def console() -> None:
-    """Entry point of the `esm` console script."""
-    sys.exit(main())
+    """Entry point of the `esm` console script and of `python -m esm`: SIGTERM and SIGHUP are
+    taken first, so that one arriving while the program loads stops it as Ctrl-C does (exit
+    130), not by the default action (143)."""
+    signals.install()
+    try:
+        code = main()
+    except KeyboardInterrupt:  # a signal before main's own handling (while loading the commands)
+        _complain("esm: interrupted")
+        code = EXIT_INTERRUPTED
+    sys.exit(code)
