@@ -180,3 +180,52 @@ def test_the_hash_set_grows_and_keeps_first_occurrences():
         assert fresh.tolist() == expected
         assert visited.size == len(seen) and visited.size <= FULL * len(visited.table)
     assert len(visited.table) > before  # the all-new batch made it grow, though it expected few
+
+
+# ---------------------------------------------------------------- the compiled-code cache
+
+def _check_large(tmp_path: Path, cache: Path):
+    """`esm check` of 2^18 states on the numpy engine (its compiled loops) in a fresh process,
+    numba's cache in `cache`."""
+    import os
+    import subprocess
+    import sys
+
+    from test_memory import toggles
+
+    spec = tmp_path / "wide.esm"
+    spec.write_text(toggles(18))
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+    return subprocess.run([sys.executable, "-m", "esm", "check", "--engine", "numpy", str(spec)],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+
+
+def _damage(cache: Path) -> list[Path]:
+    """Cut the hash set's index short, overwrite the matching's code with garbage, cut the
+    unpacking's code in half: the ways a full disk or a killed copy leaves numba's files."""
+    index = next(cache.rglob("kernels.insert-*.nbi"))
+    code = next(cache.rglob("kernels.match-*.nbc"))
+    half = next(cache.rglob("kernels._digits-*.nbc"))
+    index.write_bytes(index.read_bytes()[:10])
+    code.write_bytes(b"\x80\x05garbage" * 20)
+    half.write_bytes(half.read_bytes()[: half.stat().st_size // 2])
+    return [index, code, half]
+
+
+def test_a_damaged_compiled_code_cache_is_compiled_again(tmp_path):
+    """Found by a new user: a truncated numba cache file made every large numpy check exit 70
+    (UnpicklingError) until the file was deleted by hand."""
+    cache = tmp_path / "numba-cache"
+    first = _check_large(tmp_path, cache)
+    assert first.returncode == 0, first.stderr
+    damaged = _damage(cache)
+    mended = _check_large(tmp_path, cache)
+    assert mended.returncode == 0, mended.stderr
+    notes = [line for line in mended.stderr.splitlines() if "was damaged" in line]
+    assert len(notes) == 1 and notes[0].startswith("esm: note: the compiled-code cache ")
+    counts = (lambda out: [line.split(" s, ")[0].rsplit(",", 1)[0] for line in out.splitlines()
+                           if "states," in line])
+    assert counts(mended.stdout) == counts(first.stdout)
+    healthy = _check_large(tmp_path, cache)  # the files were rewritten: no note, no compiling
+    assert healthy.returncode == 0 and "damaged" not in healthy.stderr, healthy.stderr
+    assert all(p.stat().st_size > 100 for p in damaged)

@@ -20,7 +20,8 @@ and progress reach Python between slices. Unit sets are bitsets of W 64-bit word
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from .jit import njit
 
 # registers of a search (an int64 array kept between slices)
 DTOP, NTOP, RTOP, COUNTER, RID, NEXT_ROOT, STATUS, FROM, TO = range(9)
@@ -30,7 +31,7 @@ LEFT = -1  # the region of a node whose component is judged (no fair cycle throu
 NO_NODE = -3  # the region of a number that is no node (its automaton state cannot read its state)
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def enabled_units(off, mv, mb, en):
     """en[s] = the units some step from state s is a move of (OR of mb[move + 1])."""
     for s in range(len(off) - 1):
@@ -39,7 +40,7 @@ def enabled_units(off, mv, mb, en):
                 en[s, w] |= mb[mv[e] + 1, w]
 
 
-@njit(cache=True, nogil=True, inline="always")  # called at every merge: a call costs more
+@njit(nogil=True, inline="always")  # called at every merge: a call costs more
 def _weakly_fair_accepting(j, r_cyc, r_acc, full, r_moved, r_notall, weak):
     """Whether open component j has a cycle through every acceptance set on which every weakly
     fair unit moves or is somewhere not enabled."""
@@ -51,7 +52,7 @@ def _weakly_fair_accepting(j, r_cyc, r_acc, full, r_moved, r_notall, weak):
     return True
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(nogil=True, inline="always")
 def _starves(j, r_moved, r_any, strong):
     """Whether open component j enables a strongly fair unit somewhere and never moves it."""
     for w in range(strong.shape[0]):
@@ -60,7 +61,7 @@ def _starves(j, r_moved, r_any, strong):
     return False
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def search(reg, roots, off, tgt, mv, K, aoff, adst, acc, full, en, mb, weak, strong,
            node_info, dfs_node, dfs_s, dfs_e, dfs_a, stack, r_pos, r_move, r_acc, r_cyc, r_moved,
            r_any, r_notall, budget):
@@ -191,7 +192,7 @@ def search(reg, roots, off, tgt, mv, K, aoff, adst, acc, full, en, mb, weak, str
     reg[STATUS] = status
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def shortest_prefix(starts, goal, off, tgt, fits, aoff, adst, parent, queue):
     """A breadth-first search of the product from `starts` to the nearest node with goal[node];
     parent[node] (all −2 on entry) is filled on the way, −1 at the starts. Returns the node
@@ -224,7 +225,7 @@ def shortest_prefix(starts, goal, off, tgt, fits, aoff, adst, parent, queue):
     return -1
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def inner_edges(nodes, inside, off, tgt, mv, fits, aoff, adst):
     """The product edges between `nodes` (sorted; inside[node] marks them), as positions in
     `nodes`, sources increasing, with their moves (−1: stuttering)."""

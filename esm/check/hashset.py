@@ -4,7 +4,7 @@ The numpy engine's sorted visited set pays `unique` + `searchsorted` + merges fo
 here each candidate is looked up and inserted in one pass of compiled code (kernels.insert),
 so the first occurrence of a new key is the one reported, as the sorted set's `unique` does.
 Keys are non-negative (mixed-radix packing); a bucket holds its key + 1, 0 when empty. numba
-compiles on first use and caches the machine code (`cache=True`) beside kernels.py, so the
+compiles on first use and caches the machine code beside kernels.py (esm/check/jit.py), so the
 compile cost is paid once per machine; the engine takes this set only for large searches
 (`HASH_FROM`)."""
 from __future__ import annotations

@@ -4,19 +4,20 @@ finding the moves whose activities hold in each frontier state, already in the r
 Imported only when numba imports and the search is large (vectorised.HASH_FROM, as the hash set
 of esm/check/hashset.py): importing numba costs more than it saves on a small space. Each
 function gives exactly the arrays of its numpy counterpart in vectorised.py (tests run both),
-and numba caches the machine code beside this module (`cache=True`), so compiling is paid
+and the machine code is cached beside this module (esm/check/jit.py), so compiling is paid
 once per machine."""
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from .jit import njit
 
 FLOAT_SIZES = 2**32  # slot sizes up to this are divided in floating point (exact, see _digits)
 FLOAT_SPAN = 2**62  # … when the word's values stay below this (no int64 overflow in q * size)
 BLOCK = 256  # states matched between two checks of the output's room
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _digits(values, slots, sizes, lo, out, by_float):
     """Write the mixed-radix digits of `values` (one word per state, consumed) into rows
     `out[slot]`, `slots` least significant first.
@@ -64,7 +65,7 @@ def unpack(words: np.ndarray, slots: list[np.ndarray], sizes: np.ndarray, lo: np
     return out.T
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def match(rows, keys, delta, lead_slot, lead_lo, lead_codes, lead_base, code_start, record_move,
           second_slot, second_code, more_start, more_slot, more_code, free, width, ordered, guess):
     """The (state, move) pairs whose activities all hold, by state, then by move: the order of
@@ -98,7 +99,7 @@ def match(rows, keys, delta, lead_slot, lead_lo, lead_codes, lead_base, code_sta
     return source[:found], move[:found], succ[:found]
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _match_block(rows, keys, delta, lead_slot, lead_lo, lead_codes, lead_base, code_start, record_move,
                  second_slot, second_code, more_start, more_slot, more_code, free, ordered,
                  first, last, source, move, succ, found, buf):
@@ -141,14 +142,14 @@ def _match_block(rows, keys, delta, lead_slot, lead_lo, lead_codes, lead_base, c
     return found
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _grown(array, used, cap):
     bigger = np.empty(cap, dtype=array.dtype)
     bigger[:used] = array[:used]
     return bigger
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _sort_small(buf, count):
     """Insertion sort of buf[:count]: a state has few moves."""
     for a in range(1, count):
@@ -167,14 +168,14 @@ EMPTY = 0  # an empty bucket: a bucket holds its key + 1 (keys are ≥ 0 and < 2
 GOLDEN = np.uint64(0x9E3779B97F4A7C15)  # Fibonacci hashing
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _home(k, size):
     """The home bucket of k (a key + 1): the top 32 bits of its hash scaled to the size (no
     division)."""
     return (((np.uint64(k) * GOLDEN) >> np.uint64(32)) * size) >> np.uint64(32)
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _put(table, k, b, size):
     """Put k (a key + 1) in the table, probing linearly from bucket b; whether it was not there."""
     while True:
@@ -189,7 +190,7 @@ def _put(table, k, b, size):
             b = np.uint64(0)
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def insert(table, keys, fresh):
     """Insert `keys` into `table`, in order; write the positions of those not there before
     (first occurrences only) into `fresh`, increasing; return how many. (Probing the keys in
@@ -205,7 +206,7 @@ def insert(table, keys, fresh):
     return found
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def rehash(old, table):
     """Insert the keys of table `old` into the empty `table`, in bucket order (so the new
     table is written nearly in order too: a bucket is monotone in the hash)."""
@@ -216,7 +217,7 @@ def rehash(old, table):
             _put(table, k, _home(k, size), size)
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def number_buckets(table, keys, values):
     """values[b] = i for the bucket b that holds keys[i] (every key is in the table)."""
     size = np.uint64(len(table))
@@ -224,7 +225,7 @@ def number_buckets(table, keys, values):
         values[_find(table, keys[i] + 1, size)] = i
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def numbers_of(table, values, keys, out):
     """out[i] = the number number_buckets gave keys[i] (every key is in the table)."""
     size = np.uint64(len(table))
@@ -232,7 +233,7 @@ def numbers_of(table, values, keys, out):
         out[i] = values[_find(table, keys[i] + 1, size)]
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _find(table, k, size):
     """The bucket holding k (a key + 1, in the table)."""
     b = _home(k, size)
