@@ -303,3 +303,161 @@ def test_gif_frames_are_written_as_they_come(tmp_path):
     palette, _ = _gif_palette()
     assert frames.shape == (40, 96, 96, 3)
     assert all((f == palette[_palette_indices(n)]).all() for f, n in zip(frames, noise))
+
+
+# ---------------------------------------------------------------- a full disk
+
+FULL = Path("/dev/full")
+needs_dev_full = pytest.mark.skipif(not FULL.exists(), reason="needs /dev/full")
+PLANT = ROOT / "specs/biped-plant.esm"
+
+
+def esm_run(*argv: str, cwd: Path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+            prelude: str = "") -> subprocess.CompletedProcess:
+    """`esm ARGV` in a fresh process (after `prelude`, Python run first in that process)."""
+    code = f"{prelude}\nimport sys\nsys.argv = ['esm', *{list(argv)!r}]\nfrom esm.cli import console\nconsole()\n"
+    return subprocess.run([sys.executable, "-c", code], cwd=cwd, stdout=stdout, stderr=stderr,
+                          text=True, timeout=300)
+
+
+FULL_MESSAGE = "cannot write: no space left on device"
+
+
+def _verdict_then_error(err: str) -> str:
+    """stderr of a check whose stdout was refused: the report, then the error line."""
+    *report, last = err.rstrip("\n").split("\n")
+    assert last.startswith("esm: error: stdout: " + FULL_MESSAGE), err
+    return "\n".join(report)
+
+
+@needs_dev_full
+@pytest.mark.parametrize("spec, code", [(VIOLATED, EXIT_VIOLATION), (SPEC, EXIT_INPUT)],
+                         ids=["violated", "holds"])
+def test_check_into_a_full_stdout_prints_the_verdict_on_stderr(tmp_path, spec, code):
+    """Found by a new user: `esm check … > /dev/full` was exit 70, "a bug in esm", and the
+    violation found was lost. Now the report goes to stderr, exit 1 with a violation, else 2."""
+    with FULL.open("w") as full:
+        done = esm_run("check", str(spec), cwd=tmp_path, stdout=full)
+    assert done.returncode == code, done.stderr
+    report = _verdict_then_error(done.stderr)
+    assert ("deadlock" in report and "Phil[0]" in report) if code == EXIT_VIOLATION else "holds" in report
+    assert "internal error" not in done.stderr
+
+
+@needs_dev_full
+def test_check_json_into_a_full_stdout_prints_the_json_on_stderr(tmp_path):
+    import json
+
+    with FULL.open("w") as full:
+        done = esm_run("check", "--json", str(VIOLATED), cwd=tmp_path, stdout=full)
+    assert done.returncode == EXIT_VIOLATION, done.stderr
+    assert json.loads(_verdict_then_error(done.stderr))["deadlock"] is not None
+
+
+@needs_dev_full
+def test_check_with_a_full_stderr_still_reports_on_stdout(tmp_path):
+    """The reverse: notes and progress cannot be shown; the report and the exit code stand."""
+    with FULL.open("w") as full:
+        done = esm_run("check", str(VIOLATED), cwd=tmp_path, stderr=full)
+    assert done.returncode == EXIT_VIOLATION and "deadlock" in done.stdout
+    with FULL.open("w") as full:  # an error that cannot be printed keeps its exit code
+        assert esm_run("check", "no-such.esm", cwd=tmp_path, stderr=full).returncode == EXIT_INPUT
+
+
+@needs_dev_full
+def test_trace_out_to_a_full_device_keeps_the_verdict(tmp_path):
+    done = esm_run("check", str(VIOLATED), "--trace-out", str(FULL), cwd=tmp_path)
+    assert done.returncode == EXIT_VIOLATION and "deadlock" in done.stdout
+    assert done.stderr.strip() == f"esm: error: {FULL}: {FULL_MESSAGE}; free some space or write it elsewhere"
+
+
+# Every command's outputs: (argv, the output refused first). On a full device, each output named
+# is a link to /dev/full (with the .dot source a diagram writes beside its picture).
+OUTPUTS = [
+    (["export", "--promela", str(SPEC), "-o", "full.pml"], "full.pml"),
+    (["diagram", str(SPEC), "-o", "full.dot"], "full.dot"),
+    (["diagram", str(SPEC), "--product", "-o", "full.svg"], "full.dot"),
+    (["animate", str(SPEC), "--gait", str(GAIT), "--duration", "0.3", "--fps", "5", "-o", "full.gif"],
+     "full.gif"),
+    (["synthesize", str(PLANT), "-o", "full.esm"], "full.esm"),
+]
+OUTPUT_IDS = ["export", "diagram", "diagram-product", "animate", "synthesize"]
+
+
+@needs_dev_full
+@pytest.mark.parametrize("argv, refused", OUTPUTS, ids=OUTPUT_IDS)
+def test_every_output_onto_a_full_device_is_an_output_error(tmp_path, argv, refused):
+    for name in {argv[-1], refused}:
+        (tmp_path / name).symlink_to(FULL)
+    done = esm_run(*argv, cwd=tmp_path)
+    assert done.returncode == EXIT_INPUT, done.stderr
+    assert f"esm: error: {refused}: {FULL_MESSAGE}" in done.stderr and "internal error" not in done.stderr
+
+
+@needs_dev_full
+def test_export_to_a_full_stdout_is_an_output_error(tmp_path):
+    with FULL.open("w") as full:
+        done = esm_run("export", "--promela", str(SPEC), "-o", "-", cwd=tmp_path, stdout=full)
+    assert done.returncode == EXIT_INPUT and f"esm: error: stdout: {FULL_MESSAGE}" in done.stderr
+
+
+# A full disk faked: every file opened for writing in the working directory refuses its writes
+# with ENOSPC, as a real full disk does (whatever writes it: esm, the GIF encoder, imageio).
+FAKE_FULL_DISK = """
+import builtins, errno, os
+HERE = os.getcwd()
+real_open, real_fdopen = builtins.open, os.fdopen
+
+
+class Full:
+    def __init__(self, handle):
+        self._handle = handle
+
+    def write(self, data):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._handle.close()
+
+    def __getattr__(self, name):
+        return getattr(self._handle, name)
+
+
+def here(name):
+    return os.path.abspath(os.fsdecode(name)).startswith(HERE + os.sep)
+
+
+def fake_open(file, mode="r", *args, **kwargs):
+    handle = real_open(file, mode, *args, **kwargs)
+    return Full(handle) if set(mode) & set("wax+") and not isinstance(file, int) and here(file) else handle
+
+
+def fake_fdopen(fd, mode="r", *args, **kwargs):
+    handle = real_fdopen(fd, mode, *args, **kwargs)
+    return Full(handle) if set(mode) & set("wax+") and here(os.readlink(f"/proc/self/fd/{fd}")) else handle
+
+
+builtins.open, os.fdopen = fake_open, fake_fdopen
+"""
+
+needs_proc = pytest.mark.skipif(not Path("/proc/self/fd").exists(), reason="reads /proc")
+
+
+@needs_proc
+def test_trace_out_onto_a_full_disk_keeps_the_verdict_and_leaves_no_file(tmp_path):
+    done = esm_run("check", str(VIOLATED), "--trace-out", "t.json", cwd=tmp_path, prelude=FAKE_FULL_DISK)
+    assert done.returncode == EXIT_VIOLATION and "deadlock" in done.stdout
+    assert f"esm: error: t.json: {FULL_MESSAGE}" in done.stderr
+    assert list(tmp_path.iterdir()) == []  # no partial file, no temporary left
+
+
+@needs_proc
+@pytest.mark.parametrize("argv, refused", OUTPUTS, ids=OUTPUT_IDS)
+def test_every_output_onto_a_full_disk_is_an_output_error(tmp_path, argv, refused):
+    done = esm_run(*argv, cwd=tmp_path, prelude=FAKE_FULL_DISK)
+    assert done.returncode == EXIT_INPUT, done.stderr
+    assert f"esm: error: {refused}: {FULL_MESSAGE}" in done.stderr and "internal error" not in done.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -125,6 +125,22 @@ class InputError(EsmError):
     """An input that cannot be read at all (missing file, not UTF-8, a bad option value)."""
 
 
+class OutputError(EsmError):
+    """An output that cannot be written once the work is done: a full disk (ENOSPC, /dev/full),
+    a quota, a device that refuses. An environment fault, not a bug: exit 2 (1 when `esm check`
+    found a violation, which it then prints wherever it can)."""
+
+
+def output_error(what: str, exc: OSError) -> OutputError:
+    """The OutputError of writing `what` (a file name, "stdout") failing with `exc`."""
+    import errno
+
+    reason = (exc.strerror or str(exc)).rstrip(".")
+    hint = ("; free some space or write it elsewhere" if exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
+            else "")
+    return OutputError(f"{what}: cannot write: {reason[:1].lower() + reason[1:]}{hint}")
+
+
 def did_you_mean(name: str, candidates: Iterable[str]) -> str | None:
     """Suggest the closest known name, phrased as a hint, or None."""
     close = difflib.get_close_matches(name, sorted(set(candidates)), n=1, cutoff=0.6)

@@ -15,7 +15,7 @@ import tempfile
 from pathlib import Path
 from typing import IO, Iterator, Sequence
 
-from .errors import InputError
+from .errors import InputError, output_error
 
 MAX_INPUT_BYTES = 16 * 1024 * 1024
 
@@ -125,14 +125,29 @@ def _umask() -> int:
     return mask
 
 
+@contextlib.contextmanager
+def writing(path: PathLike) -> Iterator[None]:
+    """Turn a failure to write `path` (a full disk, a quota, a device that refuses: an OSError
+    from the writes inside) into an OutputError that names it: an environment fault, never "a
+    bug in esm"."""
+    try:
+        yield
+    except BrokenPipeError:  # a FIFO's reader gone: the command line handles it (quietly)
+        raise
+    except OSError as exc:
+        raise output_error(str(path), exc) from None
+
+
 def publish(tmp: PathLike, target: PathLike) -> None:
     """Put a finished temporary file into place, with the permissions a new file would get
     (mkstemp makes its files owner-only): renamed over a regular file, copied into anything else
     (a device such as /dev/null, a FIFO), which renaming would replace."""
     if _is_special(target):
-        with open(tmp, "rb") as source, open(target, "wb") as out:
-            shutil.copyfileobj(source, out)
-        os.unlink(tmp)
+        try:
+            with writing(target), open(tmp, "rb") as source, open(target, "wb") as out:
+                shutil.copyfileobj(source, out)
+        finally:
+            os.unlink(tmp)
         return
     os.chmod(tmp, 0o666 & ~_umask())
     try:
@@ -147,12 +162,12 @@ def atomic_output(path: PathLike, mode: str = "w") -> Iterator[IO]:
     An existing non-regular `path` (/dev/null, a FIFO) is opened and written directly."""
     encoding = {} if "b" in mode else {"encoding": "utf-8"}
     if _is_special(path):
-        with open(path, mode, **encoding) as handle:
+        with writing(path), open(path, mode, **encoding) as handle:
             yield handle
         return
     fd, tmp = tempfile.mkstemp(prefix=f".{Path(path).name}.", suffix=".part", dir=_directory_of(path))
     try:
-        with os.fdopen(fd, mode, **encoding) as handle:
+        with writing(path), os.fdopen(fd, mode, **encoding) as handle:
             yield handle
         publish(tmp, path)
     except BaseException:
@@ -186,7 +201,8 @@ def atomic_path(path: PathLike) -> Iterator[Path]:
     image and video encoders; published into place on success, removed on failure."""
     tmp = temporary_sibling(path)
     try:
-        yield tmp
+        with writing(path):
+            yield tmp
         publish(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)

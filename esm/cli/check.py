@@ -10,7 +10,7 @@ from ..check.reference import (
     Exploration,
     format_bytes,
 )
-from .exits import EXIT_INTERRUPTED, EXIT_LIMIT, EXIT_OK, EXIT_VIOLATION
+from .exits import EXIT_INTERRUPTED, EXIT_LIMIT, EXIT_OK, EXIT_OUTPUT, EXIT_VIOLATION
 
 
 def register(sub) -> None:
@@ -90,9 +90,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
+    from ..base.errors import OutputError
     from ..base.files import atomic_output, check_outputs
     from ..base.progress import Progress
     from ..check.report import format_json, format_text
+    from .main import flush_stdout
 
     check_outputs([("--trace-out", args.trace_out)], [("the spec", _STDIN if args.file == "-" else args.file)])
     spec = _load(args.file)
@@ -114,17 +116,28 @@ def _check(args: argparse.Namespace) -> int:
     progress.done()
     # The first counterexample, else the first witness of a `reachable` (docs/json.md).
     written = (result.violations + result.witnesses)[:1]
+    unwritten: list[OutputError] = []  # outputs refused (a full disk): the verdict still stands
     if args.trace_out and written:
-        with atomic_output(args.trace_out) as out:
-            out.write(written[0].trace.to_json() + "\n")
+        try:
+            with atomic_output(args.trace_out) as out:
+                out.write(written[0].trace.to_json() + "\n")
+        except OutputError as exc:
+            unwritten.append(exc)
     elif args.trace_out and not args.quiet:
         print(f"esm: no counterexample or witness, so {args.trace_out} was not written", file=sys.stderr)
+    report = format_json(result, spec.filename) if args.json else format_text(result, sys.stdout)
     try:
-        print(format_json(result, spec.filename) if args.json else format_text(result, sys.stdout))
-    except BrokenPipeError:  # `esm check … | head`: the verdict still decides the exit code
-        from .main import flush_stdout
-
+        print(report)
         flush_stdout()
+    except BrokenPipeError:  # `esm check … | head`: the verdict still decides the exit code
+        flush_stdout()
+    except OutputError as exc:  # `> /dev/full`: the verdict on stderr, which may still work
+        unwritten.append(exc)
+        print(report, file=sys.stderr)
+    for exc in unwritten:
+        print(f"esm: error: {exc}", file=sys.stderr)
+    if unwritten:
+        return EXIT_VIOLATION if result.failed else EXIT_OUTPUT
     return exit_code(result)
 
 

@@ -3,7 +3,8 @@
 Exit codes (documented in README.md):
   0  every property holds, no deadlock (or the command succeeded)
   1  a property is violated, a deadlock or a run-time error was found
-  2  input error: unreadable file, a spec/gait/trace with errors, bad options
+  2  input error: unreadable file, a spec/gait/trace with errors, bad options; or output error:
+     an output that cannot be written (a full disk, /dev/full), unless a violation was found (1)
   3  a limit was reached (--max-states, --max-memory, out of memory) before anything was violated
   130 interrupted (Ctrl-C, SIGTERM or SIGHUP); the statistics so far are printed first
   70  internal error (a bug in esm): one line on stderr; ESM_DEBUG=1 shows the traceback
@@ -77,9 +78,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_INPUT
     try:
-        with _signals_interrupt():
+        with _signals_interrupt(), _guarded_streams():
             code = func(args)
-        flush_stdout()
+            flush_stdout()
         return code
     except BrokenPipeError:  # `esm … | head`: the reader is gone, so there is no one to tell
         _silence(sys.stdout, sys.stderr)
@@ -93,15 +94,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         _complain("esm: interrupted")
         return EXIT_INTERRUPTED
+    except OSError as exc:  # the environment refused something (a device, a limit): not a bug
+        _complain(f"esm: error: {exc.filename + ': ' if exc.filename else ''}{exc.strerror or exc}")
+        return EXIT_INPUT
     except Exception as exc:  # a bug of ours: one clear line, the traceback only on request
         if is_interrupt(exc):  # Ctrl-C taken inside compiled code: not a bug
             _complain("esm: interrupted")
             return EXIT_INTERRUPTED
         if os.environ.get("ESM_DEBUG"):
             raise
-        print(f"esm: internal error: {type(exc).__name__}: {exc}\n"
-              "    this is a bug in esm, not in your input; run again with ESM_DEBUG=1 for the "
-              "traceback and report it", file=sys.stderr)
+        _complain(f"esm: internal error: {type(exc).__name__}: {exc}\n"
+                  "    this is a bug in esm, not in your input; run again with ESM_DEBUG=1 for the "
+                  "traceback and report it")
         return EXIT_INTERNAL
 
 
@@ -113,6 +117,8 @@ def _complain(text: str) -> None:
         sys.stderr.flush()
     except BrokenPipeError:
         _silence(sys.stdout, sys.stderr)
+    except OSError:  # stderr cannot be written (2> /dev/full): the exit code says it all
+        _silence(sys.stderr)
 
 
 @contextlib.contextmanager
@@ -133,11 +139,66 @@ def _signals_interrupt() -> Iterator[None]:
 
 def flush_stdout() -> None:
     """Flush stdout now; if its reader has gone (`esm check … | head`), drop the rest quietly
-    and keep the exit code (a verdict must not turn into 0 or 120 because the output was cut)."""
+    and keep the exit code (a verdict must not turn into 0 or 120 because the output was cut).
+    If it cannot be written (a full disk, `> /dev/full`), raise an OutputError."""
+    from ..base.errors import OutputError, output_error
+
     try:
         sys.stdout.flush()
     except BrokenPipeError:
         _silence(sys.stdout)
+    except OutputError:
+        raise
+    except OSError as exc:
+        _silence(sys.stdout)
+        raise output_error("stdout", exc) from None
+
+
+class _Guarded:
+    """A standard stream whose write failures other than a reader gone (EPIPE, handled by main)
+    are dealt with here: stdout's raise an OutputError (the command's output is lost, which is an
+    error); stderr's are dropped (notes and progress cannot be shown, but the output and the exit
+    code stand). Either way the descriptor then points at /dev/null, so that Python's final
+    flush of what is still buffered does not fail again."""
+
+    def __init__(self, stream, name: str, lenient: bool):
+        self._stream, self._name, self._lenient = stream, name, lenient
+
+    def write(self, text: str) -> int:
+        try:
+            return self._stream.write(text)
+        except OSError as exc:
+            self._failed(exc)
+            return len(text)
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except OSError as exc:
+            self._failed(exc)
+
+    def _failed(self, exc: OSError) -> None:
+        from ..base.errors import output_error
+
+        if isinstance(exc, BrokenPipeError) and not self._lenient:
+            raise exc
+        _silence(self._stream)
+        if not self._lenient:
+            raise output_error(self._name, exc) from None
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
+@contextlib.contextmanager
+def _guarded_streams() -> Iterator[None]:
+    """stdout and stderr guarded (`_Guarded`) while a command runs."""
+    streams = sys.stdout, sys.stderr
+    sys.stdout, sys.stderr = _Guarded(sys.stdout, "stdout", False), _Guarded(sys.stderr, "stderr", True)
+    try:
+        yield
+    finally:
+        sys.stdout, sys.stderr = streams
 
 
 def _silence(*streams) -> None:
