@@ -1,7 +1,8 @@
 """Explorer benchmark, measured in one run: states/s of the reference BFS and of the numpy engine
-on every spec; then esm against SPIN (when `spin` and `gcc` are on PATH), side by side, on
-safety (the dining philosophers, N = 10…13; 14 and 15 with --big), on the states stored with and
-without partial-order reduction (specs/kofn.esm: esm's --por, SPIN's own), and on liveness (the
+on every spec and on an unbounded counter (one state per level, the compiled narrow search);
+then esm against SPIN (when `spin` and `gcc` are on PATH), side by side, on safety (the dining
+philosophers, N = 10…13; 14 and 15 with --big), on the states stored with and without
+partial-order reduction (specs/kofn.esm: esm's --por, SPIN's own), and on liveness (the
 philosophers-live family, N = 8…12, `lefty_eats` and `either` without fairness and under weak
 fairness: SPIN's `pan -a` and `pan -a -f` on the exported `ltl` claim; with --big, esm alone on
 `either` at N = 14 and 15, 4.8 and 14.3 million states); and the numpy evaluator against the
@@ -71,6 +72,24 @@ def bench_properties(label: str, system) -> None:
         assert list(vector) == scalar
         print(f"    {label}: {prop.name:22} over {len(states):,} states: scalar "
               f"{1e3 * (t1 - t0):7.2f} ms  numpy {1e3 * (t2 - t1):7.2f} ms  ratio {(t1 - t0) / (t2 - t1):5.1f}x")
+
+
+COUNTER = ("esm Counter {\n  activity a : {A} = A\n  data n : 0..1000000000000 = 0\n"
+           "  actions { A -> A : tick[n : n + 1] }\n  events tick\n}\n")
+
+
+def bench_counter(states: int = 10_000_000) -> None:
+    """One state per level (an unbounded counter): the reference's Python loop against the
+    numpy engine's compiled narrow search (its compiling, a second or two, left out by a first
+    short search); states/s, CPU seconds and bytes per stored state of each."""
+    system = esm.loads(COUNTER).system()
+    explore_vectorised(system, deadlock=False, properties=[], max_states=1000)  # compiles
+    for name, fn, n in (("reference", explore, states // 20), ("numpy", explore_vectorised, states)):
+        cpu = time.process_time()
+        ex = fn(system, deadlock=False, properties=[], max_states=n)
+        cpu = time.process_time() - cpu
+        print(f"counter, one state a level      {ex.states:>11,} states  {name:9} {ex.states / ex.seconds:>12,.0f}/s "
+              f"(CPU {cpu:5.2f} s)  {ex.bytes_per_state:5.0f} bytes/state")
 
 
 # ---------------------------------------------------------------- esm against SPIN
@@ -212,6 +231,7 @@ def main() -> None:
             bench_system(path.name, esm.load(path).system())
         for n in (7, 9, 11):
             bench_system(f"philosophers, N = {n}", family("philosophers.esm", n))
+        bench_counter()
         bench_properties("hexapod-tripod", esm.load(ROOT / "specs" / "hexapod-tripod.esm").system())
     bench_against_spin(args.big, args.first, args.safety_only, args.liveness_only)
 

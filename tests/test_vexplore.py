@@ -2,6 +2,7 @@
 same order, the same counts, verdicts and shortest traces, on every spec and on random specs."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -12,6 +13,7 @@ import esm
 from esm.check.reference import explore
 from esm.check.vectorised import NotPackable, explore_vectorised
 
+HEAVY = bool(os.environ.get("ESM_HEAVY"))
 SPECS = sorted(Path(__file__).resolve().parents[1].joinpath("specs").glob("*.esm"))
 
 
@@ -229,3 +231,92 @@ def test_a_damaged_compiled_code_cache_is_compiled_again(tmp_path):
     healthy = _check_large(tmp_path, cache)  # the files were rewritten: no note, no compiling
     assert healthy.returncode == 0 and "damaged" not in healthy.stderr, healthy.stderr
     assert all(p.stat().st_size > 100 for p in damaged)
+
+
+# ---------------------------------------------------------------- the compiled narrow search
+
+COUNTER = """
+esm Counter {
+  activity a : {A} = A
+  data n : 0..1000000000000 = 0
+  actions { A -> A : tick[n : n + 1] }
+  events tick
+}
+"""
+NARROW = ["abp", "biped-broken", "philosophers", "peterson-broken", "biped-timed-loose", "fischer", "kofn"]
+
+
+def _narrow_from_the_start(monkeypatch) -> None:
+    import esm.check.vectorised as V
+
+    monkeypatch.setattr(V, "NARROW_LEVELS", 1)  # compiled from the second level on, however wide
+    monkeypatch.setattr(V, "NARROW_WIDTH", 10**9)
+
+
+def _narrow_search(system, **options):
+    import esm.check.vectorised as V
+
+    search = V._VectorSearch(system, options.get("max_states", 10**6), options.get("deadlock", True),
+                             None, options.get("stop_early", True))
+    return search, search.run(None)
+
+
+@pytest.mark.parametrize("path", [p for p in SPECS if p.stem in NARROW], ids=lambda p: p.stem)
+def test_the_compiled_narrow_search_gives_the_reference_exploration(path, monkeypatch):
+    _narrow_from_the_start(monkeypatch)
+    system = esm.load(path).system()
+    for options in OPTIONS:
+        search, vec = _narrow_search(system, **options)
+        assert search.narrow or vec.states <= 2  # it took the compiled search (when it got there)
+        assert summary(vec) == summary(explore(system, **options)), options
+
+
+@settings(max_examples=100 if HEAVY else 6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(random_spec(), st.sampled_from(OPTIONS))
+def test_random_specs_agree_with_the_compiled_narrow_search(text, options):
+    """Guards that divide by zero and updates out of range: the run-time faults as the reference
+    meets them (each example compiles its own search: a few here, many with ESM_HEAVY=1)."""
+    from unittest import mock
+
+    import esm.check.vectorised as V
+
+    system = esm.loads(text).system()
+    with mock.patch.object(V, "NARROW_LEVELS", 1), mock.patch.object(V, "NARROW_WIDTH", 10**9):
+        vec = explore_vectorised(system, **options)
+    assert summary(vec) == summary(explore(system, **options))
+
+
+def test_a_counter_is_searched_compiled_in_few_bytes_a_state():
+    """Found by a new user: an unbounded counter ran on the reference engine at 56k states/s and
+    336 bytes a state (the numpy engine: 750 states/s, a millisecond a BFS level)."""
+    from esm.check.vectorised import engine_choice
+
+    system = esm.loads(COUNTER).system()
+    assert engine_choice(system) == ("numpy", "auto: 1 state per level, searched compiled")
+    search, result = _narrow_search(system, max_states=600_000)
+    assert search.narrow and result.states == 600_000 and result.depth == 599_999
+    assert result.limit_reached and result.transitions == 599_999
+    assert result.bytes_per_state <= 40
+
+
+def test_a_counter_is_said_to_be_one_early(tmp_path, capsys):
+    from esm.cli import main
+
+    spec = tmp_path / "counter.esm"
+    spec.write_text(COUNTER)
+    assert main(["check", str(spec), "--max-states", "300000"]) == 3
+    err = capsys.readouterr().err
+    assert err.count("esm: note: the depth grows by one with each state") == 1
+    assert main(["check", "-q", str(spec), "--max-states", "300000"]) == 3
+    assert capsys.readouterr().err == ""
+
+
+def test_a_spec_that_does_not_compile_stays_on_the_reference_when_narrow():
+    """A member assigned by an index known at run time has no compiled form: `auto` keeps the
+    reference for a narrow search of it."""
+    from esm.check.vectorised import engine_choice
+
+    system = esm.loads(COUNTER.replace("data n : 0..1000000000000 = 0",
+                                       "data n : 0..1000000000000 = 0\n  data y[0..1] : 0..1 = 0")
+                       .replace("tick[n : n + 1]", "tick[n : n + 1, y[n % 2] : 1]")).system()
+    assert engine_choice(system)[0] == "reference"

@@ -37,6 +37,15 @@ class Progress:
             self.stream.write(text + "\n")
         self.stream.flush()
 
+    def note(self, text: str) -> None:
+        """Print `text` on a line of its own (over the progress line on a terminal), even
+        before the first report is due: notes that the user should see early."""
+        if not self.enabled:
+            return
+        clear = "\r\x1b[K" if self.shown and self.stream.isatty() else ""
+        self.stream.write(clear + text + "\n")
+        self.stream.flush()
+
     def done(self) -> None:
         """End the progress line (on a terminal) if one was shown."""
         if self.shown and self.stream.isatty():

@@ -39,6 +39,8 @@ from .trace import Trace
 from .vector_eval import Bounds, evaluate_many_checked, fits
 
 HASH_FROM = 1 << 17  # stored states from which the visited set is a compiled hash table
+NARROW_LEVELS = 256  # BFS levels after which a narrow search goes on compiled (narrow.py) …
+NARROW_WIDTH = 16  # … if its levels held fewer states than this on average
 CHUNK = 1 << 16  # frontier states expanded together at most; bounds the memory of one expansion
 STATE_BYTES = 112  # per stored state (a bound, with the temporaries): key, parent, move, visited set
 WORD_BYTES = 40  # per stored state and word of its key beyond the first: the key, the visited set
@@ -492,14 +494,18 @@ class _Store:
 
     def append(self, keys: np.ndarray, parents: np.ndarray, moves: np.ndarray) -> None:
         need = self.size + len(keys)
-        if need > len(self.keys):
-            cap = max(need, len(self.keys) * 9 // 8)  # little slack: bytes per state
-            for name in ("keys", "parent", "move"):
-                self._grow(name, cap)
+        self.reserve(need)
         self.keys[self.size: need] = keys
         self.parent[self.size: need] = parents
         self.move[self.size: need] = moves
         self.size = need
+
+    def reserve(self, need: int) -> None:
+        """Room for `need` states, with little slack (bytes per state)."""
+        if need > len(self.keys):
+            cap = max(need, len(self.keys) * 9 // 8)
+            for name in ("keys", "parent", "move"):
+                self._grow(name, cap)
 
     def _grow(self, name: str, cap: int) -> None:
         """Make room for `cap` states in array `name`: in place where nothing else holds the
@@ -633,6 +639,7 @@ class _VectorSearch:
         self.store = _Store(dtype=self.packing.dtype, moves=len(self.moves))
         self.visited = _Visited(self.packing.dtype)
         self.processed = 0  # frontier states expanded so far
+        self.narrow = None  # the compiled narrow search (narrow.py) once taken, False if refused
 
     def trace_to(self, i: int) -> Trace:
         return _trace(self.system, self.packing, self.moves, self.store, i)
@@ -669,6 +676,9 @@ class _VectorSearch:
                 if stop:
                     break
                 frontier_start, level = level_end, level + 1
+                if frontier_start < store.size and self._stays_narrow(level):
+                    finished = self._run_narrow(frontier_start, level, on_progress, start)
+                    break
         except (KeyboardInterrupt, SystemError) as exc:  # Ctrl-C, maybe inside compiled code
             if not is_interrupt(exc):
                 raise
@@ -681,6 +691,80 @@ class _VectorSearch:
             result.interrupted or result.limit_reached)
         result.stored_bytes = store.nbytes + self.visited.nbytes
         return result
+
+    def _stays_narrow(self, level: int) -> bool:
+        """Whether to go on with the compiled narrow search (esm/check/narrow.py): after
+        NARROW_LEVELS levels of fewer than NARROW_WIDTH states each on average, when numba
+        imports and the spec compiles. Each BFS level costs the loop above a millisecond."""
+        if self.narrow is not None or level < NARROW_LEVELS or self.store.size >= NARROW_WIDTH * level:
+            return False
+        self.narrow = False
+        if not hashset.available():
+            return False
+        from .narrow import NarrowSearch, NotCompilable
+
+        try:
+            self.narrow = NarrowSearch(self)
+        except NotCompilable:
+            return False
+        return True
+
+    def _run_narrow(self, frontier_start: int, level: int, on_progress, start: float) -> bool:
+        """The search from the level at `frontier_start` on, in compiled calls (narrow.py),
+        the verdicts recorded between calls; whether it explored everything."""
+        from . import narrow as N
+
+        result, store = self.result, self.store
+        search = self.narrow.compiled()
+        if not isinstance(self.visited, hashset.HashVisited):
+            self.visited = hashset.HashVisited(store.keys[: store.size])
+        budget = MemoryBudget(result.max_memory, N.STATE_BYTES)
+        self.cap = cap = min(self.max_states, budget.states)
+        regs = np.zeros(N.REGISTERS, dtype=np.int64)
+        regs[[N.SIZE, N.NEXT, N.LEVEL, N.LEVEL_END]] = store.size, frontier_start, level, store.size
+        regs[N.TRANSITIONS], regs[N.ADDED] = result.transitions, self.visited.size
+        regs[N.DEADLOCK] = N.UNDECIDED if result.deadlock is None else N.DECIDED_BEFORE
+        regs[N.FAULT_STATE] = N.UNDECIDED if result.runtime_error is None else N.DECIDED_BEFORE
+        decided = np.array([N.DECIDED_BEFORE if self._decided(p.name) else N.UNDECIDED for p in self.props],
+                           dtype=np.int64)
+        while True:
+            store.reserve(store.size + self.narrow.width)
+            status = search(store.keys, store.parent, store.move, self.visited.table, regs, decided, cap,
+                            self.deadlock, self.stop_early, hashset.MAX_LOAD)
+            store.size, self.processed = int(regs[N.SIZE]), int(regs[N.NEXT])
+            self.visited.size = int(regs[N.ADDED])
+            result.transitions = int(regs[N.TRANSITIONS])
+            result.depth = int(regs[N.LEVEL]) + int(store.size > regs[N.LEVEL_END])
+            self._narrow_verdicts(regs, decided)
+            if status == N.GROW:
+                store.reserve(store.size + 2 * self.narrow.width)
+                if self.visited.size + self.narrow.width > hashset.MAX_LOAD * len(self.visited.table):
+                    self.visited._grow(self.visited.size + self.narrow.width)
+            elif status == N.LIMIT:
+                result.stop_at_limit("states" if cap == self.max_states else "memory")
+            elif status != N.PAUSED:
+                return status == N.FINISHED
+            if on_progress is not None:
+                result.states, result.seconds = store.size, time.monotonic() - start
+                on_progress(result)
+            if result.limit_reached:
+                return False
+
+    def _narrow_verdicts(self, regs: np.ndarray, decided: np.ndarray) -> None:
+        """Record what a compiled call found (the states deciding properties, a deadlock, a
+        run-time fault), with their traces, as _expand_chunk does."""
+        from . import narrow as N
+
+        for p, found in zip(self.props, decided):
+            if found >= 0:
+                self._record_invariant(p.name, int(found))
+        decided[decided >= 0] = N.DECIDED_BEFORE
+        if regs[N.DEADLOCK] >= 0 and self.result.deadlock is None:
+            self.result.deadlock = Violation(
+                "deadlock", "deadlock", "deadlock: no step is possible",
+                _with_violation(self.trace_to(int(regs[N.DEADLOCK])), {"kind": "deadlock"}))
+        if regs[N.FAULT_STATE] >= 0 and self.result.runtime_error is None:
+            self.result.runtime_error = _runtime_violation(self.system, int(regs[N.FAULT_STATE]), self.trace_to)
 
     def _choose_compiled(self) -> None:
         """From HASH_FROM states on, when numba imports, the compiled loops (esm/check/kernels.py)
@@ -855,8 +939,8 @@ WIDE = 64  # average states per BFS level above which whole-level expansion pays
 
 def engine_choice(system: System, max_memory: int = DEFAULT_MAX_MEMORY) -> tuple[str, str]:
     """("numpy" or "reference", why): numpy when the states pack and the space is wide (many
-    states per BFS level), else the reference: a deep, narrow search pays numpy's per-level
-    overhead at every level. Decided by a short probe with the reference explorer (at most
+    states per BFS level), or narrow but compiled whole (narrow.py); else the reference: a deep,
+    narrow search pays numpy's per-level overhead at every level. Decided by a short probe with the reference explorer (at most
     PROBE_STATES states, and `max_memory`)."""
     try:
         Packing(system.variables)
@@ -874,4 +958,20 @@ def engine_choice(system: System, max_memory: int = DEFAULT_MAX_MEMORY) -> tuple
     per_level = f"auto: {count(round(width), 'state')} per level"
     if width >= WIDE:
         return "numpy", per_level
+    if narrow_compiles(system):
+        return "numpy", per_level + ", searched compiled"
     return "reference", per_level + ", too few for numpy"
+
+
+def narrow_compiles(system: System) -> bool:
+    """Whether the numpy engine would take the compiled narrow search (narrow.py) for `system`:
+    numba imports, its states are one word and every expression compiles."""
+    if not hashset.available():
+        return False
+    from .narrow import NarrowSearch, NotCompilable
+
+    try:
+        NarrowSearch(_VectorSearch(system, 1, True, None, True))
+    except (NotCompilable, NotPackable):
+        return False
+    return True

@@ -103,11 +103,15 @@ def _check(args: argparse.Namespace) -> int:
             print(w.render(spec.source), file=sys.stderr)
     spec.system(args.system)  # an unknown --system is an input error before any work
     latest: list[Exploration] = []
+    noted: list[int] = []  # the note of a counter that never ends, once
     progress = Progress(lambda: _progress_line(latest[-1]) if latest else "exploring…",
                         enabled=not args.quiet)
 
     def on_progress(ex: Exploration) -> None:
         latest[:] = [ex]
+        if not noted and ex.states >= COUNTER_NOTE_FROM and ex.depth + 1 == ex.states:
+            noted.append(ex.states)
+            progress.note(COUNTER_NOTE)
         progress.tick()
 
     result = spec.check(args.system, max_states=args.max_states, deadlock=not args.no_deadlock,
@@ -154,6 +158,10 @@ def _load(path: str):
         return load(path)
     return loads(read_text(_STDIN), "<stdin>")
 
+
+COUNTER_NOTE_FROM = 100_000  # states all in one chain, from which the search is said to be a counter
+COUNTER_NOTE = ("esm: note: the depth grows by one with each state (one state per level, 100,000 so "
+                "far): a counter that may never end; bound its range, or stop it with --max-states")
 
 OUT_OF_MEMORY = ("esm: error: out of memory while checking; lower --max-memory (or --max-states) "
                  "to stop in time with the statistics so far")
