@@ -320,3 +320,15 @@ def test_a_spec_that_does_not_compile_stays_on_the_reference_when_narrow():
                                        "data n : 0..1000000000000 = 0\n  data y[0..1] : 0..1 = 0")
                        .replace("tick[n : n + 1]", "tick[n : n + 1, y[n % 2] : 1]")).system()
     assert engine_choice(system)[0] == "reference"
+
+
+def test_the_engine_choice_explores_no_more_than_max_states():
+    # The probe that picks the engine stopped at 20,000 states, not at --max-states: a search
+    # limited to 100 said "auto: 604 states in all" beside "deadlock unknown (search incomplete)".
+    from esm.check.verdicts import check as check_system
+
+    spec = esm.loads("esm A {\n  activity a : {W} = W\n  data c : 0..600 = 0\n  events inc\n"
+                     "  actions {\n    W -> W : [c < 600] inc { c := c + 1 }\n  }\n}\n")
+    result = check_system(spec.system(), max_states=100)
+    assert result.states == 100 and result.exploration.limit_reached
+    assert "in all" not in result.exploration.engine_reason

@@ -937,17 +937,21 @@ PROBE_STATES = 20_000
 WIDE = 64  # average states per BFS level above which whole-level expansion pays
 
 
-def engine_choice(system: System, max_memory: int = DEFAULT_MAX_MEMORY) -> tuple[str, str]:
+def engine_choice(system: System, max_memory: int = DEFAULT_MAX_MEMORY,
+                  max_states: int | None = None) -> tuple[str, str]:
     """("numpy" or "reference", why): numpy when the states pack and the space is wide (many
     states per BFS level), or narrow but compiled whole (narrow.py); else the reference: a deep,
-    narrow search pays numpy's per-level overhead at every level. Decided by a short probe with the reference explorer (at most
-    PROBE_STATES states, and `max_memory`)."""
+    narrow search pays numpy's per-level overhead at every level. Decided by a short probe with
+    the reference explorer (at most PROBE_STATES states and `max_memory`); a search of at most
+    that many states (`max_states`) is the reference's, so no probe explores past the user's limit."""
     try:
         Packing(system.variables)
     except NotPackable as exc:
         return "reference", f"auto: {exc}"
     from .reference import explore
 
+    if max_states is not None and max_states <= PROBE_STATES:  # the probe would be the search
+        return "reference", f"auto: at most {count(max_states, 'state')} (--max-states)"
     probe = explore(system, max_states=PROBE_STATES, deadlock=False, properties=[], stop_early=False,
                     max_memory=max_memory)
     if probe.interrupted:  # Ctrl-C during the probe stops the command, not just the probe

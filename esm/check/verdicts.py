@@ -191,7 +191,7 @@ def check(system: System, *, max_states: int | None = None, deadlock: bool = Tru
                                        on_progress=on_progress, max_memory=max_memory)
     else:
         whole = dict(stop_early=False, keep_graph=True) if system.timed else {}  # for the zeno check
-        result = _engine(system, engine, max_memory)(
+        result = _engine(system, engine, max_memory, max_states)(
             system, max_states=max_states, deadlock=deadlock, properties=properties,
             on_progress=on_progress, max_memory=max_memory, **whole)
     if system.timed and not linear and result.complete and result.limit == "memory":
@@ -552,7 +552,7 @@ def _explaining(explorer, reason: str):
     return explaining
 
 
-def _engine(system: System, name: str, max_memory: int = DEFAULT_MAX_MEMORY):
+def _engine(system: System, name: str, max_memory: int = DEFAULT_MAX_MEMORY, max_states: int | None = None):
     from .vectorised import NotPackable, engine_choice, explore_vectorised
 
     if name not in ENGINES:
@@ -560,7 +560,7 @@ def _engine(system: System, name: str, max_memory: int = DEFAULT_MAX_MEMORY):
 
         raise InputError(f"unknown engine `{name}` (engines: {', '.join(ENGINES)})")
     if name == "auto":
-        name, reason = engine_choice(system, max_memory)
+        name, reason = engine_choice(system, max_memory, max_states)
         return _explaining(_engine(system, name, max_memory), reason)
     if name == "numpy":
         def vectorised(system: System, **options) -> Exploration:
