@@ -129,3 +129,30 @@ def test_interrupted_render_says_how_far_it_got_and_writes_nothing(tmp_path, cap
     err = capsys.readouterr().err
     assert code == 130
     assert "interrupted after 3 of 30 frames" in err and not out.exists()
+
+
+def test_a_sync_lift_taken_while_the_other_leg_loops_in_the_air_walks(tmp_path, capsys):
+    """The right leg accepts `up` in the air (T_D -> T_D), so the left lifts at its phase."""
+    spec = tmp_path / "up.esm"
+    spec.write_text("""sync up
+esm P_E { activity x : {S_E, T_E} = S_E
+  events up, beta_E
+  actions { S_E -> T_E : up ; T_E -> T_E : up ; T_E -> S_E : beta_E } }
+esm P_D { activity x : {S_D, T_D} = T_D
+  events up, beta_D
+  actions { S_D -> T_D : up ; T_D -> T_D : up ; T_D -> S_D : beta_D } }
+system W = P_E || P_D
+""")
+    gait = tmp_path / "up.toml"
+    gait.write_text(Path(GAIT).read_text().replace('"alpha_E"', '"up"').replace('"alpha_D"', '"up"')
+                    .replace("phase = 0.5", "phase = 0.1"))
+    run_json = tmp_path / "run.json"
+    assert animate(str(spec), "--gait", str(gait), "-o", str(tmp_path / "x.gif"), "--fps", "5",
+                   "--size", "64x64", "--trace-out", str(run_json)) == 0
+    trace = load_trace(str(run_json), esm.load(str(spec)).system())
+    assert trace.steps[0][0].event == "up" and trace.times[0] == pytest.approx(0.1)
+    err = capsys.readouterr().err
+    # Later the right leg, down from 0.4 s, waits for the left's lift at 1.1 s: both are said.
+    assert ("legs P_E (phase 0.1), P_D (phase 0) lift together by sync event `up`: the step waits "
+            "until each is due, so P_D lifts 0.1 s late (first at t = 1.1 s)") in err
+    assert "leg P_D: on the ground from 0.4 s to 1.1 s (0.7 s), not the gait's support time 0.6 s" in err

@@ -132,3 +132,55 @@ def test_girards_rules_alone_let_both_legs_up_with_overlapping_phases():
     both_up = [state for state in run.trace.states
                if s.activity_of(state, "P_E") == "T_E" and s.activity_of(state, "P_D") == "T_D"]
     assert both_up  # right lifts at 0.3 s while left is up until 0.4 s
+
+
+# The hand's `spun` is a sync event the body also takes while held (a self-loop): there it ends no
+# mode, so it takes no time and lets the hand go on to start the spin.
+HELD_SPIN = """
+sync spun
+esm BODY {
+  activity motion : {Held, SpinUp, Free} = Held
+  channels go
+  events start, spun
+  actions {
+    Held -> SpinUp : go?start
+    Held -> Held : spun
+    SpinUp -> Free : spun
+    Free -> Free : spun
+  }
+}
+esm HAND {
+  activity hand : {Ready, Set, Done} = Ready
+  channels go
+  events start, spun
+  actions {
+    Ready -> Set : spun
+    Set -> Done : go!start
+    Done -> Done : spun
+  }
+}
+system Tumble = BODY || HAND
+"""
+SPIN_SCENE = """
+[actors.box]
+kind = "rotating-body"
+machine = "BODY"
+mass = 2.0
+size = [1.0, 0.6, 0.25]
+step = 0.005
+[actors.box.modes.SpinUp]
+torque = [0, 0.6, 0]
+until = "after"
+after = 1.0
+event = "spun"
+"""
+
+
+def test_an_actors_event_outside_its_mode_takes_no_time():
+    from esm.actors.scenefile import parse_scene
+    from esm.actors.stage import plan_scene
+
+    play = plan_scene(esm.loads(HELD_SPIN).system(), parse_scene(SPIN_SCENE, "s.toml"), 2.0, 5)
+    assert [(e.kind, round(e.time, 9)) for e in play.events] == [("spun", 1.0)]
+    steps = [(step.event, t) for (step, _), t in zip(play.trace.steps, play.trace.times)]
+    assert steps[:3] == [("spun", 0.0), ("start", 0.0), ("spun", 1.0)]

@@ -9,7 +9,9 @@ import pytest
 import esm
 from esm.check.trace import Trace
 from esm.motion.gaitfile import load_gait
-from esm.motion.timed import LegClock, Timing, schedule_trace, timed_run, transfer_mismatches
+from esm.motion.gaitfile import parse_gait
+from esm.motion.timed import (LegClock, Timing, schedule_trace, support_mismatches, timed_run,
+                              transfer_mismatches)
 from esm.motion.walk import leg_clocks, plan_walk, timing_of
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -63,7 +65,8 @@ def lifts(run, leg):
 def test_every_transfer_of_the_run_is_the_gaits(spec, gait, how):
     system, g = load_walk(spec, gait)
     run = timed_run(system, leg_clocks(g), timing_of(g), 4 * g.period)
-    assert transfer_mismatches(run, timing_of(g)) == []
+    assert transfer_mismatches(run, timing_of(g)) == [] and support_mismatches(run, timing_of(g)) == []
+    assert plan_walk(system, g, 4 * g.period, 5).warnings == []
     for leg in range(len(g.legs)):  # every leg walks: at least three transfers in four periods
         assert len([p for p in run.phases(leg) if p.airborne and p.end is not None]) >= 3
 
@@ -162,7 +165,108 @@ def test_legs_of_one_sync_lift_with_different_phases_are_a_warning():
     assert plan_walk(system, gait, 0.8, 5).warnings == []
     legs = [replace(leg, phase=0.1) if leg.name == "RF" else leg for leg in gait.legs]
     walk = plan_walk(system, replace(gait, legs=tuple(legs)), 1.6, 5)
-    assert walk.warnings == ["legs LH (phase 0), RF (phase 0.1) lift together by sync event `lift[0]`: "
-                             "each waits for the last, so the first lifts late"]
+    assert walk.warnings == ["legs Leg[0] (phase 0), Leg[2] (phase 0.1) lift together by sync event "
+                             "`lift[0]`: the step waits until each is due, so Leg[0] lifts 0.08 s late "
+                             "(first at t = 0.08 s)"]
     assert lifts(walk.run, 0) == lifts(walk.run, 2) == [0.08, 0.88]  # RF's instant, 0.1 × 0.8 s
     assert transfer_mismatches(walk.run, timing_of(gait)) == []
+
+
+def biped(lift_E: str, lift_D: str, phase_E: float, phase_D: float, touchdowns: tuple[str, str] | None = None):
+    """gaits/biped.toml with other lift events and phases (and touchdown events)."""
+    text = (ROOT / "gaits/biped.toml").read_text().replace('"alpha_E"', f'"{lift_E}"').replace(
+        '"alpha_D"', f'"{lift_D}"').replace("phase = 0.5", f"phase = {phase_E}").replace(
+        "phase = 0.0", f"phase = {phase_D}")
+    if touchdowns:
+        text = text.replace('"beta_E"', f'"{touchdowns[0]}"').replace('"beta_D"', f'"{touchdowns[1]}"')
+    return parse_gait(text, "biped.toml")
+
+
+# L1 starts in the air and takes part in L0's lift there too (T -> T). By a handshake the send
+# pairs with L0's receive, by a broadcast with every enabled receive; a sync takes both.
+IN_THE_AIR = """
+esm L0 { activity x : {S, T} = S
+  channels c
+  events up, land0
+  actions { S -> T : RECEIVE ; T -> T : RECEIVE ; T -> S : land0 } }
+esm L1 { activity x : {S, T} = T
+  channels c
+  events up, land1
+  actions { S -> T : SEND ; T -> T : SEND ; T -> S : land1 } }
+system H = L0 || L1
+"""
+IN_THE_AIR_LEGS = [LegClock("L0", "S", "T", "up", "land0", 0.1), LegClock("L1", "S", "T", "up", "land1", 0.5)]
+HOW = {"handshake": ("", "c!up", "c?up"), "broadcast": ("broadcast c\n", "c!up", "c?up"),
+       "sync": ("sync up\n", "up", "up")}
+
+
+@pytest.mark.parametrize("how", HOW)
+def test_a_lift_step_taken_by_another_leg_in_the_air_is_not_its_lift(how):
+    head, send, receive = HOW[how]
+    text = head + IN_THE_AIR.replace("SEND", send).replace("RECEIVE", receive)
+    run = timed_run(esm.loads(text).system(), IN_THE_AIR_LEGS, TIMING, 2.0)
+    # L0 lifts at its phase, while L1 (due to land at 0.4 s) takes part by its T -> T.
+    assert lifts(run, 0) == [0.1, 1.1] and lifts(run, 1) == [1.1]
+    assert [(e.leg, e.kind) for e in run.events if e.step == 0] == [(0, "lift")]
+    assert transfer_mismatches(run, TIMING) == []
+
+
+def test_a_timed_run_that_breaks_the_support_time_warns_and_names_the_controllers_bound():
+    # The controller must lift a pair within 0.05 s of the other landing: a support of 0.4 s.
+    text = (ROOT / "specs/quadruped-trot.esm").read_text().replace(
+        "T -> S : land[i] { down := down + 1 }", "T -> S : land[i] { down := down + 1 } within [25, 35]"
+    ).replace("lift[j] { down := N - 2 }", "lift[j] { down := N - 2 } within [0, 5]")
+    system = esm.loads("timeunit 10 ms\n" + text).system()
+    _, gait = load_walk("quadruped-trot", "quadruped-trot")
+    walk = plan_walk(system, gait, 1.6, 5)
+    assert walk.bounds[0].startswith(
+        "leg Leg[0]: lift `S -> T : lift[0]` within [0 s, 0.05 s] by Controller "
+        "`Pair[0] -> Pair[1] : [down = N] lift[0]` (waited 0–0.05 s); touchdown `T -> S : land[0]` "
+        "within [0.25 s, 0.35 s] (waited 0.3 s); in the run: transfer 0.3 s, support 0.4 s")
+    assert "leg Leg[0]: on the ground from 0.3 s to 0.7 s (0.4 s), not the gait's support time 0.5 s " \
+           "(and 1 more like it)" in walk.warnings
+    assert len(support_mismatches(walk.run, timing_of(gait))) == 6  # two each for Leg[0], Leg[2]
+    assert transfer_mismatches(walk.run, timing_of(gait)) == []
+
+
+BROADCAST_PAIR = """
+broadcast go
+esm P_E { activity x : {S_E, T_E} = S_E
+  channels go
+  events up, beta_E
+  actions { S_E -> T_E : go!up ; T_E -> S_E : beta_E } }
+esm P_D { activity x : {S_D, T_D} = S_D
+  channels go
+  events up, beta_D
+  actions { S_D -> T_D : go?up ; T_D -> S_D : beta_D } }
+system Q = P_E || P_D
+"""
+SWAP = """
+sync swap
+esm P_E { activity x : {S_E, T_E} = S_E
+  events swap
+  actions { S_E -> T_E : swap ; T_E -> S_E : swap } }
+esm P_D { activity x : {S_D, T_D} = T_D
+  events swap
+  actions { T_D -> S_D : swap ; S_D -> T_D : swap } }
+system W = P_E || P_D
+"""
+
+
+def test_a_broadcast_that_lifts_legs_of_different_phases_warns_as_a_sync_does():
+    walk = plan_walk(esm.loads(BROADCAST_PAIR).system(), biped("up", "up", 0.2, 0.0), 3.0, 5)
+    assert walk.warnings == ["legs P_E (phase 0.2), P_D (phase 0) lift together by broadcast `go!up`: the "
+                             "step waits until each is due, so P_D lifts 0.2 s late (first at t = 0.2 s)"]
+
+
+def test_a_step_that_lands_one_leg_and_lifts_another_says_so_and_warns_of_every_transfer():
+    gait = biped("swap", "swap", 0.5, 0.0, touchdowns=("swap", "swap"))
+    walk = plan_walk(esm.loads(SWAP).system(), gait, 3.0, 5)
+    # One step lands P_D and lifts P_E: P_E is in the air until P_D may lift again, 0.6 s.
+    assert lifts(walk.run, 0) == [0.5, 1.7, 2.9] and lifts(walk.run, 1) == [1.1, 2.3]
+    assert walk.warnings == [
+        "leg P_D (phase 0) lands and leg P_E (phase 0.5) lifts together by sync event `swap`: the step "
+        "waits until each is due, so P_D lands 0.1 s late (first at t = 0.5 s; 5 such steps)",
+        "leg P_E: in the air from 0.5 s to 1.1 s (0.6 s), not the gait's transfer time 0.4 s (and 1 more like it)",
+        "leg P_D: in the air from 0 s to 0.5 s (0.5 s), not the gait's transfer time 0.4 s (and 2 more like it)"]
+    assert [e.kind for e in walk.run.events if e.leg == 0][:2] == ["lift", "touchdown"]

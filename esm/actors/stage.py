@@ -46,6 +46,11 @@ class ActorTimer:
     def timed_events(self) -> dict[str, str]:
         return {m.event: m.event for m in self.spec.modes.values() if m.event is not None}
 
+    def timed_kind(self, event: str, source: str, dest: str) -> str | None:
+        # Only the action leaving the mode's activity ends the mode; the event elsewhere (a sync
+        # self-loop, say) takes no time, as a leg's lift event does outside its support.
+        return event if self.mode(source).event == event else None
+
     def mode(self, activity: str) -> Mode:
         return self.spec.modes.get(activity, FREE)
 

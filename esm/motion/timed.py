@@ -2,10 +2,13 @@
 timing (seed 8.1–8.3) decides when.
 
 Timing rules (docs/animation.md):
-- a leg's lift event may happen once the leg has been in support for the support time (the first
-  lift of leg i at its relative phase R_i · P), and its touchdown event once it has been in transfer
-  for the transfer time; every other step takes no time; a step that lifts or lands several legs
-  (a sync event, a broadcast) starts each one's clock, and waits until each one is due;
+- a leg's lift (its lift event, by an action from its support to its transfer activity) may
+  happen once the leg has been in support for the support time (the first lift of leg i at its
+  relative phase R_i · P), and its touchdown (its touchdown event, from transfer to support) once
+  it has been in transfer for the transfer time; every other step takes no time, the lift event
+  elsewhere too (a leg looping on a sync lift in the air); a step that lifts or lands several
+  legs (a handshake, a sync event, a broadcast) starts each one's clock, and waits until each one
+  is due;
 - steps happen as soon as they may (the run is urgent): at each instant the run takes the shortest
   path of zero-time steps to a lift or touchdown that is due, and takes that too;
 - when no due lift or touchdown can be reached by zero-time steps (a controller polling a leg that
@@ -18,7 +21,8 @@ run then lets time pass by ticks (`_ticked_run`): at each tick it takes the lift
 that Girard's timing has made due and the spec allows, and the steps the spec makes urgent; a due
 event the spec does not allow yet waits for it. The run is a path of the timed product, so it
 lies within the spec's bounds; `bounds_report` says which bounds it used and how the run's
-transfer and support times compare with them and with the gait's.
+transfer and support times compare with them and with the gait's; `timing_warnings` (from
+`transfer_mismatches` and `support_mismatches`) where any run's differ from the gait's.
 
 The result is a `Trace` with `times`, a path of the checked product that `load_trace` replays.
 """
@@ -36,10 +40,12 @@ from ..check.trace import Trace
 from ..lang.model import System
 
 __all__ = ["LegClock", "Timing", "LegEvent", "Phase", "TimedRun", "EventTimer", "timed_run",
-           "run_timers", "schedule_trace", "schedule_timers", "transfer_mismatches"]
+           "run_timers", "schedule_trace", "schedule_timers", "transfer_mismatches", "support_mismatches",
+           "timing_warnings", "due_instants", "warning_tolerance", "bounds_report"]
 
 EPS = 1e-9
 LIFT, TOUCHDOWN = "lift", "touchdown"
+WARN_TOLERANCE = 1e-3  # seconds: see warning_tolerance
 
 
 @dataclass(frozen=True)
@@ -133,16 +139,22 @@ class EventTimer(Protocol):
     machine: str
 
     def timed_events(self) -> dict[str, str]:
-        """The machine's events this timer decides, each with the kind recorded in a LegEvent."""
+        """The machine's events this timer may decide (the keys), each with a kind it may record
+        in a LegEvent; `timed_kind` says which actions of them it decides, and as what."""
+
+    def timed_kind(self, event: str, source: str, dest: str) -> str | None:
+        """The kind of timed event an action of the machine from activity `source` to `dest`
+        labelled `event` is, or None if this timer does not decide it (a zero-time step)."""
 
     def start(self, activity: str) -> None:
         """The run begins with the machine in `activity`, at time 0."""
 
-    def is_due(self, event: str, activity: str, now: float) -> bool:
-        """May `event` happen at `now`, from a state in which the machine is in `activity`?"""
+    def is_due(self, kind: str, activity: str, now: float) -> bool:
+        """May a timed event of `kind` happen at `now`, from a state in which the machine is in
+        `activity`?"""
 
-    def fired(self, event: str, now: float) -> None:
-        """`event` happened at `now` (on the committed path of the run)."""
+    def fired(self, kind: str, now: float) -> None:
+        """A timed event of `kind` happened at `now` (on the committed path of the run)."""
 
     def entered(self, activity: str, now: float) -> None:
         """A committed step at `now` moved the machine into `activity` (a different one)."""
@@ -155,23 +167,37 @@ class EventTimer(Protocol):
         timed mode)? Zero-time steps that lead there are taken even when no event is due yet."""
 
 
-# The timed events a step fires: (timer index, event) for every machine of the step whose timer
-# decides that machine's event there. A sync or broadcast step may lift several legs at once, and
-# each gets its own transfer; an empty tuple is a zero-time step.
-Fired = tuple[tuple[int, str], ...]
+# The timed events a step fires: (timer index, event, kind) for every action of the step that its
+# machine's timer decides. A sync or broadcast step may lift several legs at once, and each gets
+# its own transfer; an empty tuple is a zero-time step.
+Fired = tuple[tuple[int, str, str], ...]
 
 
 def _classifier(system: System, timers: Sequence[EventTimer]) -> Callable[[Step], Fired]:
     """Which timers decide a step, each with its machine's event in the step (a handshake's
-    receive has the label of its send; every participant of a sync has the sync event)."""
+    receive has the label of its send; every participant of a sync has the sync event) and the
+    kind the timer gives that action: a leg's lift only from its support to its transfer, so a
+    leg that loops on a shared lift event in the air neither lifts nor blocks the others."""
     table = {}
     for i, timer in enumerate(timers):
         for event in timer.timed_events():
-            table[(timer.machine, event)] = (i, event)
+            table[(timer.machine, event)] = i
+    shows = {m.name: m.activity.show for m in system.machines}
+    known: dict[tuple[str, int, str | None], tuple[int, str, str] | None] = {}
+
+    def timed(action, label: str | None) -> tuple[int, str, str] | None:
+        key = (action.machine, action.index, label)
+        if key not in known:
+            i = table.get((action.machine, label))
+            kind = None
+            if i is not None:
+                show = shows[action.machine]
+                kind = timers[i].timed_kind(label, show(action.source), show(action.dest))
+            known[key] = (i, label, kind) if kind is not None else None
+        return known[key]
 
     def classify(step: Step) -> Fired:
-        fired = (table.get((a.machine, a.event if a.event is not None else step.event))
-                 for a in step.actions)
+        fired = (timed(a, a.event if a.event is not None else step.event) for a in step.actions)
         return tuple(f for f in fired if f is not None)
 
     return classify
@@ -180,8 +206,8 @@ def _classifier(system: System, timers: Sequence[EventTimer]) -> Callable[[Step]
 def _all_due(timers: Sequence[EventTimer], fired: Fired, system: System, state: State, now: float) -> bool:
     """May every timed event of a step happen at `now`? The legs a step lifts move together, so
     the step waits for the last of them."""
-    return all(timers[i].is_due(event, system.activity_of(state, timers[i].machine), now)
-               for i, event in fired)
+    return all(timers[i].is_due(kind, system.activity_of(state, timers[i].machine), now)
+               for i, _, kind in fired)
 
 
 class _Clocks:
@@ -203,6 +229,16 @@ class _Clocks:
         self.due[leg] = now + (self.timing.transfer_time if kind == LIFT else self.timing.support_time)
 
 
+def _leg_kind(leg: LegClock, event: str, source: str, dest: str) -> str | None:
+    """LIFT for the leg's lift event from its support to its transfer, TOUCHDOWN for its touchdown
+    event from transfer to support, else None (a self-loop or another activity takes no time)."""
+    if event == leg.lift and (source, dest) == (leg.support, leg.transfer):
+        return LIFT
+    if event == leg.touchdown and (source, dest) == (leg.transfer, leg.support):
+        return TOUCHDOWN
+    return None
+
+
 class _LegTimer:
     """One leg under Girard's timing, as an EventTimer (its due instant is kept in `_Clocks`)."""
 
@@ -213,14 +249,17 @@ class _LegTimer:
     def timed_events(self) -> dict[str, str]:
         return {self.leg.lift: LIFT, self.leg.touchdown: TOUCHDOWN}
 
+    def timed_kind(self, event: str, source: str, dest: str) -> str | None:
+        return _leg_kind(self.leg, event, source, dest)
+
     def start(self, activity: str) -> None:
         pass
 
-    def is_due(self, event: str, activity: str, now: float) -> bool:
+    def is_due(self, kind: str, activity: str, now: float) -> bool:
         return self.clocks.is_due(self.index, now)
 
-    def fired(self, event: str, now: float) -> None:
-        self.clocks.fired(self.index, self.timed_events()[event], now)
+    def fired(self, kind: str, now: float) -> None:
+        self.clocks.fired(self.index, kind, now)
 
     def entered(self, activity: str, now: float) -> None:
         pass
@@ -369,10 +408,9 @@ class _Commit:
             timer.start(activity)
 
     def __call__(self, step: Step, nxt: State, now: float, timed: Fired, index: int) -> None:
-        for i, event in timed:
-            timer = self.timers[i]
-            timer.fired(event, now)
-            self.events.append(LegEvent(now, i, timer.timed_events()[event], index))
+        for i, _, kind in timed:
+            self.timers[i].fired(kind, now)
+            self.events.append(LegEvent(now, i, kind, index))
         for i, timer in enumerate(self.timers):
             activity = self.system.activity_of(nxt, timer.machine)
             if activity != self.activities[i]:
@@ -398,9 +436,9 @@ def schedule_timers(trace: Trace, timers: Sequence[EventTimer]) -> tuple[Trace, 
             now = max(now, trace.times[index])
         else:
             later = now
-            for i, event in timed:
+            for i, event, kind in timed:
                 timer = timers[i]
-                if timer.is_due(event, system.activity_of(state, timer.machine), now):
+                if timer.is_due(kind, system.activity_of(state, timer.machine), now):
                     continue
                 due = timer.next_due(now)
                 if due is None:
@@ -427,8 +465,7 @@ def _ticked_run(system: System, legs: Sequence[LegClock], timing: Timing, durati
     classify = _classifier(system, timers)
 
     def fire(timed: Fired, now: float) -> None:
-        for i, event in timed:
-            kind = timers[i].timed_events()[event]
+        for i, _, kind in timed:
             events.append(LegEvent(now, i, kind, len(steps) - 1))
             clocks.fired(i, kind, now)
     steps: list[tuple[Step, State]] = []
@@ -484,11 +521,13 @@ class _Untimed:
 
 
 def bounds_report(run: TimedRun, timing: Timing, tolerance: float | None = None) -> tuple[list[str], list[str]]:
-    """For a timed spec: (a line per leg saying which `within` bounds of its lift and touchdown
-    the run used, how long each waited once possible, and the transfer and support times the run
-    shows against Girard's; warnings where a wait lies outside its bounds, where the run leaves
-    Girard's transfer time, or where a touchdown's bounds are wider than the transfer time ±
-    `tolerance`)."""
+    """For a timed spec: (a line per leg saying which `within` bounds constrained the steps that
+    lift and land it — the step's latest lower and earliest upper bound over all its actions, so
+    a controller's bound on a sync or handshake lift is the one shown — how long each waited once
+    possible, and the transfer and support times the run shows against Girard's; warnings where a
+    wait lies outside its bounds, or where a touchdown's bounds are wider than the transfer time
+    ± `tolerance`). How the run's transfers and supports differ from the gait's is for
+    `timing_warnings`."""
     system = run.trace.system
     unit = system.timeunit or 1.0
     lines, warnings = [], []
@@ -496,27 +535,47 @@ def bounds_report(run: TimedRun, timing: Timing, tolerance: float | None = None)
         bounds = _leg_actions(system, leg)
         shown = []
         for word, a in bounds:
-            waited = _waits(run, a, unit)
-            shown.append(f"{word} `{a.text}` within {_seconds_bounds(a, unit)} (waited {_span(waited)})")
-            hi = a.upper * unit if a.upper is not None else float("inf")
-            outside = [w for w in waited if not a.lower * unit - EPS <= w <= hi + EPS]
-            if outside:  # the run is a path of the timed product: this would be a bug
-                warnings.append(f"leg {leg.machine}: the {word} waited {outside[0]:g} s, outside "
-                                f"{_seconds_bounds(a, unit)}")
+            for lo, hi, by, waits in _step_bounds(run, a):
+                named = f" by {', '.join(f'{b.machine} `{b.text}`' for b in by)}" if by else ""
+                shown.append(f"{word} `{a.text}` within {_seconds(lo, hi, unit)}{named} "
+                             f"(waited {_span(waits[id((by or (a,))[0])][1])})")
+                for b, waited in waits.values():  # the run is a path of the timed product: a bug
+                    outside = [w for w in waited if not b.lower * unit - EPS <= w <= _upper(b, unit) + EPS]
+                    if outside:
+                        warnings.append(f"leg {leg.machine}: the {word} waited {outside[0]:g} s on "
+                                        f"`{b.text}`, outside {_seconds(b.lower, b.upper, unit)}")
         airs = [p.end - p.start for p in run.phases(i) if p.airborne and p.end is not None]
         downs = [p.end - p.start for p in run.phases(i)[1:] if not p.airborne and p.end is not None]
         lines.append(f"leg {leg.machine}: {'; '.join(shown) or 'no bounds'}; in the run: transfer "
                      f"{_span(airs)}, support {_span(downs)} (the gait: {timing.transfer_time:g} s, "
                      f"{timing.support_time:g} s)")
-        late = [p for p in airs if abs(p - timing.transfer_time) > unit / 2 + EPS]
-        if late:
-            warnings.append(f"leg {leg.machine}: transfer of {late[0]:g} s in the run, not the gait's "
-                            f"{timing.transfer_time:g} s: the spec's bounds or its controller decide")
         for word, a in bounds:
             note = _looser(leg, a, unit, timing, tolerance) if word == "touchdown" and tolerance else ""
             if note:
                 warnings.append(note)
     return lines, warnings
+
+
+def _step_bounds(run: TimedRun, action) -> list[tuple[int, int | None, tuple, dict]]:
+    """For each way the run took `action`: the bounds of its steps in ticks (the latest lower and
+    the earliest upper bound of their actions), the other actions that set them (none when
+    `action`'s own do), and the waits in seconds of `action` and of those, keyed by id:
+    {id: (action, waits)}. With no step of `action` in the run, its own bounds and no wait."""
+    unit = run.trace.system.timeunit or 1.0
+    ways: dict[tuple[int, ...], tuple[int, int | None, tuple, dict]] = {}
+    for before, (step, _) in zip(run.trace.states, run.trace.steps):
+        if not any(b is action for b in step.actions):
+            continue
+        lo = max(b.lower for b in step.actions)
+        uppers = [b.upper for b in step.actions if b.upper is not None]
+        hi = min(uppers) if uppers else None
+        by = tuple(b for b in step.actions if b is not action and (
+            (b.lower == lo and lo > action.lower) or
+            (b.upper is not None and b.upper == hi and (action.upper is None or hi < action.upper))))
+        _, _, _, waits = ways.setdefault(tuple(id(b) for b in by), (lo, hi, by, {}))
+        for b in (action, *by):
+            waits.setdefault(id(b), (b, []))[1].append(before[b.timer] * unit if b.timer is not None else 0.0)
+    return list(ways.values()) or [(action.lower, action.upper, (), {id(action): (action, [])})]
 
 
 def _leg_actions(system: System, leg: LegClock) -> list[tuple[str, object]]:
@@ -531,29 +590,24 @@ def _leg_actions(system: System, leg: LegClock) -> list[tuple[str, object]]:
     return out
 
 
-def _waits(run: TimedRun, action, unit: float) -> list[float]:
-    """How long `action` had been possible each time the run took it: its timer before the step."""
-    out = []
-    for before, (step, _) in zip(run.trace.states, run.trace.steps):
-        if any(b is action for b in step.actions):
-            out.append(before[action.timer] * unit if action.timer is not None else 0.0)
-    return out
+def _upper(action, unit: float) -> float:
+    return action.upper * unit if action.upper is not None else float("inf")
 
 
 def _looser(leg: LegClock, a, unit: float, timing: Timing, tolerance: float) -> str:
     """The warning that touchdown `a`'s bounds are wider than the transfer time ± tolerance, or ""."""
-    lo, hi = a.lower * unit, (a.upper * unit if a.upper is not None else float("inf"))
+    lo, hi = a.lower * unit, _upper(a, unit)
     want_lo, want_hi = timing.transfer_time - tolerance, timing.transfer_time + tolerance
     if lo >= want_lo - EPS and hi <= want_hi + EPS:
         return ""
-    return (f"leg {leg.machine}: touchdown `{a.text}` within {_seconds_bounds(a, unit)} is looser than "
-            f"the gait's transfer time {timing.transfer_time:g} s ± tolerance {tolerance:g} s = "
+    return (f"leg {leg.machine}: touchdown `{a.text}` within {_seconds(a.lower, a.upper, unit)} is looser "
+            f"than the gait's transfer time {timing.transfer_time:g} s ± tolerance {tolerance:g} s = "
             f"[{want_lo:g} s, {want_hi:g} s]")
 
 
-def _seconds_bounds(a, unit: float) -> str:
-    upper = "inf" if a.upper is None else f"{a.upper * unit:g} s"
-    return f"[{a.lower * unit:g} s, {upper}]"
+def _seconds(lower: int, upper: int | None, unit: float) -> str:
+    """Bounds in ticks, shown in seconds."""
+    return f"[{lower * unit:g} s, {'inf' if upper is None else f'{upper * unit:g} s'}]"
 
 
 def _span(values: list[float]) -> str:
@@ -571,7 +625,6 @@ def schedule_trace(trace: Trace, legs: Sequence[LegClock], timing: Timing,
     system = trace.system
     clocks = _Clocks(system, legs, timing, trace.initial)
     classify = _classifier(system, [_LegTimer(leg, i, clocks) for i, leg in enumerate(legs)])
-    kinds = {(i, e): k for i, leg in enumerate(legs) for e, k in ((leg.lift, LIFT), (leg.touchdown, TOUCHDOWN))}
     times: list[float] = []
     events: list[LegEvent] = []
     now = 0.0
@@ -583,11 +636,10 @@ def schedule_trace(trace: Trace, legs: Sequence[LegClock], timing: Timing,
                                  f"step before it ({now} s)")
             now = trace.times[index]
         else:
-            now = max([now] + [clocks.due[i] for i, _ in timed])
-        for part in timed:
-            kind = kinds[part]
-            clocks.fired(part[0], kind, now)
-            events.append(LegEvent(now, part[0], kind, index))
+            now = max([now] + [clocks.due[i] for i, _, _ in timed])
+        for i, _, kind in timed:
+            clocks.fired(i, kind, now)
+            events.append(LegEvent(now, i, kind, index))
         times.append(now)
     timed_trace = Trace(system, trace.initial, list(trace.steps), times, trace.violation,
                         trace.loop_start)
@@ -603,22 +655,92 @@ def transfer_mismatches(run: TimedRun, timing: Timing, tolerance: float | None =
     every finished stretch must last the transfer time within `tolerance` (default: half a tick
     in a timed spec, whose lifts and touchdowns fall on ticks, else 1e-9 s). A leg landing at the
     instant it lifts is a stretch of 0 s. A stretch still going when the run ends is not judged."""
-    system = run.trace.system
+    return [line for _, _, line in _transfer_lines(run, timing, tolerance)]
+
+
+def support_mismatches(run: TimedRun, timing: Timing, tolerance: float | None = None) -> list[str]:
+    """Every support of `run` that is not the gait's support time within `tolerance` (as for
+    `transfer_mismatches`), one line each: a stretch on the ground from a touchdown to the next
+    lift. A leg's first stretch, from the start of the run, ends at its phase, not after a
+    support time, and is not judged; nor is one still going when the run ends."""
+    return [line for _, _, line in _support_lines(run, timing, tolerance)]
+
+
+def timing_warnings(run: TimedRun, timing: Timing, tolerance: float | None = None) -> list[str]:
+    """`transfer_mismatches` and `support_mismatches` as warnings: per leg, the first of each
+    sort, with how many more there are. `tolerance` defaults to `warning_tolerance`."""
     if tolerance is None:
-        tolerance = (system.timeunit or 1.0) / 2 + EPS if system.timed else EPS
+        tolerance = warning_tolerance(run.trace.system)
+    groups: dict[tuple[int, str], list[str]] = {}
+    for leg, sort, line in _transfer_lines(run, timing, tolerance) + _support_lines(run, timing, tolerance):
+        groups.setdefault((leg, sort), []).append(line)
+    return [lines[0] + (f" (and {len(lines) - 1} more like it)" if len(lines) > 1 else "")
+            for lines in groups.values()]
+
+
+def warning_tolerance(system: System) -> float:
+    """How far a run's stretch or instant may lie from the gait's before `esm animate` warns:
+    half a tick in a timed spec, else 1 ms (an actor's event, a pendulum's beat say, falls where
+    its numerics put it, microseconds off)."""
+    return _tolerance(system, None) if system.timed else WARN_TOLERANCE
+
+
+def _tolerance(system: System, tolerance: float | None) -> float:
+    """`tolerance`, by default half a tick in a timed spec (its lifts and touchdowns fall on
+    ticks), else 1e-9 s."""
+    if tolerance is not None:
+        return tolerance
+    return (system.timeunit or 1.0) / 2 + EPS if system.timed else EPS
+
+
+def _finished(run: TimedRun, leg: int, airborne: bool) -> list[tuple[float, float]]:
+    """Leg `leg`'s finished stretches in the air, or on the ground after its first stretch."""
+    phases = run.phases(leg) if airborne else run.phases(leg)[1:]
+    return [(p.start, p.end) for p in phases if p.airborne == airborne and p.end is not None]
+
+
+def _transfer_lines(run: TimedRun, timing: Timing, tolerance: float | None) -> list[tuple[int, str, str]]:
+    """(leg, sort, line) for transfer_mismatches: sort "order" when the recorded lifts and
+    touchdowns disagree with the states, "transfer" for a stretch of another length."""
+    tolerance = _tolerance(run.trace.system, tolerance)
     lines = []
     for i, leg in enumerate(run.legs):
-        drawn = [(p.start, p.end) for p in run.phases(i) if p.airborne and p.end is not None]
+        drawn = _finished(run, i, True)
         recorded, problem = _recorded_transfers(run, i)
         if problem:
-            lines.append(f"leg {leg.machine}: {problem}")
+            lines.append((i, "order", f"leg {leg.machine}: {problem}"))
         elif len(recorded) != len(drawn) or not np.allclose(recorded, drawn, atol=EPS, rtol=0.0):
-            lines.append(f"leg {leg.machine}: the run recorded transfers {_stretches(recorded)}, its "
-                         f"states show {_stretches(drawn)}")
-        lines += [f"leg {leg.machine}: in the air from {start:.6g} s to {end:.6g} s ({end - start:.6g} s), "
-                  f"not the gait's transfer time {timing.transfer_time:g} s"
+            lines.append((i, "order", f"leg {leg.machine}: the run recorded transfers "
+                                      f"{_stretches(recorded)}, its states show {_stretches(drawn)}"))
+        lines += [(i, "transfer", f"leg {leg.machine}: in the air from {start:.6g} s to {end:.6g} s "
+                                  f"({end - start:.6g} s), not the gait's transfer time "
+                                  f"{timing.transfer_time:g} s")
                   for start, end in drawn if abs(end - start - timing.transfer_time) > tolerance]
     return lines
+
+
+def _support_lines(run: TimedRun, timing: Timing, tolerance: float | None) -> list[tuple[int, str, str]]:
+    """(leg, "support", line) for support_mismatches."""
+    tolerance = _tolerance(run.trace.system, tolerance)
+    return [(i, "support", f"leg {leg.machine}: on the ground from {start:.6g} s to {end:.6g} s "
+                           f"({end - start:.6g} s), not the gait's support time {timing.support_time:g} s")
+            for i, leg in enumerate(run.legs) for start, end in _finished(run, i, False)
+            if abs(end - start - timing.support_time) > tolerance]
+
+
+def due_instants(run: TimedRun, timing: Timing) -> list[float | None]:
+    """For each of `run.events`, the instant Girard's timing made it due (rule 2 of
+    docs/animation.md, from the run's own earlier lifts and touchdowns); None for an event that
+    is not a leg's (a scene's actor)."""
+    clocks = _Clocks(run.trace.system, run.legs, timing, run.trace.initial)
+    out: list[float | None] = []
+    for event in run.events:
+        if event.leg >= len(run.legs):
+            out.append(None)
+            continue
+        out.append(clocks.due[event.leg])
+        clocks.fired(event.leg, event.kind, event.time)
+    return out
 
 
 def _recorded_transfers(run: TimedRun, leg: int) -> tuple[list[tuple[float, float]], str]:

@@ -19,14 +19,15 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..base.errors import InputError
-from ..check.product import State
+from ..check.product import State, Step
 from ..check.trace import Trace
 from ..check.verdicts import failing_invariants
 from ..lang.model import System
 from .gaitfile import Gait, bind_gait
 from .legs import Motion, describe_unreachable, plan_motion
 from .scene import Bar, Scene
-from .timed import EventTimer, LegClock, TimedRun, Timing, bounds_report, schedule_trace, timed_run
+from .timed import (LIFT, TOUCHDOWN, EventTimer, LegClock, LegEvent, TimedRun, Timing, bounds_report,
+                    due_instants, schedule_trace, timed_run, timing_warnings, warning_tolerance)
 
 __all__ = ["FrameViolation", "Walk", "leg_clocks", "timing_of", "plan_walk", "together_warnings", "frame_times",
            "frame_count", "MAX_FRAMES", "DEPTH", "project", "check_frames", "captions"]
@@ -151,7 +152,7 @@ def plan_walk(system: System, gait: Gait, duration: float | None, fps: float,
                          stop_unreachable=trace is None)
     clock.lap("motion and IK")
     failure = motion.unreachable
-    warnings = together_warnings(gait, system)
+    warnings = together_warnings(gait, run) + timing_warnings(run, timing)
     if failure is not None and (freeze is None or failure.time < freeze):
         if trace is not None:
             warnings.append(describe_unreachable(failure) + "; the leg stretches as far as it can")
@@ -171,16 +172,49 @@ def plan_walk(system: System, gait: Gait, duration: float | None, fps: float,
     return Walk(system, gait, run, motion, scene, states, violations, warnings, bounds)
 
 
-def together_warnings(gait: Gait, system: System) -> list[str]:
-    """A warning per sync event that lifts legs of different phases: one step lifts them all, so
-    each waits for the last (docs/animation.md, rule 1) and the gait's phases are not all kept."""
-    groups: dict[str, list] = {}
-    for leg in gait.legs:
-        if leg.lift in system.syncs:
-            groups.setdefault(leg.lift, []).append(leg)
-    return [f"legs {', '.join(f'{leg.name} (phase {leg.phase:g})' for leg in legs)} lift together by "
-            f"sync event `{event}`: each waits for the last, so the first lifts late"
-            for event, legs in groups.items() if len({leg.phase for leg in legs}) > 1]
+def together_warnings(gait: Gait, run: TimedRun) -> list[str]:
+    """A warning per kind of step of `run` (a handshake, a sync event, a broadcast) that lifted or
+    landed several legs together and so made one of them wait for another to fall due
+    (docs/animation.md, rule 1): the first such step, and how many there were."""
+    tolerance = warning_tolerance(run.trace.system)
+    by_step: dict[int, list[tuple[LegEvent, float]]] = {}
+    for event, due in zip(run.events, due_instants(run, timing_of(gait))):
+        if due is not None:
+            by_step.setdefault(event.step, []).append((event, due))
+    found: dict[tuple[str, frozenset[int]], list] = {}
+    for index, moved in by_step.items():
+        last = max(due for _, due in moved)
+        late = [(event, last - due) for event, due in moved if due < last - tolerance]
+        if late and moved[0][0].time <= last + tolerance:  # the step waited for the last leg
+            how = _how(run.trace.steps[index][0])
+            found.setdefault((how, frozenset(e.leg for e, _ in moved)), []).append((moved, late))
+    return [_together(gait, how, steps) for (how, _), steps in found.items()]
+
+
+def _how(step: Step) -> str:
+    """The kind of step and its label, as the spec writes it."""
+    if step.kind in ("handshake", "broadcast"):
+        send = next((a for a in step.actions if a.op == "send"), step.actions[0])
+        return f"{step.kind} `{send.op_text}`"
+    return f"{step.kind} event `{step.event}`"
+
+
+def _together(gait: Gait, how: str, steps: list) -> str:
+    """The warning for the steps `how` that moved the same legs together, from the first of them."""
+    moved, late = steps[0]
+    verb = {LIFT: ("lifts", "lift"), TOUCHDOWN: ("lands", "land")}
+
+    def legs(kind: str) -> str:
+        named = [f"{gait.legs[e.leg].machine} (phase {gait.legs[e.leg].phase:g})"
+                 for e, _ in moved if e.kind == kind]
+        if len(named) == 1:
+            return f"leg {named[0]} {verb[kind][0]}"
+        return f"legs {', '.join(named)} {verb[kind][1]}" if named else ""
+    what = " and ".join(part for part in (legs(TOUCHDOWN), legs(LIFT)) if part)
+    waits = ", ".join(f"{gait.legs[e.leg].machine} {verb[e.kind][0]} {wait:.3g} s late" for e, wait in late)
+    more = f"; {len(steps)} such steps" if len(steps) > 1 else ""
+    return (f"{what} together by {how}: the step waits until each is due, so {waits} "
+            f"(first at t = {moved[0][0].time:.3g} s{more})")
 
 
 class _StageClock:
