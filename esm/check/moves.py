@@ -21,6 +21,7 @@ in a timed spec (section 16) the `tick` (esm.check.timing adds the timers to eve
 """
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from dataclasses import dataclass
 
@@ -33,6 +34,7 @@ from ..lang.model import (
     Field,
     Slot,
     System,
+    Target,
     Unary,
     fields_match,
     map_slots,
@@ -82,8 +84,16 @@ def _merge_updates(stored: list[tuple[int, Expr]], blocks: list[tuple[int, Expr]
     may overwrite a variable just received."""
     written = {s for s, _ in blocks}
     out = [(s, e) for s, e in stored if s not in written]
-    out += [(s, map_slots(e, received.get)) for s, e in blocks]
+    out += [(_received_index(s, received), map_slots(e, received.get)) for s, e in blocks]
     return tuple(out)
+
+
+def _received_index(target: Target, received: dict[int, Expr]) -> Target:
+    """An update's target whose run-time index reads a variable just received: the member it
+    names is chosen by the value received (`c?x { seen[x] := true }`), as its right side is."""
+    if isinstance(target, int) or not received:
+        return target
+    return dataclasses.replace(target, index=map_slots(target.index, received.get))
 
 
 def _local_moves(system: System, syncs: set[str]) -> list[Move]:
