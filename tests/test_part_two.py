@@ -415,29 +415,69 @@ def test_the_numpy_engine_runs_part_two_as_the_reference(name):
 
 
 @st.composite
-def part_two_specs(draw):
+def part_two_specs(draw, rich: bool = False):
     """Two or three machines over a shared counter, a fifo channel (lossy or not) and a sync
-    event, with random guards and updates."""
+    event, with random guards and updates. `rich` adds what combines part two's constructs: a
+    family whose members start apart (`if i = 0`), talking round a ring of indexed rendezvous
+    channels with two-field messages whose second field is a constant to match (the fifo's too),
+    receiving into a run-time index of a shared array, guards folded on the index, and a
+    broadcast from M0 to the family."""
     n = draw(st.integers(2, 3))
     cap = draw(st.integers(1, 3))
     lossy = draw(st.booleans())
     lines = [f"shared s : 0..3 = {draw(st.integers(0, 3))}", f"channel k : fifo {cap}" + (" lossy" if lossy else ""),
              "sync tick"]
+    if rich:
+        lines += ["shared arr[0..2] : 0..2 = 0", "broadcast go"]
     for m in range(n):
         acts = []
         for _ in range(draw(st.integers(1, 4))):
             src, dst = draw(st.sampled_from("AB")), draw(st.sampled_from("AB"))
             guard = draw(st.sampled_from(["", "[s < 3] ", "[s > 0] ", "[v = s] ", "[not empty(k)] ",
-                                          "[len(k) < 2] "]))
-            update = draw(st.sampled_from(["", "{ s := (s + 1) % 4 }", "{ v := s }", "{ s := v, v := s }"]))
-            op = draw(st.sampled_from(["", "tick", "k!v" if m == 0 else "", "k?v" if m == 1 else ""]))
+                                          "[len(k) < 2] "] + (["[arr[v % 3] < 2] "] if rich else [])))
+            update = draw(st.sampled_from(["", "{ s := (s + 1) % 4 }", "{ v := s }", "{ s := v, v := s }"]
+                                          + (["{ arr[(v + s) % 3] := (arr[v % 3] + 1) % 3 }"] if rich else [])))
+            op = draw(st.sampled_from(["", "tick", "k!v" if m == 0 else "", "k?v" if m == 1 else ""]
+                                      + (["go!(v % 3)" if m == 0 else ""] if rich else [])))
+            if rich:  # the fifo's messages carry a constant too, which a receive must match
+                op = op.replace("k!v", f"k!(v, {draw(st.integers(0, 1))})").replace(
+                    "k?v", f"k?(v, {draw(st.integers(0, 1))})")
             if op == "tick":
                 update = update.replace("s := (s + 1) % 4", "v := (v + 1) % 4").replace("s := v, ", "")
+                update = "" if "arr" in update else update  # two members could write one element
             acts.append(f"{src} -> {dst} : {guard}{op} {update}".rstrip(" :"))
         lines.append(f"esm M{m} {{ activity a : {{A, B}} = A\n  data v : 0..3 = 0\n  events tick\n"
                      f"  actions {{\n    " + "\n    ".join(acts) + "\n  }\n}")
     lines.append("property p : always not (s = 3 and M0.v = 3)")
+    if rich:
+        lines += _family(draw)
     return "\n".join(lines) + "\n"
+
+
+FAMILY_ACTIONS = [
+    "A -> B : c[(i + 1) % N]!(d, 1)",
+    "A -> B : [d = 0] c[(i + 1) % N]!(d, 0) { d := 2 }",
+    "B -> A : c[i]?(d, 1) { arr[d] := (arr[d] + 1) % 3 }",
+    "B -> A : c[i]?(d, 0)",
+    "A -> A : tick { d := (d + 1) % 3 }",
+    "B -> B : tick",
+    "A -> B : go?d",
+    "B -> A : [arr[(d + i) % 3] < 2] { arr[(d + i) % 3] := arr[(d + i) % 3] + 1 }",
+    "B -> A : [i = 0] { s := (s + 1) % 4 }",
+]
+
+
+def _family(draw) -> list[str]:
+    """A family W[0..N-1] on a ring of rendezvous channels c[i], and properties over it."""
+    size = draw(st.integers(2, 3))
+    chosen = draw(st.lists(st.sampled_from(FAMILY_ACTIONS), min_size=2, max_size=6, unique=True))
+    return [f"const N = {size}",
+            "esm W[i : 0..N-1] {\n  activity w : {A, B} = if i = 0 then B else A\n  data d : 0..2 = 0\n"
+            "  channels c[i], c[(i + 1) % N]\n  events tick\n  actions {\n    " + "\n    ".join(chosen)
+            + "\n  }\n}",
+            "property q : always arr[0] + arr[1] + arr[2] < 6",
+            "property r : reachable (arr[2] = 2 and W[0]@A)",
+            "property u : always count(j in 0..N-1 : W[j]@B) >= 1"]
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -494,3 +534,31 @@ def test_a_sync_event_that_is_elsewhere_only_a_message_label_is_a_local_event():
     for engine in ("reference", "numpy"):
         result = spec.check(engine=engine)
         assert (result.states, result.transitions) == (4, 4)
+
+
+@pytest.mark.parametrize("channel, send", [("", "c!1"), ("channel c : fifo 1\n", "c!1"),
+                                           ("broadcast c\n", "c!1")],
+                         ids=["rendezvous", "fifo", "broadcast"])
+def test_an_update_indexed_by_the_value_just_received_writes_that_member(channel, send):
+    """`c?x { seen[x] := true }` marks the member of the value received, as its right side reads
+    it (section 10); it marked the member of the old value (found by SPIN, per machine)."""
+    system = esm.loads(channel + "esm A { activity a : {S, T} = S\n  channels c\n  actions { S -> T : "
+                       + send + " } }\nesm B { activity b : {S, T} = S\n  data x : 0..1 = 0\n"
+                       "  data seen[0..1] : bool = false\n  channels c\n"
+                       "  actions { S -> T : c?x { seen[x] := true } } }\n").system()
+    shown = ("B.x", "B.seen[0]", "B.seen[1]")
+    finals = {tuple(system.decode(s)[k] for k in shown) for s in states_of(system)
+              if system.decode(s)["B.b"] == "T"}
+    assert finals == {(1, False, True)}
+    _agree(system)
+
+
+def test_several_fields_on_an_indexed_channel_of_a_family_are_shown_as_written():
+    """`c[i]?(d, 1)` and `c[(i + 1) % N]!(d, 1)` in a family: an internal error while resolving
+    (the receive has no single target to show), and the send was shown as `c[1]!`."""
+    system = esm.loads("const N = 2\nesm W[i : 0..N-1] {\n  activity w : {A, B} = if i = 0 then B else A\n"
+                       "  data d : 0..2 = 0\n  channels c[i], c[(i + 1) % N]\n"
+                       "  actions {\n    A -> B : c[(i + 1) % N]!(d, 1)\n    B -> A : c[i]?(d, 1)\n"
+                       "    B -> B : c[i]?0\n  }\n}\n").system()
+    assert [a.text for a in system.machines[1].actions] == [
+        "A -> B : c[0]!(d, 1)", "B -> A : c[1]?(d, 1)", "B -> B : c[1]?0"]
