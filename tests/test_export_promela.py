@@ -322,3 +322,22 @@ def test_the_headers_recipe_checks_a_claim_under_weak_fairness_with_any_number_o
     _run([GCC, *gcc.split()[1:]], tmp_path)
     out = _run([str(tmp_path / "pan"), "-a", "-f", "-N", "live"], tmp_path)
     assert "too many processes" not in out and "errors: 0" in out
+
+
+# Two targets of one step whose run-time indexes name one member: esm's run-time error, and an
+# assertion in the product form too (it was taken, the later write winning).
+TWO_MEMBERS = {
+    "one-action": "shared q : 0..1 = 0\nesm A { activity a : {S} = S\n  data k : 0..1 = 0\n  data j : 0..1 = 1\n"
+                  "  data y[0..1] : 0..2 = 0\n  actions { S -> S : { y[k] := 1, y[j] := 2 }\n"
+                  "            S -> S : { k := 1 - k } } }\n",
+    "two-machines": "sync go\nshared arr[0..1] : 0..1 = 0\nesm A { activity a : {S} = S\n  data k : 0..1 = 0\n"
+                    "  events go\n  actions { S -> S : go { arr[k] := 1 }\n            S -> S : { k := 1 - k } } }\n"
+                    "esm B { activity b : {S} = S\n  events go\n  actions { S -> S : go { arr[1] := 0 } } }\n",
+}
+
+
+@pytest.mark.parametrize("src", TWO_MEMBERS.values(), ids=TWO_MEMBERS.keys())
+def test_spin_fails_where_two_run_time_indexes_name_one_member(src, tmp_path):
+    system = esm.loads(src).system()
+    assert "assigned twice" in explore(system, stop_early=False).runtime_error.message
+    _agree(system, tmp_path)

@@ -819,6 +819,10 @@ def _move_options(t: "_Translator", system: System, move,
         if valid is not None:
             fault_parts.append(_all([_all(ok_parts), _not(valid)]))
         ok_parts.append(valid)
+    distinct = _distinct_members(t, move.updates)
+    if distinct is not None:  # two run-time indexes naming one member: esm's run-time error
+        fault_parts.append(_all([_all(ok_parts), _not(distinct)]))
+        ok_parts.append(distinct)
     ok = _all(ok_parts) or "true"
     what = _comment(" / ".join(a.text for a in move.actions) or (
         "time passes" if move.kind == "tick" else f"{move.channel} loses message {move.place + 1}"))
@@ -831,6 +835,18 @@ def _move_options(t: "_Translator", system: System, move,
                  (ends.valid, f"d_step {{ {ok} && {after}; {assignments} }}  /* {move.kind}: {what} */")]
     fault = _any(fault_parts)
     return steps, None if fault is None else f"{fault} -> assert(false)  /* a run-time error of: {what} */"
+
+
+def _distinct_members(t: "_Translator", updates) -> str | None:
+    """A condition that no two targets of a move, one of them indexed at run time, name one
+    member (None: they never can)."""
+    conds = []
+    for i, (x, _) in enumerate(updates):
+        for y, _ in updates[:i]:
+            if isinstance(x, int) and isinstance(y, int) or not _target_slots(x) & _target_slots(y):
+                continue
+            conds.append(f"({t._member(x, None, None)} != {t._member(y, None, None)})")
+    return _all(conds)
 
 
 def _in_type_global(t: "_Translator", e: Expr, typ) -> str | None:
