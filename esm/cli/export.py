@@ -16,6 +16,10 @@ def register(sub) -> None:
     p.add_argument("file", help="the .esm spec")
     p.add_argument("--promela", action="store_true", required=True,
                    help="write Promela (the only export so far; required, so that more can follow)")
+    p.add_argument("--per-machine", action="store_true",
+                   help="one process per machine, SPIN building every step (rendezvous, fifo channels, "
+                        "atomic sync and broadcast steps); refused for time and `end`, which only the "
+                        "default product form writes")
     p.add_argument("-o", "--output", metavar="OUT.pml",
                    help="output file (default: SPEC.pml in the current directory; `-` for stdout)")
     p.add_argument("--system", help="the system to export (default: the file's last system)")
@@ -36,7 +40,12 @@ def run(args: argparse.Namespace) -> int:
         for w in spec.warnings:
             print(w.render(spec.source), file=sys.stderr)
     system = spec.system(args.system)
-    exported = export_promela(system, Path(args.file).name, spec.source)
+    if args.per_machine:
+        from ..export.promela_machines import export_promela_machines
+
+        exported = export_promela_machines(system, Path(args.file).name, spec.source)
+    else:
+        exported = export_promela(system, Path(args.file).name, spec.source)
     text = exported.text
     if not args.quiet:
         for w in exported.warnings:

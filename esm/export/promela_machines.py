@@ -95,7 +95,7 @@ class _Writer:
                           for v in system.variables]  # type: ignore[misc]
         self.fifo = {n: ch for n, ch in system.channels.items() if ch.kind == "fifo"}
         used = sorted({a.channel for m in system.machines for a in m.actions if a.channel})
-        self.chan = {n: t.names.get("chan", n) for n in used}
+        self.chan = {n: t.names.get("chan", n) for n in sorted(set(used) | set(system.channels))}
         for n, ch in self.fifo.items():
             t.global_names[ch.length_slot] = f"len({self.chan[n]})"
         self.rendezvous = [n for n in used if n not in system.channels]
@@ -401,7 +401,8 @@ class _Writer:
             width = max(len(fields_of(a)) for m in system.machines for a in m.actions if a.channel == name)
             lines.append(f"chan {self.chan[name]} = [0] of {{ byte{', int' * width} }};  /* {_comment(name)} */")
         for name, ch in self.fifo.items():
-            types = ", ".join(_c_type(system.variables[s].type) for s in ch.place_slots[0])
+            # A channel no action uses has no message type: one byte, never sent.
+            types = ", ".join(_c_type(system.variables[s].type) for s in ch.place_slots[0]) or "byte"
             lines.append(f"chan {self.chan[name]} = [{ch.capacity}] of {{ {types} }};  /* {_comment(name)} : fifo"
                          f" {ch.capacity}{' lossy' if ch.lossy else ''} */")
         lines += [f"int {v} = 0;  /* scratch of the atomic blocks: 0 in every stored state */"
@@ -418,7 +419,7 @@ class _Writer:
         for m in self.system.machines:
             out += _process(self.t.proc[m.name], self.options[m.name], m.name)
         for name, ch in self.fifo.items():
-            if ch.lossy:
+            if ch.lossy and ch.place_slots[0]:  # (a channel no action uses never holds a message)
                 out += _process(self.t.names.get("machine", f"loses_{name}"), self.loss(ch), f"losses of {name}")
         return out
 
