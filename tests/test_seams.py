@@ -17,7 +17,10 @@ why. Each cell asserts something that fails when the two stages it joins disagre
   transfer time.
 
 - spin: the Promela export, run by SPIN, has esm's states, transitions, deadlocks and verdicts
-  (tests/test_export_promela.py's oracle).
+  (tests/test_export_promela.py's oracle);
+- spin-per-machine: so has the export machine by machine, where SPIN builds the steps
+  (tests/test_spin_machines.py's oracle): on a sample of the specs in `make test`, on every
+  system it can write in `make test-all`.
 """
 from __future__ import annotations
 
@@ -230,6 +233,21 @@ def spin_finds_the_same_product(row: Row, tmp_path: Path) -> None:
     _agree(row.system(), tmp_path)
 
 
+def spin_builds_the_same_product(row: Row, tmp_path: Path) -> None:
+    """SPIN, on `esm export --promela --per-machine`'s model, builds esm's product."""
+    from test_spin_machines import agree
+
+    agree(row.system(), tmp_path)
+
+
+def _per_machine(row: Row) -> bool:
+    from test_spin_machines import GCC, HEAVY, SAMPLE, SPIN
+
+    system = row.system()
+    return (SPIN is not None and GCC is not None and not system.timed and not system.ends
+            and (HEAVY or row.path.stem in SAMPLE))
+
+
 @dataclass(frozen=True)
 class Command:
     name: str
@@ -241,6 +259,8 @@ class Command:
 COMMANDS = [
     Command("check", lambda row: True, check_on_both_engines),
     Command("spin", lambda row: True, spin_finds_the_same_product),
+    Command("spin-per-machine", _per_machine, spin_builds_the_same_product,
+            "timed, with `end`, or not in make test's sample (make test-all runs it)"),
     Command("simulate", lambda row: True, simulate_offers_the_engines_successors),
     Command("diagram", lambda row: True, diagrams_show_every_action),
     Command("synthesize", _is_plant, synthesize_writes_a_supervisor_that_reads_back, "not a plant"),

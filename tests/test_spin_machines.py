@@ -10,7 +10,8 @@ transitions (SPIN's count is esm's plus one, the arrival in the initial state), 
 deadlocks, on whether a run-time error is reachable, and on every property's verdict.
 Random specs that combine families, indexed channels, two-field messages with constant fields,
 sync, broadcast, fifo and lossy channels, update blocks and shared arrays with run-time indexes
-run on a small sample here; ESM_HEAVY=1 (`make test-all`) runs many more."""
+run on a small sample here; ESM_HEAVY=1 (`make test-all`) runs many more. The specs' files run
+through `agree` in tests/test_seams.py (its `spin-per-machine` column)."""
 from __future__ import annotations
 
 import re
@@ -23,7 +24,7 @@ from test_part_two import part_two_specs
 
 import esm
 from esm.check.reference import explore
-from esm.check.vectorised import explore_vectorised
+from esm.check.vectorised import NotPackable, explore_vectorised
 from esm.check.verdicts import check
 from esm.cli import main
 from esm.export.promela_machines import to_promela_machines
@@ -32,10 +33,9 @@ ROOT = Path(__file__).resolve().parent.parent
 pytestmark = pytest.mark.skipif(
     SPIN is None or GCC is None,
     reason="SPIN cross-check needs `spin` and `gcc` on PATH (Debian/Ubuntu: apt-get install spin gcc)")
-UNTIMED = [p for p in sorted((ROOT / "specs").glob("*.esm")) if not esm.load(p).system().timed]
-# In `make test`, the specs of part two (and one of part one); every untimed spec in `make test-all`.
+# The specs whose systems tests/test_seams.py's `spin-per-machine` column runs in `make test`
+# (the specs of part two, and part one's biped); it runs every system it can write in `make test-all`.
 SAMPLE = {"abp", "bounded-buffer", "hexapod-tripod-sync", "kofn", "leader-ring", "peterson", "biped"}
-SPECS = UNTIMED if HEAVY else [p for p in UNTIMED if p.stem in SAMPLE]
 
 
 def agree(system, workdir: Path) -> str:
@@ -44,17 +44,22 @@ def agree(system, workdir: Path) -> str:
     pml = to_promela_machines(system)
     pan = Pan(pml, workdir)
     ours = explore(system, stop_early=False)
-    vec = explore_vectorised(system, stop_early=False)
-    assert ours.complete and vec.complete
-    assert (vec.states, vec.transitions, vec.runtime_error is None, vec.deadlock is None) == (
-        ours.states, ours.transitions, ours.runtime_error is None, ours.deadlock is None)
+    assert ours.complete
+    engines = ("reference", "numpy")
+    try:
+        vec = explore_vectorised(system, stop_early=False)
+    except NotPackable:  # states too wide for the numpy engine: the reference alone
+        engines = ("reference",)
+    else:
+        assert (vec.states, vec.transitions, vec.runtime_error is None, vec.deadlock is None) == (
+            ours.states, ours.transitions, ours.runtime_error is None, ours.deadlock is None)
     spin = pan.counts()
     assert spin["assertion"] == (ours.runtime_error is not None), pml
     if ours.runtime_error is not None:
         return pml  # SPIN stops at the first failed assertion; esm explores on past it
     assert (spin["stored"], spin["transitions"]) == (ours.states, ours.transitions + 1), pml
     assert spin["deadlock"] == (ours.deadlock is not None), pml
-    verdicts = [check(system, fairness="none", engine=engine) for engine in ("reference", "numpy")]
+    verdicts = [check(system, fairness="none", engine=engine) for engine in engines]
     for p in system.properties:
         claim = re.search(rf"^ltl (\w+) \{{.*/\* {re.escape(p.text[:40])}", pml, re.M).group(1)
         holds = {v.verdict(p.name).holds for v in verdicts}
@@ -62,13 +67,6 @@ def agree(system, workdir: Path) -> str:
         # A `reachable P` is exported as the claim `[] !P`: its violation is P's witness.
         assert pan.claim_fails(claim) == (holds == {p.kind == "reachable"}), (p.name, pml)
     return pml
-
-
-@pytest.mark.parametrize("path", SPECS, ids=[p.stem for p in SPECS])
-def test_spin_builds_esms_product_of_every_untimed_spec_machine_by_machine(path, tmp_path):
-    for name, system in esm.load(path).systems.items():
-        (tmp_path / name).mkdir()
-        agree(system, tmp_path / name)
 
 
 @settings(max_examples=400 if HEAVY else 10, deadline=None,
