@@ -151,10 +151,42 @@ esm B { activity b : {S} = S
   actions { S -> S : go { arr[1] := 0 } } }
 """
 
+# Command labels in every kind of message, constants to match, a family of sync events, a value
+# received into a shared variable.
+LABELS = """broadcast go
+channel k : fifo 2
+sync lift[0..1]
+shared got : 0..3 = 0
+esm S { activity s : {A, B} = A
+  data v : 0..3 = 0
+  events alpha, beta
+  channels c
+  actions { A -> B : go!alpha
+            B -> A : go!(v) { v := (v + 1) % 4 }
+            A -> A : k!alpha
+            B -> B : [v < 3] k!beta
+            A -> B : c!3
+            B -> A : c!(v)
+            A -> A : lift[0] } }
+esm R[i : 0..1] { activity r : {W, D} = W
+  events alpha, beta
+  channels c
+  actions { W -> D : go?alpha
+            D -> W : [i = 0] go?got
+            W -> W : [i = 1] go?2
+            D -> D : [i = 0] k?alpha
+            D -> W : [i = 0] k?beta { got := (got + 1) % 4 }
+            W -> D : [i = 1] c?3
+            D -> W : [i = 1] c?got
+            W -> W : lift[i]
+            D -> D : lift[1 - i] } }
+property p : always got < 3
+"""
 
-@pytest.mark.parametrize("src", [SYNC_CHOICES, BROADCAST_MISSES, FIFO_HEAD, RENDEZVOUS_INDEXED, DIVIDES_BY_ZERO,
+
+@pytest.mark.parametrize("src", [LABELS, SYNC_CHOICES, BROADCAST_MISSES, FIFO_HEAD, RENDEZVOUS_INDEXED, DIVIDES_BY_ZERO,
                                  TWO_WRITERS],
-                         ids=["sync-choices", "broadcast-misses", "fifo-head", "rendezvous-indexed",
+                         ids=["labels", "sync-choices", "broadcast-misses", "fifo-head", "rendezvous-indexed",
                               "divides-by-zero", "two-writers"])
 def test_spin_agrees_machine_by_machine_on_each_construct(src, tmp_path):
     pml = agree(esm.loads(src).system(), tmp_path)
