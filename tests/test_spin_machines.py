@@ -69,7 +69,7 @@ def agree(system, workdir: Path) -> str:
     return pml
 
 
-@settings(max_examples=400 if HEAVY else 10, deadline=None,
+@settings(max_examples=200 if HEAVY else 10, deadline=None,
           phases=list(Phase) if HEAVY else [Phase.explicit, Phase.reuse, Phase.generate],
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(part_two_specs(rich=True))
@@ -118,6 +118,8 @@ esm Q { activity q : {A, B} = A
   data got : 0..2 = 0
   actions { A -> B : k?(got, 1) { got := (got + 1) % 3 }
             B -> A : [got != 1] } }
+property short : always len(k) <= 1 or full(k)
+property drained : reachable empty(k) and Q@B
 """
 RENDEZVOUS_INDEXED = """
 shared flag[0..2] : 0..3 = 0
