@@ -100,7 +100,8 @@ class _Writer:
             t.global_names[ch.length_slot] = f"len({self.chan[n]})"
         self.rendezvous = [n for n in used if n not in system.channels]
         self.options: dict[str, list[str]] = {m.name: [] for m in system.machines}
-        self.scratch: list[str] = []  # globals of the atomic blocks, 0 in every stored state
+        self.scratch: list[str] = []  # globals of the atomic block being written
+        self.scratch_all: list[str] = []  # … of every atomic block, 0 in every stored state
         self.hidden: list[str] = []  # temporaries of the d_steps
         self.labels: dict[str, int] = {}  # command labels in messages, as codes
         self.tags: dict[int, int] = {}  # id of a send on a rendezvous channel -> its tag
@@ -267,6 +268,8 @@ class _Writer:
         return out
 
     def atomic(self, machine: str, enter: str, body: list[str], what: str) -> None:
+        """An option of `machine`'s process: `enter`, then `body` without interleaving, then
+        every scratch variable it used set back to 0."""
         used = list(self.scratch)
         self.scratch.clear()
         reset = [f"{v} = 0" for v in used]
@@ -357,9 +360,17 @@ class _Writer:
 
     # -- the whole model
 
+    def on(self, channel: str, op: str) -> list[Action]:
+        """Every action of the system that does `op` ("send", "receive") on `channel`."""
+        return [a for m in self.system.machines for a in m.actions if a.op == op and a.channel == channel]
+
+    def width(self, channel: str) -> int:
+        """The most fields of a message on a rendezvous channel (its Promela message, tag aside)."""
+        return max(len(fields_of(a)) for a in self.on(channel, "send") + self.on(channel, "receive"))
+
     def write(self) -> None:
+        """Every step, as options of the processes of the machines that start them."""
         system = self.system
-        self.scratch_all: list[str] = []
         participants = {e: [acts for acts in ([a for a in m.actions if a.event == e and a.op in ("event", "assign")]
                                               for m in system.machines) if acts] for e in system.syncs}
         synchronised = {e for e, p in participants.items() if len(p) > 1}
@@ -372,22 +383,16 @@ class _Writer:
                 elif a.op == "receive" and a.channel in self.fifo:
                     self.fifo_receive(a, self.fifo[a.channel])
         for name in self.rendezvous:
-            sends = [a for m in system.machines for a in m.actions if a.op == "send" and a.channel == name]
-            receives = [a for m in system.machines for a in m.actions if a.op == "receive" and a.channel == name]
-            width = max(len(fields_of(a)) for a in sends + receives)
-            for s in sends:
-                self.handshake_send(s, width)
-            for r in receives:
-                self.handshake_receive(r, sends, width)
+            for s in self.on(name, "send"):
+                self.handshake_send(s, self.width(name))
+            for r in self.on(name, "receive"):
+                self.handshake_receive(r, self.on(name, "send"), self.width(name))
         for e in system.syncs:
             if e in synchronised:
                 self.sync(e, participants[e])
         for name, ch in system.channels.items():
-            if ch.kind == "broadcast":
-                for m in system.machines:
-                    for s in m.actions:
-                        if s.op == "send" and s.channel == name:
-                            self.broadcast(s, name)
+            for s in self.on(name, "send") if ch.kind == "broadcast" else []:
+                self.broadcast(s, name)
         for move in moves_of(system):  # run-time errors of the steps of several machines
             if move.kind in ("handshake", "sync", "broadcast"):
                 self.options[move.actions[0].machine] += _move_options(self.t, system, move)[1:]
@@ -398,8 +403,8 @@ class _Writer:
         lines = [f"{_c_type(v.type)} {t.global_names[v.slot]} = {v.init};  /* {v.qualname} : {_comment(str(v.type))} */"
                  for v in system.variables if v.slot not in queues]
         for name in self.rendezvous:
-            width = max(len(fields_of(a)) for m in system.machines for a in m.actions if a.channel == name)
-            lines.append(f"chan {self.chan[name]} = [0] of {{ byte{', int' * width} }};  /* {_comment(name)} */")
+            lines.append(f"chan {self.chan[name]} = [0] of {{ byte{', int' * self.width(name)} }};"
+                         f"  /* {_comment(name)} */")
         for name, ch in self.fifo.items():
             # A channel no action uses has no message type: one byte, never sent.
             types = ", ".join(_c_type(system.variables[s].type) for s in ch.place_slots[0]) or "byte"
