@@ -479,5 +479,7 @@ def to_promela_machines(system: System, source: str = "") -> str:
             " *   spin -o1 -o2 -o3 -a FILE.pml && gcc -DNOREDUCE -DNOCLAIM -o pan pan.c && ./pan -E",
             " * (drop -E to report deadlocks as invalid end states); for a property:",
             " *   gcc -DNOREDUCE -o pan pan.c && ./pan -a -N NAME",
+            " * pan's -f is fairness between processes, not esm's fairness of machines (a sync step",
+            " * is taken by its first participant's process): check liveness under fairness with esm.",
             " */", ""]
     return "\n".join(head + w.declarations() + [""] + processes + _claims(w.t, system)) + "\n"
