@@ -20,6 +20,7 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from test_export_promela import GCC, HEAVY, SPIN, Pan
+from test_fuzz import valid_specs
 from test_part_two import part_two_specs
 
 import esm
@@ -80,6 +81,16 @@ def test_spin_agrees_machine_by_machine_on_random_part_two_specs(tmp_path_factor
         assert all("assigned twice" in d.message for d in exc.diagnostics if d.severity == "error"), src
         return
     agree(system, tmp_path_factory.mktemp("machines"))
+
+
+@settings(max_examples=100 if HEAVY else 5, deadline=None,
+          phases=list(Phase) if HEAVY else [Phase.explicit, Phase.reuse, Phase.generate],
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(valid_specs())
+def test_spin_agrees_machine_by_machine_on_random_part_one_specs(tmp_path_factory, src):
+    """Handshakes passing values that may leave the receiver's type, guards and updates that may
+    divide by zero: SPIN's rendezvous and esm's run-time errors."""
+    agree(esm.loads(src, "random.esm").system(), tmp_path_factory.mktemp("machines1"))
 
 
 # Each construct on its own, with what makes it hard: a choice between actions, a message that
