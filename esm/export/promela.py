@@ -571,10 +571,13 @@ class PromelaExport:
     warnings: list[Diagnostic]
 
 
-def export_promela(system: System, source: str = "", spec_text: str | None = None) -> PromelaExport:
+def export_promela(system: System, source: str = "", spec_text: str | None = None,
+                   write=None) -> PromelaExport:
     """The Promela model of `system` with its warnings; `source` names the spec in the header,
     `spec_text` is its text (for the lines the diagnostics show). Raises SpecError when a
-    variable cannot be represented in Promela."""
+    variable cannot be represented in Promela. `write(system, source)` gives the text and its
+    notes (esm.export.promela_machines writes it machine by machine); this module's forms when
+    None."""
     errors = unrepresentable(system)
     if errors:
         raise SpecError(errors, spec_text)
@@ -582,7 +585,7 @@ def export_promela(system: System, source: str = "", spec_text: str | None = Non
         Diagnostic("warning", f"property `{p.name}` is not exported: LTL cannot count ticks "
                    "(`eventually within`); `esm check` decides it", p.pos, None, system.filename)
         for p in system.properties if p.kind == "bounded"]
-    text, notes = _promela(system, source)
+    text, notes = (write or _promela)(system, source)
     return PromelaExport(text, sorted(warnings + notes, key=lambda d: (d.pos.line, d.pos.column)))
 
 

@@ -42,6 +42,7 @@ from ..lang.model import Action, Channel, Field, Machine, Select, System, fields
 from .promela import (
     NO_RECEIVE,
     NO_SEND,
+    PromelaExport,
     _all,
     _any,
     _bounds,
@@ -49,13 +50,15 @@ from .promela import (
     _claims,
     _comment,
     _move_options,
+    _vector_flag,
+    export_promela,
     _not,
     _simultaneous,
     _target_slots,
     _Translator,
 )
 
-__all__ = ["to_promela_machines"]
+__all__ = ["export_promela_machines", "to_promela_machines"]
 
 NOBODY = 255  # a broadcast receiver's pick when it misses the message
 FAULT = "assert(false)  /* a run-time error */"
@@ -91,11 +94,11 @@ class _Writer:
         self.system = system
         self.t = t = _Translator(system)
         queues = {v.slot for v in system.queues}
-        t.global_names = [None if v.slot in queues else t.names.get("global", v.qualname.replace(".", "_"))
+        t.global_names = [None if v.slot in queues else t.names.get("variable", v.qualname)
                           for v in system.variables]  # type: ignore[misc]
         self.fifo = {n: ch for n, ch in system.channels.items() if ch.kind == "fifo"}
         used = sorted({a.channel for m in system.machines for a in m.actions if a.channel})
-        self.chan = {n: t.names.get("chan", n) for n in sorted(set(used) | set(system.channels))}
+        self.chan = {n: t.names.get("channel", n) for n in sorted(set(used) | set(system.channels))}
         for n, ch in self.fifo.items():
             t.global_names[ch.length_slot] = f"len({self.chan[n]})"
         self.rendezvous = [n for n in used if n not in system.channels]
@@ -137,7 +140,8 @@ class _Writer:
     def local(self, a: Action) -> None:
         slot = self.system.machine(a.machine).activity.slot
         move = Move("local", (a,), ((slot, a.source, a.dest),), (a.guard,), a.assignments)
-        self.options[a.machine] += _move_options(self.t, self.system, move)
+        steps, fault = _move_options(self.t, self.system, move)
+        self.options[a.machine] += [d for _, d in steps] + ([fault] if fault else [])
 
     def updates_ok(self, a: Action, m: Machine) -> str | None:
         """The update block of `a` can be computed, its values lie in their types, its run-time
@@ -394,8 +398,9 @@ class _Writer:
             for s in self.on(name, "send") if ch.kind == "broadcast" else []:
                 self.broadcast(s, name)
         for move in moves_of(system):  # run-time errors of the steps of several machines
-            if move.kind in ("handshake", "sync", "broadcast"):
-                self.options[move.actions[0].machine] += _move_options(self.t, system, move)[1:]
+            fault = _move_options(self.t, system, move)[1] if move.kind in ("handshake", "sync", "broadcast") else None
+            if fault is not None:
+                self.options[move.actions[0].machine].append(fault)
 
     def declarations(self) -> list[str]:
         system, t = self.system, self.t
@@ -425,7 +430,7 @@ class _Writer:
             out += _process(self.t.proc[m.name], self.options[m.name], m.name)
         for name, ch in self.fifo.items():
             if ch.lossy and ch.place_slots[0]:  # (a channel no action uses never holds a message)
-                out += _process(self.t.names.get("machine", f"loses_{name}"), self.loss(ch), f"losses of {name}")
+                out += _process(self.t.names.proctype(f"loses_{name}"), self.loss(ch), f"losses of {name}")
         return out
 
 
@@ -462,24 +467,38 @@ def _may_meet(sent: tuple[Field, ...], received: tuple[Field, ...]) -> bool:
     return True
 
 
-def to_promela_machines(system: System, source: str = "") -> str:
-    """The Promela model of `system` machine by machine (the module's docstring); SpecError when
-    the system has no such form (time, `end`)."""
+def export_promela_machines(system: System, source: str = "", spec_text: str | None = None) -> PromelaExport:
+    """The Promela model of `system` machine by machine (the module's docstring), with the
+    export's warnings; SpecError when the system has no such form (time, `end`) or a variable
+    cannot be represented in Promela."""
     refused = refusal(system)
     if refused is not None:
-        raise SpecError([refused])
+        raise SpecError([refused], spec_text)
+    return export_promela(system, source, spec_text, write=_machines)
+
+
+def to_promela_machines(system: System, source: str = "") -> str:
+    """The text of `export_promela_machines`."""
+    return export_promela_machines(system, source).text
+
+
+def _machines(system: System, source: str) -> tuple[str, list[Diagnostic]]:
     w = _Writer(system)
     w.write()
     processes = w.processes()
+    count = sum(line.startswith("active proctype") for line in processes)
+    # pan's state vector: the scratch globals too (4 to a process's 32 bytes in its estimate)
+    vector = _vector_flag(system, count + -(-len(w.scratch_all) // 4), len(w.chan))
     head = [f"/* esm export of system {_comment(system.name)}" + (f" ({_comment(source)})" if source else "")
             + ", machine by machine.", " *",
             " * One process per machine; every variable a global; handshakes as rendezvous, fifo channels",
             " * as Promela channels, sync and broadcast steps as atomic blocks over their participants.",
             " * SPIN's \"states, stored\" is esm's number of reachable states:",
-            " *   spin -o1 -o2 -o3 -a FILE.pml && gcc -DNOREDUCE -DNOCLAIM -o pan pan.c && ./pan -E",
+            f" *   spin -o1 -o2 -o3 -a FILE.pml && gcc -DNOREDUCE{vector} -DNOCLAIM -o pan pan.c && ./pan -E",
             " * (drop -E to report deadlocks as invalid end states); for a property:",
-            " *   gcc -DNOREDUCE -o pan pan.c && ./pan -a -N NAME",
+            f" *   gcc -DNOREDUCE{vector} -o pan pan.c && ./pan -a -N NAME",
             " * pan's -f is fairness between processes, not esm's fairness of machines (a sync step",
             " * is taken by its first participant's process): check liveness under fairness with esm.",
             " */", ""]
-    return "\n".join(head + w.declarations() + [""] + processes + _claims(w.t, system)) + "\n"
+    text = "\n".join(head + w.declarations() + [""] + processes + _claims(w.t, system)) + "\n"
+    return text, w.t.warnings
