@@ -448,3 +448,86 @@ def test_leaving_a_loaded_lasso_forgets_its_cycle(tmp_path):
     assert view["loop_start"] is None and view["violation"] is None and not view["from_trace"]
     session.forward()
     assert session.cursor == 3 == len(session.steps)  # no cycle to go round any more
+
+
+LAZY = """timeunit 1 s
+esm A {
+  activity a : {X, Y, Q} = X
+  events go, back, done
+  actions {
+    X -> Y : go within [1, 2]
+    Y -> X : back within [1, 2]
+    X -> Q : done within [5, inf]
+  }
+}
+property p : eventually within 1000000000000000000000 A@Q
+"""
+LATE = """timeunit 10 ms
+esm Lamp {
+  activity a : {Off, On} = Off
+  events press
+  actions {
+    Off -> On : press within [2, 4]
+  }
+}
+end a = On
+property first : eventually within 1 Lamp@On
+"""
+WITNESS = DEADLOCK + "end x = T\nproperty w : reachable A@T\n"
+# Each kind of violation esm's trace writers record, the command that writes one, and its words.
+VERDICTS = {
+    "invariant": ("check", "specs/biped-broken.esm",
+                  "counterexample: property `never_both_in_transfer` is violated at step 3", 3),
+    "ltl": ("check", "specs/biped-live.esm", "counterexample: property `left_lifts` fails on this "
+            "lasso (cycle back to step", None),
+    "bounded": ("check", LAZY, "counterexample: property `p` fails on this lasso: time passes forever "
+                "without the response within 1,000,000,000,000,000,000,000 ticks (cycle back to step 0: "
+                "steps 1–4 repeat forever)", None),
+    "bounded, a path": ("check", LATE, "counterexample: property `first` is violated at step 1: no "
+                        "response within 1 tick", 1),
+    "deadlock": ("check", DEADLOCK, "counterexample: deadlock at step 1", 1),
+    "runtime": ("check", OVERFLOW, "counterexample: run-time error in the step after step 2 "
+                "(S -> S : inc[y : y + 1]): value 3 is outside the type 0..2 of A.y", 2),
+    "witness": ("check", WITNESS, "witness of `w`: step 1 reaches a state satisfying it", 1),
+    "uncontrollable": ("synthesize", "specs/biped-no-supervisor.esm", "counterexample to synthesis: by "
+                       "uncontrollable events alone, the plant reaches at step 2 a state violating "
+                       "`never_both_in_transfer`", 2),
+}
+
+
+@pytest.mark.parametrize("case", VERDICTS)
+def test_every_kind_of_trace_is_worded_on_the_page(case, write, tmp_path):
+    """The status line names what the loaded trace shows, for every kind a trace writer records
+    (the page printed "counterexample: bounded:" and nothing more); a witness is no counterexample."""
+    command, spec, words, step = VERDICTS[case]
+    path = str(ROOT / spec) if spec.endswith(".esm") else write(spec)
+    out = tmp_path / "trace.json"
+    main([command, path, "--trace-out", str(out), "-q"])
+    kind = json.loads(out.read_text())["violation"]["kind"]
+    assert kind == case.split(",")[0]
+    spec_ = esm.load(path)
+    system = spec_.system(json.loads(out.read_text())["system"])
+    trace = load_trace(str(out), system)
+    said = Session(system, trace).view()["verdict"]
+    assert said["text"].startswith(words) and said["step"] == step
+    assert said["counterexample"] is (kind != "witness")
+    assert offline_model(system, trace)["verdict"] == said  # the --html page's words are the same
+
+
+def test_every_violation_the_writers_record_has_its_words():
+    """Every `"kind"` of a violation that esm.check and esm.synthesis write is one the page words
+    (a new kind would otherwise be shown as a kind no writer of esm makes); a zeno lasso too."""
+    written = set()
+    for folder in ("check", "synthesis"):
+        for source in (ROOT / "esm" / folder).glob("*.py"):
+            written |= set(re.findall(r'\{"kind": "(\w+)"', source.read_text()))
+    assert written == {"invariant", "ltl", "bounded", "deadlock", "runtime", "witness", "zeno",
+                       "uncontrollable"}
+    assert written <= {case.split(",")[0] for case in VERDICTS} | {"zeno"}
+    from esm.simulate.verdict import verdict
+    zeno = verdict(system_of(BIPED), {"kind": "zeno", "loop_start": 0}, 2, 0)
+    assert zeno == {"text": "zeno run (a warning): a cycle of steps without `tick` (cycle back to step 0: "
+                            "steps 1–2 repeat forever), infinitely many steps in no time",
+                    "counterexample": False, "step": None}
+    hand = verdict(system_of(BIPED), {"kind": "mine", "message": "made up"}, 2, None)
+    assert hand["text"] == "violation `mine` recorded by the trace: message made up"

@@ -246,3 +246,32 @@ def test_a_spec_path_made_to_break_the_page_is_only_a_name(page, tmp_path):
     page.goto(out.as_uri())
     page.click("#enabled button.step >> nth=0")
     wait_for_cursor(page, 1)
+
+
+def test_a_bounded_lasso_and_a_witness_are_named_on_both_pages(page, tmp_path):
+    """The status line said "counterexample: bounded:" with nothing after it, and called a
+    witness a counterexample; on the server's page and on the --html page alike."""
+    spec = tmp_path / "lazy.esm"
+    spec.write_text("timeunit 1 s\nesm A {\n  activity a : {X, Y, Q} = X\n  events go, back, done\n"
+                    "  actions {\n    X -> Y : go within [1, 2]\n    Y -> X : back within [1, 2]\n"
+                    "    X -> Q : done within [5, inf]\n  }\n}\nend a = Q\n"
+                    "property p : eventually within 1000000000000000000000 A@Q\n"
+                    "property w : reachable A@Y\n")
+    out = tmp_path / "lazy.json"
+    main(["check", str(spec), "--trace-out", str(out), "-q"])
+    system = esm.load(spec).system()
+    with serving(str(spec), trace=load_trace(str(out), system)) as served:
+        page.goto(served.url)
+        said = page.inner_text("#counterexample")
+        assert said.startswith("counterexample: property `p` fails on this lasso: time passes forever "
+                               "without the response within 1,000,000,000,000,000,000,000 ticks")
+        assert "cycle back to step 0" in said
+    witness = tmp_path / "witness.esm"
+    witness.write_text(spec.read_text().replace("property p :", "// "))
+    main(["check", str(witness), "--trace-out", str(out), "-q"])
+    html = tmp_path / "witness.html"
+    assert main(["simulate", str(witness), "--trace", str(out), "--html", str(html), "-q"]) == 0
+    page.goto(html.as_uri())
+    assert page.inner_text("#counterexample") == "witness of `w`: step 2 reaches a state satisfying it"
+    assert page.get_attribute("#counterexample", "class") == "good"
+    assert "witness" in page.get_attribute("#history li >> nth=2", "class")

@@ -114,4 +114,5 @@ def offline_model(system: System, trace: Trace | None = None,
         "history": history,
         "loop_start": trace.loop_start if trace is not None else None,
         "violation": trace.violation if trace is not None else None,
+        "verdict": Session(system, trace).verdict() if trace is not None else None,
     }

@@ -22,6 +22,7 @@ from ..check.trace import Trace, queue_text, step_label, step_values, ticks_of
 from ..check.verdicts import failing_invariants
 from ..drawing.diagram import step_text  # the product view's wording: update blocks and guards too
 from ..lang.model import System
+from .verdict import verdict
 
 __all__ = ["Session", "StepChoice", "MAX_RANDOM_STEPS", "MAX_HISTORY"]
 
@@ -243,8 +244,13 @@ class Session:
                         for i, (step, _) in self._history_window()],
             "loop_start": self.loop_start,
             "violation": self.violation if self.from_trace else None,
+            "verdict": self.verdict() if self.from_trace else None,
             "from_trace": self.from_trace,
         }
+
+    def verdict(self) -> dict[str, Any] | None:
+        """The loaded trace's violation as the status line words it (esm.simulate.verdict)."""
+        return verdict(self.system, self.violation, len(self.steps), self.loop_start)
 
     def _history_window(self) -> list[tuple[int, tuple[Step, State]]]:
         """The steps of the history the page lists: all of them, or, in a long history (a random

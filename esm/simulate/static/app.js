@@ -113,7 +113,8 @@ class LocalSession {
       length: this.steps.length,
       history: this.steps.map(([id], i) => step(id, { index: i + 1 })),
       loop_start: this.fromTrace ? m.loop_start : null,
-      violation: this.fromTrace ? m.violation : null, from_trace: this.fromTrace,
+      violation: this.fromTrace ? m.violation : null, verdict: this.fromTrace ? m.verdict : null,
+      from_trace: this.fromTrace,
     };
   }
   exportTrace() {
@@ -251,7 +252,7 @@ function drawHistory(view) {
     if (i === view.cursor) item.classList.add("current");
     if (i > view.cursor) item.classList.add("future");
     if (view.loop_start !== null && i === view.loop_start + 1) item.classList.add("cycle-start");
-    if (view.violation && view.violation.kind !== "ltl" && i === view.length && i > 0) item.classList.add("violation");
+    if (view.verdict && i === view.verdict.step) item.classList.add(view.verdict.counterexample ? "violation" : "witness");
     item.addEventListener("click", () => act("goto", { to: i }));
   }
   if (view.loop_start !== null) {
@@ -276,12 +277,9 @@ function drawStatus(view) {
   if (view.deadlock) parts.push(el("span", { class: "bad", text: "deadlock" }));
   if (view.end) parts.push(el("span", { class: "end", text: "valid end" }));
   if (view.time) parts.push(el("span", { class: "time", text: timeText(view.time) }));
-  if (view.violation) {
-    const v = view.violation;
-    const what = v.kind === "invariant" ? `property \`${v.property}\` is violated at step ${view.length}`
-      : v.kind === "ltl" ? `property \`${v.property}\` fails on this lasso (cycle back to step ${view.loop_start})`
-      : v.kind === "deadlock" ? `deadlock at step ${view.length}` : `${v.kind}: ${v.message || ""}`;
-    parts.push(el("span", { class: "bad", id: "counterexample", text: `counterexample: ${what}` }));
+  if (view.verdict) {  // worded by esm/simulate/verdict.py, for every kind of trace esm writes
+    parts.push(el("span", { class: view.verdict.counterexample ? "bad" : "good", id: "counterexample",
+      text: view.verdict.text }));
   }
   status.replaceChildren(...parts.flatMap((p, i) => (i ? [" · ", p] : [p])));
 }
