@@ -197,6 +197,16 @@ def test_a_malformed_body_is_400_with_its_reason(body, reason):
     quiet(served)
 
 
+@pytest.mark.parametrize("path, field", [("/api/goto", "to"), ("/api/step", "index"), ("/api/random", "count")])
+def test_a_missing_field_is_said_missing(path, field):
+    """`POST /api/goto {}` answered "`to` must be a whole number … not None"."""
+    with serving(BIPED) as served:
+        status, reply = served.call(path, {})
+        assert status == 400 and reply["error"].startswith(f"the request has no `{field}`: it needs `{field}`")
+        assert "None" not in reply["error"] and served.session.cursor == 0
+    quiet(served)
+
+
 def test_a_malformed_trace_file_loaded_in_the_page_is_400():
     with serving(BIPED) as served:
         status, reply = served.call("/api/load", {"text": "[" * 100_000, "name": "deep.json"})

@@ -158,7 +158,7 @@ def loose():
     (3, True, "`ticks` must be a whole number of ticks, 1 or more, not true"),
     (3, "5", "`ticks` must be a whole number of ticks"),
     (2, 1, "`ticks` is for a step of `\"kind\": \"tick\"`"),
-    (1, 3, "is not a step of system"),  # 3 ticks do not lead to the state after 5
+    (1, 3, "`ticks` is 3, but the label says `5 ticks`"),  # 3 ticks do not lead to the state after 5
 ])
 def test_a_folded_run_of_ticks_is_checked(tmp_path, loose, step, value, message):
     system, trace = loose
@@ -167,6 +167,22 @@ def test_a_folded_run_of_ticks_is_checked(tmp_path, loose, step, value, message)
     assert load_trace(write(tmp_path, good), system).states == trace.states
     refused = refusal(tmp_path, system, json.dumps(changed(good, step, "ticks", value), indent=2))
     assert message in refused and f"step {step}" in refused
+
+
+def test_a_run_of_ticks_whose_count_disagrees_with_its_label_names_the_count(tmp_path, loose):
+    """`"ticks": 3` on a step labelled "5 ticks" was refused as "`5 ticks` is not a step": the
+    field that is wrong is named, with which of the two is replayed; no `ticks` is 1 tick."""
+    system, trace = loose
+    good = trace.to_dict()
+    text = json.dumps(changed(good, 1, "ticks", 3), indent=2)
+    refused = refusal(tmp_path, system, text)
+    assert "step 1: `ticks` is 3, but the label says `5 ticks`: the `ticks` count is what is replayed" \
+        in refused and "is not a step" not in refused
+    line, col = line_col(text, '"ticks": 3')
+    assert refused.startswith(f"{tmp_path / 't.json'}:{line}:{col}:")  # at `ticks` itself
+    del good["steps"][0]["ticks"]
+    assert "step 1: there is no `ticks` (so 1 tick), but the label says `5 ticks`" in \
+        refusal(tmp_path, system, json.dumps(good, indent=2))
 
 
 def test_a_trace_with_one_step_per_tick_still_replays(tmp_path, loose):

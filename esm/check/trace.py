@@ -20,6 +20,7 @@ from typing import Any, Collection
 
 from ..base.errors import InputError
 from ..base.nesting import offset_pos, too_deep
+from ..base.text import count
 from ..lang.model import Action, System
 from .moves import fields_of
 from .product import Product, State, Step
@@ -293,8 +294,7 @@ def _replay(system: System, data: Any, source: str, systems: Collection[str] | N
         _check_step(i, raw)
         match = _match_step(product, state, raw)
         if match is None:
-            raise _BadTrace(f"`{str(raw.get('label'))[:60]}` is not a step of system `{system.name}` "
-                            "from the state before it", i, None)
+            raise _unmatched(system, raw, i)
         steps.append(match)
         state = match[1]
     return Trace(system, product.initial(), steps, times, data.get("violation"), data.get("loop_start"))
@@ -360,6 +360,24 @@ def _check_step(i: int, raw: Any) -> None:
         if not _is_int(raw["ticks"]) or raw["ticks"] < 1:
             raise _BadTrace(f"`ticks` must be a whole number of ticks, 1 or more, not "
                             f"{_short(raw['ticks'])}", i, "ticks")
+
+
+_TICKS_LABEL = re.compile(r"(?:([\d,]+) )?ticks?")
+
+
+def _unmatched(system: System, raw: dict, i: int) -> _BadTrace:
+    """Why step `i` is no step of the product: a run of ticks whose `ticks` count (what is
+    replayed; absent, 1) disagrees with its label is named by that field, else the step as a whole."""
+    label = str(raw.get("label"))[:60]
+    said = _TICKS_LABEL.fullmatch(label) if raw.get("kind") == "tick" else None
+    ticks = raw.get("ticks", 1)
+    if said is not None and int((said.group(1) or "1").replace(",", "")) != ticks:
+        given = f"`ticks` is {ticks:,}" if "ticks" in raw else "there is no `ticks` (so 1 tick)"
+        return _BadTrace(f"{given}, but the label says `{label}`: the `ticks` count is what is "
+                         f"replayed (the label is not read), and a run of {count(ticks, 'tick')} from the "
+                         "state before it does not lead to its `state`; give `ticks` the run's count",
+                         i, "ticks" if "ticks" in raw else "label")
+    return _BadTrace(f"`{label}` is not a step of system `{system.name}` from the state before it", i, None)
 
 
 def _check_times(raw_steps: list) -> list[float] | None:

@@ -368,7 +368,10 @@ def _at(what: str, text: str, pos) -> str:
 
 
 def _int(body: dict[str, Any], key: str) -> int:
-    value = body.get(key)
+    if key not in body:
+        raise InputError(f"the request has no `{key}`: it needs `{key}`, a whole number from "
+                         f"{-2**63} to {2**63 - 1}")
+    value = body[key]
     if not isinstance(value, int) or isinstance(value, bool) or not -2**63 <= value < 2**63:
         raise InputError(f"`{key}` must be a whole number from {-2**63} to {2**63 - 1}, "
                          f"not {_SHORT.repr(value)}")
