@@ -264,7 +264,7 @@ def test_the_history_is_bounded(monkeypatch, tmp_path):
     monkeypatch.setattr(session_module, "MAX_HISTORY", 100)
     long.random_run(40, seed=2)
     monkeypatch.setattr(session_module, "MAX_HISTORY", 30)
-    with pytest.raises(InputError, match="the trace has 40 steps, more than the 30"):
+    with pytest.raises(InputError, match=r"the trace has 40 steps, more than the history holds \(30 steps"):
         session.load(long.trace())
     with serving(str(spec)) as served:
         status, reply = served.call("/api/random", {"count": 100})
@@ -375,3 +375,70 @@ def test_no_string_in_the_data_can_end_or_bend_the_script_element():
     (block,) = re.findall(r'<script type="application/json" id="esm-data">(.*?)</script>', page, re.S)
     assert not re.search(r"<!--|<script|</script|&", block, re.I)
     assert json.loads(block)["spec"] == hostile and json.loads(block)["svg"] == "<svg><g>x</g></svg>"
+
+
+# The lamp of docs/time.md, whose full history the tester exported (34.6 MB).
+LAMP = ("timeunit 10 ms\nesm Lamp { activity a : {Off, On} = Off\n  events press, fade\n"
+        "  actions { Off -> On : press within [2, 4] ; On -> Off : fade within [1, inf] } }\n")
+
+
+def full_history_reads_back(tmp_path, spec_text: str) -> tuple[Session, int]:
+    """Fill a history to its limit, export it as the page does (GET /api/trace's pieces) and read
+    it back with `esm simulate --trace` and `esm diagram --trace`; the session and the file's size."""
+    from esm.base import files
+    from esm.cli import main
+
+    spec = tmp_path / "spec.esm"
+    spec.write_text(spec_text)
+    session = Session(esm.load(spec).system())
+    limit = session_module.history_limit(session.system)
+    assert session.random_run(limit, seed=3) == limit  # the lamp never deadlocks
+    with pytest.raises(InputError, match="the history is full"):
+        session.take(0)
+    exported = tmp_path / "history.json"
+    exported.write_text("".join(trace_pieces(session.trace())), encoding="utf-8")
+    size = exported.stat().st_size
+    assert size <= files.MAX_TRACE_BYTES
+    assert main(["simulate", str(spec), "--trace", str(exported), "--html", str(tmp_path / "p.html"), "-q"]) == 0
+    assert main(["diagram", str(spec), "--trace", str(exported), "-o", str(tmp_path / "d.dot"), "-q"]) == 0
+    return session, size
+
+
+def test_a_full_history_is_a_trace_file_every_trace_option_reads(monkeypatch, tmp_path):
+    """A full history exported (34.6 MB for the lamp) was refused by every `--trace`: "the limit
+    is 16777216". Trace files have a limit of their own, and the history holds no more steps than
+    fit in it (here the limit is made small: 60 kB, whose history is a few hundred steps)."""
+    from esm.base import files
+
+    monkeypatch.setattr(files, "MAX_TRACE_BYTES", 60_000)
+    session, size = full_history_reads_back(tmp_path, LAMP)
+    assert 50 < len(session.steps) < 200 and size > 0.3 * files.MAX_TRACE_BYTES
+    with pytest.raises(InputError, match="the random run stopped after 0 steps: the history is full: .* "
+                                         "steps, the most whose exported trace stays within the 60,000 "
+                                         "bytes a trace file may have"):
+        session.random_run(1)
+
+
+@pytest.mark.skipif(not os.environ.get("ESM_HEAVY"), reason="a history of 100,000 steps: ESM_HEAVY=1")
+def test_a_history_of_100000_steps_reads_back(tmp_path):
+    session, size = full_history_reads_back(tmp_path, LAMP)
+    assert len(session.steps) == session_module.MAX_HISTORY and size > 16 * 2**20
+
+
+@pytest.mark.parametrize("spec", sorted(p.name for p in (ROOT / "specs").glob("*.esm")))
+def test_no_exported_step_is_longer_than_its_bound(spec):
+    """The bound the history's length is sized by holds for every step of a random run (every
+    spec of the repository keeps the history's 100,000 steps)."""
+    from esm.simulate.tracefile import step_bytes_bound
+
+    loaded = esm.load(ROOT / "specs" / spec)
+    for name in loaded.systems:
+        session = Session(loaded.system(name))
+        try:
+            session.random_run(300, seed=7)
+        except InputError:
+            pass
+        bound = step_bytes_bound(session.system)
+        lines = "".join(trace_pieces(session.trace())).split("\n")
+        assert max(len(line.encode()) for line in lines) <= bound
+        assert session_module.history_limit(session.system) == session_module.MAX_HISTORY

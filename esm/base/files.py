@@ -18,15 +18,19 @@ from typing import IO, Iterator, Sequence
 from .errors import InputError, output_error
 
 MAX_INPUT_BYTES = 16 * 1024 * 1024
+# A trace file given on the command line (`--trace`) may be larger: a simulator's full history is
+# bounded to fit (docs/simulate.md), and a trace is read a step at a time, never as one whole tree.
+MAX_TRACE_BYTES = 256 * 1024 * 1024
 
 PathLike = str | os.PathLike
 
 
-def read_text(path: PathLike) -> str:
-    """Read a UTF-8 text file, turning every failure into an InputError that names the file."""
+def read_text(path: PathLike, limit: int | None = None) -> str:
+    """Read a UTF-8 text file of at most `limit` bytes (MAX_INPUT_BYTES by default), turning
+    every failure into an InputError that names the file."""
     p = Path(path)
     try:
-        data = _read_capped(p)
+        data = _read_capped(p, MAX_INPUT_BYTES if limit is None else limit)
     except FileNotFoundError:
         raise InputError(f"{p}: no such file") from None
     except PermissionError:
@@ -44,8 +48,8 @@ def read_text(path: PathLike) -> str:
     return text.lstrip("\ufeff")
 
 
-def _read_capped(p: Path) -> bytes:
-    """The bytes of `p`, at most MAX_INPUT_BYTES of them: a regular file by its size, anything else
+def _read_capped(p: Path, limit: int) -> bytes:
+    """The bytes of `p`, at most `limit` of them: a regular file by its size, anything else
     (a pipe, /dev/stdin, a device such as /dev/zero) by reading one byte past the limit. A FIFO is
     opened without waiting for a writer, so one that has none is refused instead of hanging."""
     if p.is_dir():
@@ -54,16 +58,16 @@ def _read_capped(p: Path) -> bytes:
     fd = os.open(p, os.O_RDONLY | (os.O_NONBLOCK if fifo else 0))
     with os.fdopen(fd, "rb") as handle:
         info = os.fstat(fd)
-        if stat.S_ISREG(info.st_mode) and info.st_size > MAX_INPUT_BYTES:
-            raise InputError(f"{p}: file is {info.st_size} bytes; the limit is {MAX_INPUT_BYTES}")
+        if stat.S_ISREG(info.st_mode) and info.st_size > limit:
+            raise InputError(f"{p}: file is {info.st_size} bytes; the limit is {limit}")
         if fifo:  # with no writer, a blocking read now returns end-of-file at once
             os.set_blocking(fd, True)
-        data = handle.read(MAX_INPUT_BYTES + 1)
+        data = handle.read(limit + 1)
     if fifo and not data:
         raise InputError(f"{p}: a FIFO or pipe with nothing to read (no program writes it); start "
                          "the writer first, or pass a regular file")
-    if len(data) > MAX_INPUT_BYTES:
-        raise InputError(f"{p}: more than {MAX_INPUT_BYTES} bytes; the limit is {MAX_INPUT_BYTES}")
+    if len(data) > limit:
+        raise InputError(f"{p}: more than {limit} bytes; the limit is {limit}")
     return data
 
 

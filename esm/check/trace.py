@@ -16,6 +16,7 @@ import re
 import reprlib
 import sys
 from dataclasses import dataclass, field, replace
+from collections.abc import Sequence
 from typing import Any, Collection
 
 from ..base.errors import InputError
@@ -262,7 +263,7 @@ def trace_from_dict(system: System, data: Any, source: str = "<trace>", text: st
     try:
         return _replay(system, data, source, systems)
     except _BadTrace as bad:
-        where = _place(text, bad.step, bad.field) if text is not None else None
+        where = _place(text, bad.step, bad.field, data) if text is not None else None
         prefix = f"{source}:{where[0]}:{where[1]}" if where else source
         raise InputError(f"{prefix}: {bad}") from None
 
@@ -305,7 +306,7 @@ def _check_top(data: dict) -> list:
     if "steps" not in data:
         raise _BadTrace("missing \"steps\" (a list of steps, possibly empty)")
     steps = data["steps"]
-    if not isinstance(steps, list):
+    if not isinstance(steps, (list, _Steps)):
         raise _BadTrace("\"steps\" must be a list of steps", None, "steps")
     loop = data.get("loop_start")
     if loop is not None and (not _is_int(loop) or not 0 <= loop <= len(steps)):
@@ -382,14 +383,16 @@ def _unmatched(system: System, raw: dict, i: int) -> _BadTrace:
 
 def _check_times(raw_steps: list) -> list[float] | None:
     """The steps' times if every step has one (none: None): finite, not negative, not going back."""
-    timed = [i for i, raw in enumerate(raw_steps, start=1) if isinstance(raw, dict) and "time" in raw]
-    if not timed:
-        return None
     times: list[float] = []
-    for i, raw in enumerate(raw_steps, start=1):
+    untimed: int | None = None  # the first step without a time
+    for i, raw in enumerate(raw_steps, start=1):  # one pass: a file's steps are decoded as they come
         if not isinstance(raw, dict) or "time" not in raw:
-            _check_step(i, raw)
-            raise _BadTrace(f"missing `time`: step {timed[0]} has one, so every step needs one", i)
+            untimed = i if untimed is None else untimed
+            if times:
+                _missing_time(raw_steps, untimed, 1)  # every step before it has its time
+            continue
+        if untimed is not None:
+            _missing_time(raw_steps, untimed, i)
         value = raw["time"]
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise _BadTrace(f"`time` must be a number of seconds, not {_short(value)}", i, "time")
@@ -401,7 +404,13 @@ def _check_times(raw_steps: list) -> list[float] | None:
             raise _BadTrace(f"`time` {_short(value)} s is before step {i - 1}'s {times[-1]:g} s: "
                             "times must not go back", i, "time")
         times.append(float(value))
-    return times
+    return times or None
+
+
+def _missing_time(raw_steps: Sequence, i: int, timed: int) -> None:
+    """Step `i` has no time although step `timed` has one (or is not a step at all)."""
+    _check_step(i, raw_steps[i - 1])
+    raise _BadTrace(f"missing `time`: step {timed} has one, so every step needs one", i)
 
 
 def _is_int(value: Any) -> bool:
@@ -419,15 +428,16 @@ def _short(value: Any) -> str:
     return _SHORT.repr(value).replace("'", '"')
 
 
-def _place(text: str, step: int | None, field: str | None) -> tuple[int, int] | None:
+def _place(text: str, step: int | None, field: str | None, data: Any = None) -> tuple[int, int] | None:
     """The line and column of key `field` of step `step` (or of the step, or of a top-level key)
-    in the trace's text: found by walking the already-parsed text again, only to report an error."""
+    in the trace's text: found by walking the already-parsed text again, only to report an error
+    (a _Document read by `load_trace` knows its places already: its steps are never one tree)."""
     try:
-        members = _members(text, _skip(text, 0))
+        members = data.places if isinstance(data, _Document) else _members(text, _skip(text, 0))
         if step is None:
             return _line_col(text, members[field][0]) if field in members else None
-        _, steps_at = members["steps"]
-        elements = _elements(text, steps_at)
+        steps = data.get("steps") if isinstance(data, _Document) else None
+        elements = steps.offsets if isinstance(steps, _Steps) else _elements(text, members["steps"][1])
         at = elements[step - 1]
         if field is not None and text[at] == "{":
             found = _members(text, at).get(field)
@@ -472,6 +482,77 @@ def _elements(text: str, at: int) -> list[int]:
     return out
 
 
+class _Steps(Sequence):
+    """The steps of a trace file's text, each decoded when it is used and then dropped: a
+    history of 10⁵ steps as one tree of objects would take some 5 times its text."""
+
+    def __init__(self, text: str, offsets: list[int]):
+        self.text, self.offsets = text, offsets
+
+    def __len__(self) -> int:
+        return len(self.offsets)
+
+    def __getitem__(self, i):  # type: ignore[override]
+        return _DECODER.raw_decode(self.text, self.offsets[i])[0]
+
+
+class _Document(dict):
+    """A trace file's top-level object, with each key's offset and its value's (`places`)."""
+
+    places: dict[str, tuple[int, int]]
+
+
+def _document(text: str) -> Any:
+    """The JSON of a trace file, as json.loads reads it (and refused where it refuses it, with
+    its messages), except that the "steps" of an object are a _Steps."""
+    at = _skip(text, 0)
+    if not text.startswith("{", at):
+        return json.loads(text)
+    out = _Document()
+    out.places = {}
+    at = _skip(text, at + 1)
+    while not text.startswith("}", at) or out.places:
+        if not text.startswith('"', at):
+            raise json.JSONDecodeError("Expecting property name enclosed in double quotes", text, at)
+        key, end = json.decoder.scanstring(text, at + 1)
+        colon = _skip(text, end)
+        if not text.startswith(":", colon):
+            raise json.JSONDecodeError("Expecting ':' delimiter", text, colon)
+        value_at = _skip(text, colon + 1)
+        out.places.setdefault(key, (at, value_at))
+        if key == "steps" and text.startswith("[", value_at):
+            out[key], end = _lazy_steps(text, value_at)
+        else:
+            out[key], end = _DECODER.raw_decode(text, value_at)
+        at = _skip(text, end)
+        if text.startswith("}", at):
+            break
+        if not text.startswith(",", at):
+            raise json.JSONDecodeError("Expecting ',' delimiter", text, at)
+        at = _skip(text, at + 1)
+    end = _skip(text, at + 1)
+    if end != len(text):
+        raise json.JSONDecodeError("Extra data", text, end)
+    return out
+
+
+def _lazy_steps(text: str, at: int) -> tuple[_Steps, int]:
+    """The array at `at` as a _Steps (each element decoded once here, to find where it ends)."""
+    offsets: list[int] = []
+    at = _skip(text, at + 1)
+    if text.startswith("]", at):
+        return _Steps(text, offsets), at + 1
+    while True:
+        offsets.append(at)
+        _, end = _DECODER.raw_decode(text, at)
+        at = _skip(text, end)
+        if text.startswith("]", at):
+            return _Steps(text, offsets), at + 1
+        if not text.startswith(",", at):
+            raise json.JSONDecodeError("Expecting ',' delimiter", text, at)
+        at = _skip(text, at + 1)
+
+
 def _line_col(text: str, at: int) -> tuple[int, int]:
     pos = offset_pos(text, at)
     return pos.line, pos.column
@@ -508,11 +589,11 @@ MAX_DEPTH = 64  # where a nesting error points: a trace needs 4 levels
 def load_trace(path: str, system: System, systems: Collection[str] | None = None) -> Trace:
     """Read a trace file written by `--trace-out` (or a timed run) and replay it (`systems`: the
     spec's systems, for the hint when the trace is of another)."""
-    from ..base.files import read_text
+    from ..base import files
 
-    text = read_text(path)
+    text = files.read_text(path, files.MAX_TRACE_BYTES)
     try:
-        data = json.loads(text)
+        data = _document(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"{path}:{exc.lineno}:{exc.colno}: not valid JSON: {exc.msg}") from None
     except RecursionError:  # json recurses once per level and does not say where

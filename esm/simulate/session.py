@@ -13,6 +13,7 @@ import random
 from dataclasses import dataclass
 from typing import Any, Iterator
 
+from ..base import files
 from ..base.errors import InputError
 from ..check.product import Product, RuntimeFault, State, Step
 from ..check.reference import valid_end
@@ -22,14 +23,34 @@ from ..check.trace import Trace, queue_text, step_label, step_values, ticks_of
 from ..check.verdicts import failing_invariants
 from ..drawing.diagram import step_text  # the product view's wording: update blocks and guards too
 from ..lang.model import System
+from .tracefile import step_bytes_bound
 from .verdict import verdict
 
-__all__ = ["Session", "StepChoice", "MAX_RANDOM_STEPS", "MAX_HISTORY"]
+__all__ = ["Session", "StepChoice", "MAX_RANDOM_STEPS", "MAX_HISTORY", "history_limit"]
 
 HISTORY_WINDOW = 400  # steps of the history sent with each view (the page says which)
 MAX_RANDOM_STEPS = 100_000  # a random run longer than this is a typo, and a page of history nobody reads
 # The most steps a history holds: some 300 bytes a step in memory, 800 in an exported trace.
 MAX_HISTORY = 100_000
+
+
+def history_limit(system: System) -> int:
+    """The most steps a history of `system` holds: MAX_HISTORY, or fewer where the exported trace
+    of that many steps could be larger than a trace file that `--trace` reads (MAX_TRACE_BYTES;
+    the file's head is at most one step's bound)."""
+    return _limit(step_bytes_bound(system))
+
+
+def _limit(step_bytes: int) -> int:
+    return max(1, min(MAX_HISTORY, files.MAX_TRACE_BYTES // step_bytes - 1))
+
+
+def _full(limit: int) -> str:
+    """Why the history holds `limit` steps."""
+    if limit >= MAX_HISTORY:
+        return f"{limit:,} steps, the most a simulation keeps"
+    return (f"{limit:,} steps, the most whose exported trace stays within the "
+            f"{files.MAX_TRACE_BYTES:,} bytes a trace file may have (for this spec's states)")
 
 
 @dataclass(frozen=True)
@@ -57,6 +78,7 @@ class Session:
         self.violation: dict[str, Any] | None = None
         self._loaded: list[tuple[Step, State]] | None = None
         self._choices: tuple[State, list[StepChoice]] | None = None
+        self._step_bytes = step_bytes_bound(system)  # of a step's line in the exported trace
         if trace is not None:
             self.load(trace)
 
@@ -75,10 +97,11 @@ class Session:
         """Replace the history by a trace (a counterexample, say), with the cursor at its start."""
         if trace.system is not self.system and trace.system.name != self.system.name:
             raise InputError(f"the trace is of system `{trace.system.name}`, not `{self.system.name}`")
-        if len(trace.steps) > MAX_HISTORY:
-            raise InputError(f"the trace has {len(trace.steps):,} steps, more than the {MAX_HISTORY:,} "
-                             "a simulation's history holds; `esm animate --trace` and `esm diagram "
-                             "--trace` read it whole")
+        limit = _limit(self._step_bytes)
+        if len(trace.steps) > limit:
+            raise InputError(f"the trace has {len(trace.steps):,} steps, more than the history holds "
+                             f"({_full(limit)}); `esm animate --trace` and `esm diagram --trace` "
+                             "read it whole")
         self.steps = list(trace.steps)
         self._loaded = list(trace.steps)
         self.loop_start = trace.loop_start
@@ -116,10 +139,10 @@ class Session:
         if self.cursor < len(self.steps) and _same(self.steps[self.cursor], taken):
             self.cursor += 1
             return
-        if self.cursor >= MAX_HISTORY:
-            raise InputError(f"the history is full: {MAX_HISTORY:,} steps, the most a simulation keeps; "
-                             "export it (Export trace), or go back to an earlier step and go on "
-                             "from there (the steps after it are dropped), or reset")
+        if self.cursor >= _limit(self._step_bytes):
+            raise InputError(f"the history is full: {_full(_limit(self._step_bytes))}; export it "
+                             "(Export trace), or go back to an earlier step and go on from there "
+                             "(the steps after it are dropped), or reset")
         del self.steps[self.cursor:]
         self.steps.append(taken)
         self.cursor += 1
