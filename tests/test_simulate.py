@@ -529,5 +529,10 @@ def test_every_violation_the_writers_record_has_its_words():
     assert zeno == {"text": "zeno run (a warning): a cycle of steps without `tick` (cycle back to step 0: "
                             "steps 1–2 repeat forever), infinitely many steps in no time",
                     "counterexample": False, "step": None}
+    stop = {"kind": "ltl", "property": "p", "loop_start": 2, "stutter": True}
+    assert verdict(system_of(BIPED), stop, 2, 2)["text"] == "counterexample: property `p` fails on this " \
+        "lasso (the state of step 2 repeats forever: a deadlock, stuttering)"
+    assert "(the state of step 2 repeats forever: a valid end state, stuttering)" in \
+        verdict(system_of(BIPED), dict(stop, end=True), 2, 2)["text"]
     hand = verdict(system_of(BIPED), {"kind": "mine", "message": "made up"}, 2, None)
     assert hand["text"] == "violation `mine` recorded by the trace: message made up"

@@ -30,7 +30,7 @@ def verdict(system: System, violation: dict[str, Any] | None, length: int,
     kind = violation.get("kind")
     name = _name(violation.get("property"))
     end = length if length > 0 else None
-    cycle = _cycle(loop_start, length, bool(violation.get("stutter")))
+    cycle = _cycle(loop_start, length, bool(violation.get("stutter")), bool(violation.get("end")))
     if kind == "invariant":
         return _said(f"counterexample: property {name} is violated at step {length}", end)
     if kind == "ltl":
@@ -65,11 +65,13 @@ def _text(value: Any) -> str:
     return value if isinstance(value, str) and len(value) <= 200 else _SHORT.repr(value)
 
 
-def _cycle(loop_start: int | None, length: int, stutter: bool) -> str:
+def _cycle(loop_start: int | None, length: int, stutter: bool, end: bool) -> str:
+    """The lasso's cycle; a run that stops stutters on a deadlock or a valid end state (`end`)."""
     if loop_start is None:
         return "no cycle recorded"
     if stutter or loop_start == length:
-        return f"the state of step {loop_start} repeats forever: a deadlock, stuttering"
+        return (f"the state of step {loop_start} repeats forever: "
+                f"{'a valid end state' if end else 'a deadlock'}, stuttering")
     return f"cycle back to step {loop_start}: steps {loop_start + 1}–{length} repeat forever"
 
 
