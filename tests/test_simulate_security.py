@@ -330,9 +330,11 @@ def test_a_long_random_run_does_not_hold_the_other_requests(tmp_path):
     spec.write_text(TOGGLE)
     with serving(str(spec)) as served:
         got = {}
-        run = threading.Thread(target=lambda: got.update(reply=served.call("/api/random", {"count": 30_000})))
+        # The longest run: 30,000 steps took 0.2 s on a quiet machine, too short to be watched.
+        count = session_module.MAX_RANDOM_STEPS
+        run = threading.Thread(target=lambda: got.update(reply=served.call("/api/random", {"count": count})))
         times = watch_while(run, served)
-    assert got["reply"][0] == 200 and got["reply"][1]["cursor"] == 30_000
+    assert got["reply"][0] == 200 and got["reply"][1]["cursor"] == count
     assert len(times) >= 3 and max(times) < 1.0, times
 
 
