@@ -22,7 +22,8 @@ __version__ = "0.1.0"
 # nothing and the command line takes its signals before numpy and lark are loaded.
 _PUBLIC = {"Spec": "api", "load": "api", "loads": "api", "CheckResult": "check.verdicts",
            "format_text": "check.report", "format_json": "check.report", "Diagnostic": "base.errors",
-           "EsmError": "base.errors", "InputError": "base.errors", "SpecError": "base.errors"}
+           "EsmError": "base.errors", "InputError": "base.errors", "SpecError": "base.errors",
+           "register_notebook_display": "api"}
 
 
 def __getattr__(name: str):

@@ -65,7 +65,7 @@ def test_unreadable_file_via_read_error(capsys, tmp_path, monkeypatch):
     path = tmp_path / "spec.esm"
     path.write_text(BIPED)
 
-    def refuse(path):
+    def refuse(path, *limit):
         raise PermissionError(13, "Permission denied")
     monkeypatch.setattr("esm.base.files._read_capped", refuse)
     code, _, err = check_file(capsys, path)
