@@ -205,3 +205,19 @@ def test_sigterm_in_the_first_instants_is_an_interrupt(tmp_path, command, done, 
     assert process.returncode in (EXIT_INTERRUPTED, done), err
     if process.returncode == EXIT_INTERRUPTED:
         assert "interrupted" in err and "Traceback" not in err
+
+
+def test_a_sigterm_once_the_exit_code_is_decided_does_not_change_it():
+    # SIGTERM while the interpreter shuts down (it puts back the default action) killed a
+    # finished `esm diagram` with 143: from the decided code on, the signals are held.
+    code = ("import os, signal, esm.cli.main as m\n"
+            "from esm.cli import signals\n"
+            "m.main = lambda argv=None: 0\n"
+            "hold = signals.hold\n"
+            "def late():\n"
+            "    hold()\n"
+            "    os.kill(os.getpid(), signal.SIGTERM)\n"
+            "signals.hold = late\n"
+            "m.console()\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr

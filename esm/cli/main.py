@@ -217,7 +217,10 @@ def console() -> None:
     130), not by the default action (143)."""
     signals.install()
     try:
-        code = main()
+        try:
+            code = main()
+        finally:
+            signals.hold()  # the code is decided: a signal from here on must not change it
     except KeyboardInterrupt:  # a signal before main's own handling (while loading the commands)
         _complain("esm: interrupted")
         code = EXIT_INTERRUPTED

@@ -22,3 +22,12 @@ def install() -> dict:
     """Handle SIGTERM and SIGHUP by raising Terminated (main thread only); the previous handlers."""
     wanted = [getattr(signal, name) for name in STOPPING if hasattr(signal, name)]
     return {s: signal.signal(s, raise_terminated) for s in wanted}
+
+
+def hold() -> None:
+    """Block SIGTERM and SIGHUP from here on: once a command has its exit code, one arriving while
+    the interpreter shuts down (which puts back the default action) would kill the process with
+    143 and lose that code. A blocked signal stays pending and dies with the process."""
+    wanted = {getattr(signal, name) for name in STOPPING if hasattr(signal, name)}
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_BLOCK, wanted)
