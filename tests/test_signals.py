@@ -210,7 +210,8 @@ def test_sigterm_in_the_first_instants_is_an_interrupt(tmp_path, command, done, 
 def test_a_sigterm_once_the_exit_code_is_decided_does_not_change_it():
     # SIGTERM while the interpreter shuts down (it puts back the default action) killed a
     # finished `esm diagram` with 143: from the decided code on, the signals are held.
-    code = ("import os, signal, esm.cli.main as m\n"
+    code = ("import importlib, os, signal\n"
+            "m = importlib.import_module('esm.cli.main')\n"
             "from esm.cli import signals\n"
             "m.main = lambda argv=None: 0\n"
             "hold = signals.hold\n"
