@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from test_vliveness import RUNTIME
 
 import esm
 from esm.check.reference import explore
@@ -184,6 +185,24 @@ def test_the_hash_set_grows_and_keeps_first_occurrences():
     assert len(visited.table) > before  # the all-new batch made it grow, though it expected few
 
 
+
+def test_a_key_not_in_the_hash_set_is_an_error_not_an_endless_probe():
+    import numpy as np
+
+    from esm.check import kernels
+    from esm.check.hashset import HashVisited
+
+    keys = np.arange(10, dtype=np.int64)
+    numbers = HashVisited(keys).numbering(keys, np.dtype(np.int32))
+    assert numbers(np.array([7, 3])).tolist() == [7, 3]
+    with pytest.raises(LookupError):
+        numbers(np.array([3, 11]))
+    full = np.arange(1, 9, dtype=np.int64)  # no empty bucket: one cycle, then the error
+    with pytest.raises(LookupError):
+        kernels.numbers_of(full, np.zeros(8, np.int32), np.array([100]), np.zeros(1, np.int32))
+    with pytest.raises(RuntimeError):
+        kernels.insert(full, np.array([100]), np.zeros(1, np.int64))
+
 # ---------------------------------------------------------------- the compiled-code cache
 
 def _check_large(tmp_path: Path, cache: Path):
@@ -285,6 +304,54 @@ def test_random_specs_agree_with_the_compiled_narrow_search(text, options):
         vec = explore_vectorised(system, **options)
     assert summary(vec) == summary(explore(system, **options))
 
+
+
+FAULTY_COUNTER = RUNTIME.replace("0..5000", "0..150")  # 302 states, two a level; C ends in a run-time error
+
+
+def _search_left(system, narrow: bool, hash_from: int, options: dict) -> dict:
+    """What a search leaves behind, as explore_vectorised keeps its graph (partial_graph too)."""
+    from unittest import mock
+
+    import numpy as np
+
+    import esm.check.vectorised as V
+
+    with mock.patch.object(V, "NARROW_LEVELS", 1 if narrow else 10**9), \
+            mock.patch.object(V, "NARROW_WIDTH", 10**9), mock.patch.object(V, "HASH_FROM", hash_from):
+        search, result = _narrow_search(system, **options)
+    assert bool(search.narrow) == narrow or result.states <= 2
+    store, visited = search.store, search.visited
+    if isinstance(visited, V.hashset.HashVisited):
+        held = visited.table[visited.table != 0] - 1
+        assert visited.size == len(held)
+    else:
+        held = np.concatenate([visited.main, visited.buffer])
+    partial = result.limit == "states"
+    graph = (V.state_graph(search, search.processed if partial else store.size)
+             if result.complete or partial else None)
+    return {"summary": summary(result), "processed": search.processed,
+            "store": [a[: store.size].tolist() for a in (store.keys, store.parent, store.move)],
+            "visited": sorted(held.tolist()),
+            "graph": graph and [graph.expanded] + [a.tolist() for a in (graph.keys, graph.source, graph.target,
+                                                                         graph.move)]}
+
+
+@pytest.mark.parametrize("hash_from", [0, 1 << 17], ids=["hash set", "sorted set"])
+@pytest.mark.parametrize("spec", ["faulty counter", "abp", "philosophers"])
+def test_the_compiled_narrow_search_leaves_what_the_level_by_level_search_leaves(spec, hash_from):
+    """Found by a hang: stopped by max_states inside a state, the compiled search counted that
+    state expanded, and the partial graph of a linear-time probe looked its successor past the
+    limit up in the hash set for ever. The store, the visited set, the states expanded and the
+    graph are now the level-by-level search's, stopped by a limit, a run-time error or not."""
+    system = (esm.loads(FAULTY_COUNTER) if spec == "faulty counter"
+              else esm.load(next(p for p in SPECS if p.stem == spec))).system()
+    faults = 0
+    for options in OPTIONS + [{"max_states": 151}, {"max_states": 200, "stop_early": False}]:
+        compiled = _search_left(system, True, hash_from, options)
+        assert compiled == _search_left(system, False, hash_from, options), options
+        faults += compiled["summary"]["runtime"] is not None
+    assert faults or spec != "faulty counter"
 
 def test_a_counter_is_searched_compiled_in_few_bytes_a_state():
     """Found by a new user: an unbounded counter ran on the reference engine at 56k states/s and

@@ -36,10 +36,17 @@ class HashVisited:
     """A set of int64 keys ≥ 0; `fresh` inserts and says which were new."""
 
     def __init__(self, keys: np.ndarray):
+        self.table = np.zeros(0, dtype=np.int64)
+        self.forget_unkept(keys)
+
+    def forget_unkept(self, stored: np.ndarray) -> None:
+        """The set of the `stored` keys alone: without the candidates `fresh` inserted past
+        where a search stopped, which its store never got (rebuilt, once, at the stop)."""
         self.size = 0
-        self.table = np.zeros(_buckets(len(keys)), dtype=np.int64)  # empty (kernels.EMPTY)
-        self.last_new = len(keys)  # keys the last `fresh` found new
-        self.fresh(keys)
+        self.table = None  # the old table freed before the new one is allocated
+        self.table = np.zeros(_buckets(len(stored)), dtype=np.int64)  # empty (kernels.EMPTY)
+        self.last_new = len(stored)  # keys the last `fresh` found new
+        self.fresh(stored)
         self.last_new = 0  # those were the search's so far, not a chunk's
 
     @property

@@ -177,8 +177,9 @@ def _home(k, size):
 
 @njit(nogil=True)
 def _put(table, k, b, size):
-    """Put k (a key + 1) in the table, probing linearly from bucket b; whether it was not there."""
-    while True:
+    """Put k (a key + 1) in the table, probing linearly from bucket b; whether it was not there.
+    A full table is an error after one cycle (the callers grow it long before: FULL)."""
+    for _ in range(len(table)):
         held = table[b]
         if held == k:
             return False
@@ -188,6 +189,7 @@ def _put(table, k, b, size):
         b += np.uint64(1)
         if b == size:
             b = np.uint64(0)
+    raise RuntimeError("the hash visited set is full")
 
 
 @njit(nogil=True)
@@ -235,10 +237,16 @@ def numbers_of(table, values, keys, out):
 
 @njit(nogil=True)
 def _find(table, k, size):
-    """The bucket holding k (a key + 1, in the table)."""
+    """The bucket holding k (a key + 1, in the table). A key not there is an error, at the first
+    empty bucket or after one cycle: a caller's mistake must not probe for ever."""
     b = _home(k, size)
-    while table[b] != k:
+    for _ in range(len(table)):
+        held = table[b]
+        if held == k:
+            return b
+        if held == EMPTY:
+            break
         b += np.uint64(1)
         if b == size:
             b = np.uint64(0)
-    return b
+    raise LookupError("a state looked up is not in the hash visited set")

@@ -275,13 +275,14 @@ def search(keys, parent, moves, table, regs, decided, cap, deadlock, stop_early,
                 states(successor, decided, size)
                 size += 1
                 added += 1
-        if enabled == 0 and deadlock and regs[DEADLOCK] == UNDECIDED and not limit and not is_end(row):
+        if limit:  # state i is not expanded whole: the states before it are (partial_graph)
+            status = LIMIT
+            break
+        if enabled == 0 and deadlock and regs[DEADLOCK] == UNDECIDED and not is_end(row):
             regs[DEADLOCK] = i
         i += 1
         done += 1
-        if limit:
-            status = LIMIT
-        elif stop_early and checks and (not deadlock or regs[DEADLOCK] != UNDECIDED):
+        if stop_early and checks and (not deadlock or regs[DEADLOCK] != UNDECIDED):
             all_found = True
             for p in range(len(decided)):
                 if decided[p] == UNDECIDED:
@@ -295,8 +296,8 @@ def search(keys, parent, moves, table, regs, decided, cap, deadlock, stop_early,
 
 
 def member(table, k, b, size):
-    """Whether k (a key + 1) is in the table, probing from its home bucket b."""
-    while True:
+    """Whether k (a key + 1) is in the table, probing from its home bucket b (one cycle at most)."""
+    for _ in range(len(table)):
         held = table[b]
         if held == k:
             return True
@@ -305,6 +306,7 @@ def member(table, k, b, size):
         b += np.uint64(1)
         if b == size:
             b = np.uint64(0)
+    return False
 '''
 
 

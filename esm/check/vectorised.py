@@ -211,6 +211,9 @@ class _Visited:
     def keep(self, keys: np.ndarray) -> None:
         self.add(keys)
 
+    def forget_unkept(self, stored: np.ndarray) -> None:
+        """Nothing: the set holds only what `keep` got, the `stored` keys."""
+
     def add(self, keys: np.ndarray) -> None:
         self.buffer = np.sort(np.concatenate([self.buffer, keys]))
         if len(self.buffer) * 8 > len(self.main):
@@ -842,6 +845,7 @@ class _VectorSearch:
         elif limit_at is not None:
             cut, stop_after = limit_at, None
             fault_bound = (int(ex.source[limit_at]), int(ex.move[limit_at]))
+            self.processed = begin + fault_bound[0]  # the states before the one stopped in (narrow.py too)
             result.stop_at_limit("states" if self.cap == self.max_states else "memory")
         else:
             cut, fault_bound = len(ex.keys), (len(frontier), 0)
@@ -852,6 +856,8 @@ class _VectorSearch:
         kept_keys = ex.keys[kept]
         store.append(kept_keys, begin + ex.source[kept], ex.move[kept])
         self.visited.keep(kept_keys)
+        if len(kept) < len(fresh):  # stopped within the chunk (a limit, every check failed)
+            self.visited.forget_unkept(store.keys[: store.size])
         self._record_fault(ex, begin, fault_bound)
         if "deadlock" in found_at and (stop_after is None or found_at["deadlock"] <= stop_after):
             result.deadlock = Violation(
