@@ -99,6 +99,28 @@ def loads(source: str, filename: str = "<input>") -> Spec:
 
 
 def load(path: str | os.PathLike) -> Spec:
-    """Read, parse and check a `.esm` file."""
+    """Read, parse and check a `.esm` file; a `.dve` file (DiVinE's language) is imported first,
+    as `esm import` does (docs/import.md)."""
     text = read_text(path)
+    if is_dve(path):
+        return loads(import_dve(text, str(path)), imported_name(path))
     return loads(text, str(path))
+
+
+def is_dve(path: str | os.PathLike) -> bool:
+    """Whether a file is read as DVE (by its suffix, as every command decides)."""
+    return str(path).lower().endswith(".dve")
+
+
+def import_dve(source: str, filename: str = "<input>") -> str:
+    """The ESM text of a DVE model; raises SpecError positioned in the DVE text for a syntax
+    error or a construct esm's language cannot express."""
+    from .lang.dve import dve_to_esm
+
+    return dve_to_esm(source, filename)
+
+
+def imported_name(path: str | os.PathLike) -> str:
+    """What positions in an imported spec's text are called: not the `.dve` (whose lines differ),
+    but the text `esm import` writes."""
+    return f"{path} (imported)"

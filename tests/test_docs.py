@@ -39,8 +39,8 @@ from esm.cli.main import build_parser
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 SPEC_START = re.compile(r"^(esm \w[\w\[\]:., -]*\{|const |type |system |property |fair |shared |sync |broadcast |channel |uncontrollable |end |timeunit )")
-COMMAND = re.compile(r"^esm (check|animate|diagram|export|synthesize|simulate)\b")
-USAGE = re.compile(r"esm (check|animate|diagram|export|synthesize|simulate) [A-Z]+\b[^`\n]*(?:\n +[\[-][^`\n]*)*")
+COMMAND = re.compile(r"^esm (check|animate|diagram|export|synthesize|simulate|import)\b")
+USAGE = re.compile(r"esm (check|animate|diagram|export|synthesize|simulate|import) [A-Z]+\b[^`\n]*(?:\n +[\[-][^`\n]*)*")
 TIMING = re.compile(r"\d+\.\d+ s, [\d,]+ states/s")
 
 

@@ -23,7 +23,7 @@ def register(sub) -> None:
                                    "equations), move each leg by inverse kinematics and render a "
                                    "side view as a GIF or MP4. Every frame is checked against the "
                                    "spec's state properties.")
-    p.add_argument("spec", metavar="SPEC", help="the .esm spec")
+    p.add_argument("spec", metavar="SPEC", help="the .esm spec (or a .dve model, imported as `esm import` does)")
     what = p.add_mutually_exclusive_group(required=True)
     what.add_argument("--gait", metavar="GAIT", help="the gait file (TOML), e.g. gaits/biped.toml")
     what.add_argument("--scene", metavar="SCENE",

@@ -17,7 +17,8 @@ def register(sub) -> None:
     p = sub.add_parser("check", help="check a spec's properties and deadlock freedom",
                        description="Explore the synchronous product of a system breadth-first; report "
                                    "each property, deadlocks and run-time errors with shortest traces.")
-    p.add_argument("file", metavar="FILE", help="the .esm spec (`-`: read it from standard input)")
+    p.add_argument("file", metavar="FILE", help="the .esm spec, or a .dve model imported as `esm import` "
+                                                "does (`-`: read the spec from standard input)")
     p.add_argument("--system", metavar="NAME", help="the system to check (default: the file's last system)")
     p.add_argument("--property", action="append", dest="properties", metavar="NAME",
                    help="check only this property (repeatable)")

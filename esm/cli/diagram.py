@@ -15,7 +15,7 @@ def register(sub) -> None:
                        description="Draw every machine of a system (activities, actions, channels) or, "
                                    "with --product, its reachable product. The .dot source is always "
                                    "written; SVG, PNG and PDF come from Graphviz's `dot`.")
-    p.add_argument("file", metavar="SPEC", help="the .esm spec")
+    p.add_argument("file", metavar="SPEC", help="the .esm spec (or a .dve model, imported as `esm import` does)")
     p.add_argument("-o", "--output", metavar="OUT",
                    help=f"output file, format from its suffix ({', '.join('.' + f for f in FORMATS)}); "
                         "default: SPEC-machines.svg or SPEC-product.svg in the current directory")

@@ -13,7 +13,7 @@ def register(sub) -> None:
                        description="Write a system as a Promela model with the same product: SPIN "
                                    "(run as the file's header says) stores the same states, finds the "
                                    "same deadlocks and checks every property as an `ltl` claim.")
-    p.add_argument("file", help="the .esm spec")
+    p.add_argument("file", help="the .esm spec (or a .dve model, imported as `esm import` does)")
     p.add_argument("--promela", action="store_true", required=True,
                    help="write Promela (the only export so far; required, so that more can follow)")
     p.add_argument("--per-machine", action="store_true",
@@ -29,7 +29,7 @@ def register(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..api import load
-    from ..base.files import atomic_output, check_outputs
+    from ..base.files import check_outputs
     from ..export.promela import export_promela
 
     output = args.output or f"{Path(args.file).stem}.pml"
@@ -50,7 +50,15 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         for w in exported.warnings:
             print(w.render(spec.source), file=sys.stderr)
-    if output == "-":
+    return write_text(output, text)
+
+
+def write_text(output: str | None, text: str) -> int:
+    """Write a command's text to `output` (through a temporary file renamed into place), or to
+    stdout when it is `-` or None."""
+    from ..base.files import atomic_output
+
+    if output in (None, "-"):
         sys.stdout.write(text)
         return EXIT_OK
     with atomic_output(output) as handle:

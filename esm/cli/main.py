@@ -27,7 +27,7 @@ if TYPE_CHECKING:
 # Each subcommand module exposes `register(subparsers)`, which adds its parser and sets
 # `func=run` where `run(args) -> int`. Adding a command means adding its module here.
 SUBCOMMANDS = ("esm.cli.check", "esm.cli.animate", "esm.cli.diagram", "esm.cli.export",
-               "esm.cli.simulate", "esm.cli.synthesize")
+               "esm.cli.simulate", "esm.cli.synthesize", "esm.cli.importing")
 
 
 def build_parser() -> argparse.ArgumentParser:

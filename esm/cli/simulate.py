@@ -19,7 +19,7 @@ def register(sub) -> None:
                                    "state, the enabled steps and the history: click a step to take "
                                    "it, go back, replay a counterexample, watch the figure walk. "
                                    "The URL (with its secret token) is printed; Ctrl-C stops.")
-    p.add_argument("spec", metavar="SPEC", help="the .esm spec")
+    p.add_argument("spec", metavar="SPEC", help="the .esm spec (or a .dve model, imported as `esm import` does)")
     p.add_argument("--system", metavar="NAME", help="the system to simulate (default: the file's last system)")
     p.add_argument("--gait", metavar="GAIT.toml", help="also show the stick figure walking with this gait")
     p.add_argument("--trace", metavar="TRACE.json",

@@ -18,7 +18,7 @@ def register(sub) -> None:
                                    "(the system's sync events; `uncontrollable` ones cannot be prevented) "
                                    "for its invariants, and write it as machine `Supervisor` after the "
                                    "plant's text, with `system Controlled = … || Supervisor`.")
-    p.add_argument("file", metavar="FILE", help="the .esm plant")
+    p.add_argument("file", metavar="FILE", help="the .esm plant (or a .dve model, imported as `esm import` does)")
     p.add_argument("--system", metavar="NAME", help="the plant (default: the file's last system)")
     p.add_argument("--property", action="append", dest="properties", metavar="NAME",
                    help="an invariant to enforce (repeatable; default: every `always` and `never`)")
