@@ -70,12 +70,12 @@ def test_import_refuses_what_is_not_dve(capsys, tmp_path):
 
 
 def test_a_refusal_leaves_no_output_and_is_positioned_in_the_dve(capsys, tmp_path):
-    path = written(tmp_path, "byte a[3] = {1, 0, 0};\nprocess P { state s; init s; }\nsystem async;\n")
+    path = written(tmp_path, "byte x;\nprocess P { state s, t; init s; commit t; trans s -> t {}; }\nsystem async;\n")
     target = tmp_path / "out.esm"
     assert main(["import", path, "-o", str(target)]) == EXIT_INPUT
     err = capsys.readouterr().err
-    assert f"{path}:1:6: error: `a` has different initial values per element" in err
-    assert "byte a[3] = {1, 0, 0};\n         ^" in err
+    assert f"{path}:2:9: error: committed states (`commit t`) are not in esm's language yet" in err
+    assert "process P { state s, t;" in err and "\n            ^" in err
     assert not target.exists()
 
 
@@ -160,7 +160,6 @@ system async;"""
 
 
 REFUSED = [
-    ("byte a[2] = {1, 0};", "different initial values per element"),
     ("byte x; process Q { state s; init s; trans s -> s { effect x = x & 1; }; }",
      "the bitwise operator `&`"),
     ("process Q { state s; init s; trans s -> s { guard P.s; }; }", "another process's state in a guard"),

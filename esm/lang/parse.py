@@ -428,6 +428,9 @@ class _ToSyntax(Transformer_NonRecursive):
         return [S.VarDecl("data", n, vtype, init, _pos(meta) if i == 0 else n.pos)
                 for i, n in enumerate(names)]
 
+    def init_list(self, meta, children):
+        return S.InitList(list(children), _pos(meta))
+
     def paren_enum_type(self, meta, children):
         return S.EnumTypeExpr([S.Name(str(c), [], _pos(c)) for c in children], _pos(meta))
 

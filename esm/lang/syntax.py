@@ -239,11 +239,19 @@ class ForUpdates:
 
 
 @dataclass
+class InitList:
+    """`[e0, e1, …]`: the initial values of an indexed declaration's members, in their order."""
+
+    values: list["Node"]
+    pos: Pos = NOWHERE
+
+
+@dataclass
 class VarDecl:
     kind: str  # "activity" or "data"
     name: Union[str, Name]  # a data variable may be indexed: `data y[0..5] : …`
     type: Optional[TypeExpr]  # None: given by a `tipo(x) = …` of the machine (the resolver checks)
-    init: Optional[Node]
+    init: Optional[Node]  # an InitList gives each member of an indexed declaration its own
     pos: Pos = NOWHERE
 
 

@@ -242,16 +242,13 @@ class Translation:
 
     def _declare(self, word: str, var: _Var, narrowed: bool) -> str:
         index = f"[0..{var.size - 1}]" if var.size is not None else ""
-        init = set(var.init)
-        if len(init) > 1:
-            self._refuse(Refused(var.decl.pos, f"`{var.decl.name}` has different initial values per element",
-                                 "esm gives every element of an array one initial value (for now)"))
+        init = str(var.init[0]) if len(set(var.init)) == 1 else f"[{', '.join(map(str, var.init))}]"
         note = ""
         if narrowed:
             note = f"  # {var.decl.type}, only ever assigned {var.range[0]}..{var.range[1]}"
         elif var.owner is not None and word == "shared":
             note = f"  # {var.owner}'s `{var.decl.name}`, read by other processes"
-        return f"{word} {var.esm_name}{index} : {var.range[0]}..{var.range[1]} = {min(init)}{note}"
+        return f"{word} {var.esm_name}{index} : {var.range[0]}..{var.range[1]} = {init}{note}"
 
     # -- channels
 

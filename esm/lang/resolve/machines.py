@@ -110,12 +110,12 @@ class Machines:
                 self.error("an activity variable needs an enumeration type, its activities",
                            texpr.pos, "write `activity x : {A, B, C} = A`")
                 continue
-            for vname in names:
+            for vname, initial in zip(names, self.member_initials(vdecl, len(names))):
                 var = inst.variables.get(vname)
                 if var is None:
                     continue
                 var.type = vtype
-                var.init = self._initial_value(vdecl, var, declared, inst)
+                var.init = self._initial_value(initial, var, declared, inst)
 
     def _tipo_types(self, decl: S.EsmDecl) -> dict[str, S.TypeExpr]:
         """The types the paper's `tipo(x) = …` gives the variables of `decl` declared without one."""
@@ -142,29 +142,29 @@ class Machines:
                    f"write `{vdecl.kind} {name} : {{A, B}}`, or the paper's `tipo({name}) = {{A, B}}`")
         raise _Bail
 
-    def _initial_value(self, vdecl: S.VarDecl, var: M.Variable, declared: list[str] | None,
+    def _initial_value(self, initial: S.Node | None, var: M.Variable, declared: list[str] | None,
                        inst: _Instance) -> int:
         vtype = var.type
-        if vdecl.init is None:
+        if initial is None:
             # Documented choice: an omitted initial value is the type's first value as written.
             if declared is not None:
                 return vtype.encode(declared[0])  # type: ignore[arg-type]
             return vtype.lo
         scope = _Scope(dict(inst.env), {}, where="initial value", subject=var)
         try:
-            expr, etype = self.compile(vdecl.init, scope, vtype)
+            expr, etype = self.compile(initial, scope, vtype)
         except _Bail:
             return vtype.lo
         if not self.agree(vtype, etype):
-            self.type_mismatch(vdecl.init, vtype, etype, "initial value", var)
+            self.type_mismatch(initial, vtype, etype, "initial value", var)
             return vtype.lo
         if not isinstance(expr, M.Const):
-            self.error("an initial value must be a constant", vdecl.init.pos)
+            self.error("an initial value must be a constant", initial.pos)
             return vtype.lo
         if not vtype.lo <= expr.value <= vtype.hi:
             if vtype in self.clamped_types:
                 return vtype.lo  # the type's own error is the root
-            self.error(f"initial value {expr.value} is outside the type {vtype}", vdecl.init.pos)
+            self.error(f"initial value {expr.value} is outside the type {vtype}", initial.pos)
             return vtype.lo
         return expr.value
 

@@ -8,6 +8,7 @@ from .. import model as M
 from .. import syntax as S
 from ..evaluate import _div, _mod
 from ..limits import MAX_CONST, MAX_CONST_BITS, MAX_EXPANSION, MAX_INT, MAX_NAMES
+from ..unparse import unparse
 from .common import _Bail
 
 
@@ -118,6 +119,24 @@ class Names:
             raise _Bail
         return [f"{name.ident}[{', '.join(map(str, c))}]" for c in combos]
 
+    def member_initials(self, vdecl: S.VarDecl, members: int) -> list[S.Node | None]:
+        """The initial value (an expression, or None: the type's first value) of each of the
+        `members` names a declaration declares: one for all, or one each from `= [a, b, …]`."""
+        init = vdecl.init
+        if not isinstance(init, S.InitList):
+            return [init] * members
+        ident = vdecl.name.ident if isinstance(vdecl.name, S.Name) else vdecl.name
+        if not (isinstance(vdecl.name, S.Name) and vdecl.name.indexes):
+            self.error(f"a list of initial values is for an indexed declaration; `{ident}` is one "
+                       "variable", init.pos, f"write `= {unparse(init.values[0])}`")
+            return [None] * members
+        if len(init.values) != members:
+            self.error(f"`{ident}[…]` declares {members} members but has {len(init.values)} initial "
+                       "values", init.pos, "give one value per member, in their order (row by row "
+                       "for two indexes), or one value for all")
+            return [None] * members
+        return list(init.values)
+
     # ================================================================ types
 
     def enum_type(self, values: list[str]) -> M.EnumType:
@@ -187,8 +206,6 @@ class Names:
                        did_you_mean(q.name.ident, inst.variables))
             raise _Bail
         return var
-
-
 
 
 def empty_range_hint(rng: S.Range, lo: int, hi: int) -> str:

@@ -68,8 +68,8 @@ class Shared:
                 vtype, declared = self.type_of(vdecl.type, env)  # type: ignore[arg-type]
             except _Bail:
                 continue
-            init = self._shared_initial(vdecl, vtype, declared)
-            for name in names:
+            for name, initial in zip(names, self.member_initials(vdecl, len(names))):
+                init = self._shared_initial(initial, vtype, declared)
                 if name in self.part2.shared:
                     self.error(f"shared variable `{name}` is declared twice", vdecl.pos)
                     continue
@@ -77,14 +77,14 @@ class Shared:
                 self.part2.shared_index[id(var)] = len(self.part2.shared)
                 self.part2.shared[name] = var
 
-    def _shared_initial(self, vdecl: S.VarDecl, vtype: M.Type, declared) -> int:
+    def _shared_initial(self, initial: S.Node | None, vtype: M.Type, declared) -> int:
         """Optional (the type's first value, as for `data`); a constant of the type."""
-        if vdecl.init is None:
+        if initial is None:
             return vtype.encode(declared[0]) if declared is not None else vtype.lo  # type: ignore[arg-type]
         from .common import _Scope
 
         try:
-            expr, etype = self.compile(vdecl.init, _Scope(dict(self.consts), {}, where="initial value"),
+            expr, etype = self.compile(initial, _Scope(dict(self.consts), {}, where="initial value"),
                                        vtype)
         except _Bail:
             return vtype.lo
@@ -93,7 +93,7 @@ class Shared:
             if vtype in self.clamped_types:  # type: ignore[attr-defined]
                 return vtype.lo  # the type's own error is the root
             self.error(f"the initial value of a shared variable must be a constant of its type {vtype}",
-                       vdecl.init.pos)
+                       initial.pos)
             return vtype.lo
         return expr.value
 
