@@ -160,8 +160,6 @@ system async;"""
 
 
 REFUSED = [
-    ("byte x; process Q { state s; init s; trans s -> s { effect x = x & 1; }; }",
-     "the bitwise operator `&`"),
     ("process Q { state s; init s; trans s -> s { guard P.s; }; }", "another process's state in a guard"),
     ("byte a[2], n; channel {byte} c[1]; process Q { state s; init s; trans s -> s { sync c?a[n]; }, s -> s { sync c!1; }; }",
      "receiving into an array element chosen at run time"),
@@ -175,3 +173,12 @@ def test_an_unsupported_construct_is_refused_at_its_position(declaration, messag
         import_dve(model, "m.dve")
     found = [d for d in caught.value.diagnostics if message in d.message]
     assert found and found[0].pos.line == 2, str(caught.value)
+
+
+def test_bitwise_operators_keep_cs_meaning():
+    # C's `&` binds more loosely than `==`: `x & 1 == 1` is `x & (1 == 1)`, i.e. x & 1.
+    model = COUNTER.replace("guard x < 3;", "guard (x & 1 == 1) == 0 && x < 6;").replace(
+        "effect x = x + 1;", "effect x = (x + 1) << 1 >> 1 ^ 0;")
+    text = import_dve(model, "m.dve")
+    assert "(x & (if 1 = 1 then 1 else 0))" in text
+    assert states(model) == 2  # x = 0 steps to 1, where x & 1 is 1 and the guard is false

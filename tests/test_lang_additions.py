@@ -89,3 +89,109 @@ def test_a_queue_word_starts_a_longer_name():
     system = esm.loads("esm P { activity s : {emptyhand, fullness, lens} = emptyhand\n"
                        " actions { emptyhand -> lens } }\nsystem S = P\n").system()
     assert both_engines(system) == (2, 1)
+
+
+# ---------------------------------------------------------------- bitwise operators
+
+BITWISE = ["&", "|", "^", "<<", ">>"]
+
+
+@pytest.mark.parametrize("wide", [False, True], ids=["int64", "exact"])
+@pytest.mark.parametrize("op", BITWISE)
+def test_the_engines_compute_bitwise_operators_alike(op, wide):
+    import numpy as np
+
+    from esm.check.vector_eval import evaluate_many_checked
+    from esm.lang.evaluate import EvalError, evaluate
+    from esm.lang.model import Binary, Slot, Unary
+
+    rows = np.array([(a, b) for a in range(-70, 71, 3) for b in range(-3, 70)], dtype=np.int64)
+    bounds = [(-2**62, 2**62)] * 2 if wide else [(-70, 70), (-3, 69)]
+    for expr in (Binary(op, Slot(0), Slot(1)), Unary("~", Binary(op, Slot(1), Slot(0)))):
+        values, errors = evaluate_many_checked(expr, rows, bounds)
+        for (a, b), value, error in zip(rows.tolist(), values.tolist(), errors.tolist()):
+            try:
+                expected = evaluate(expr, (a, b))
+            except EvalError:
+                assert error, (op, a, b)
+            else:
+                assert not error and value == expected, (op, a, b, value, expected)
+
+
+@pytest.mark.parametrize("op", BITWISE + ["~"])
+def test_the_interval_of_a_bitwise_operation_holds_its_values(op):
+    from esm.lang.intervals import interval
+    from esm.lang.model import Binary, Slot, Unary
+
+    ranges = [(-9, -2), (-5, 6), (0, 0), (0, 13), (3, 40), (-40, -40)]
+    for a in ranges:
+        for b in ranges:
+            expr = Unary("~", Slot(0)) if op == "~" else Binary(op, Slot(0), Slot(1))
+            lo, hi = interval(expr, [a, b])
+            for x in range(a[0], a[1] + 1):
+                for y in range(b[0], b[1] + 1):
+                    if op in ("<<", ">>") and not 0 <= y <= 63:
+                        continue
+                    value = ~x if op == "~" else eval(f"x {op} y")
+                    assert lo <= value <= hi, (op, a, b, x, y)
+
+
+@pytest.mark.parametrize("text, value", [
+    ("x & 1 = 1", 1),            # tighter than a comparison, as in Python (C's `&` is looser)
+    ("1 + 2 << 1 = 6", 1),       # looser than `+`
+    ("6 | 1 ^ 3 & 2 = 7", 1),    # `|` looser than `^`, looser than `&`: 6 | (1 ^ (3 & 2))
+    ("~x = -6", 1),
+    ("-9 >> 1 = -5", 1),         # arithmetic: toward minus infinity
+])
+def test_bitwise_precedence_and_values(text, value):
+    from esm.lang.evaluate import evaluate
+
+    system = esm.loads(f"shared x : 0..7 = 5\nesm P {{ activity s : {{A}} = A }}\nsystem S = P\n"
+                       f"property p : always ({text})\n").system()
+    assert evaluate(system.properties[0].formula, system.initial_state()) == value
+
+
+def test_constants_may_use_bitwise_operators():
+    system = esm.loads("const N = 1 << 3\nconst M = N | 1\nshared a[0..M - N] : 0..N - 1 = ~(-8)\n"
+                       "esm P { activity s : {A} = A }\nsystem S = P\n").system()
+    assert [v.name for v in system.variables if v.kind == "shared"] == ["a[0]", "a[1]"]
+    assert system.initial_state()[-1] == 7
+
+
+@pytest.mark.parametrize("text, message", [
+    ("x << 64 = 0", "shift count 64 is outside 0..63"),
+    ("(x = 1) & true", "`&`"),
+    ("~(x = 1)", "`~`"),
+], ids=["long-shift", "boolean-and", "boolean-not"])
+def test_a_bitwise_operator_is_for_integers(text, message):
+    shown = refused(f"shared x : 0..7 = 5\nesm P {{ activity s : {{A}} = A }}\nsystem S = P\n"
+                    f"property p : always ({text})\n")
+    assert message in shown
+
+
+SHIFTS = """
+shared x : -8..255 = 1
+shared n : -1..9 = 0
+esm P {
+  activity s : {A} = A
+  actions {
+    A -> A : [n < 9] { x := ((x << 1) | (x >> 3)) & 255 ^ n, n := n + 1 }
+    A -> A : [n = 9] { x := ~x & 7, n := -1 }
+    A -> A : [n = -1 and x >= 0] { x := x >> n }
+  }
+}
+system S = P
+"""
+
+
+def test_a_negative_shift_count_is_a_run_time_error_on_both_engines():
+    system = esm.loads(SHIFTS).system()
+    ref = explore(system, deadlock=False, properties=[], stop_early=False)
+    vec = explore_vectorised(system, deadlock=False, properties=[], stop_early=False)
+    assert (ref.states, ref.transitions) == (vec.states, vec.transitions)
+    assert "shift count -1 is outside 0..63" in ref.runtime_error.message
+    assert vec.runtime_error is not None and vec.runtime_error.message == ref.runtime_error.message
+
+
+def test_bitwise_operators_on_spin(tmp_path):
+    spin_agrees(esm.loads(SHIFTS.replace("x >= 0", "x > 99")).system(), tmp_path)

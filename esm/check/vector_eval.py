@@ -8,6 +8,7 @@ a node is computed in int64 only when its operands are int64 arrays and its inte
 to int64 as soon as its interval fits again (a comparison of two huge products is 0 or 1)."""
 from __future__ import annotations
 
+from ..lang.evaluate import MAX_SHIFT
 from ..lang.intervals import Bounds, Interval, abs_interval, hull, interval_of
 from ..lang.model import Cond, Const, Count, Expr, Select, Slot, Unary
 
@@ -23,7 +24,8 @@ def evaluate_many(expr: Expr, states, bounds: Bounds | None = None):
 
 _NUMPY_BINARY = {"=": "equal", "!=": "not_equal", "<": "less", "<=": "less_equal", ">": "greater",
                  ">=": "greater_equal", "+": "add", "-": "subtract", "*": "multiply",
-                 "min": "minimum", "max": "maximum"}
+                 "min": "minimum", "max": "maximum", "&": "bitwise_and", "|": "bitwise_or",
+                 "^": "bitwise_xor"}
 
 
 def fits(interval: Interval) -> bool:
@@ -71,6 +73,8 @@ def evaluate_many_checked(expr: Expr, states, bounds: Bounds | None = None):
                 return (a == 0).astype(np.int64), err, (0, 1)
             if e.op == "abs":
                 return np.abs(a), err, abs_interval(iv)  # exact for int64: the bound is symmetric
+            if e.op == "~":
+                return ~a, err, (-iv[1] - 1, -iv[0] - 1)  # -a - 1: within ±INT64_MAX for an int64 `a`
             neg = (-iv[1], -iv[0])
             return -a, err, neg  # ±INT64_MAX is closed under negation: an int64 `a` stays exact
         if isinstance(e, Count):
@@ -117,6 +121,12 @@ def evaluate_many_checked(expr: Expr, states, bounds: Bounds | None = None):
             r = q if op == "/" else a - safe * q
             value, iv = settle(np.where(zero, 0, r), iv)
             return value, _either(err, zero if zero.any() else None), iv
+        if op in ("<<", ">>"):
+            bad = (b < 0) | (b > MAX_SHIFT)
+            count = np.where(bad, 0, b)
+            shifted = a << count if op == "<<" else a >> count
+            value, iv = settle(np.where(bad, 0, shifted), iv)
+            return value, _either(err, bad if bad.any() else None), iv
         value, iv = settle(getattr(np, _NUMPY_BINARY[op])(a, b), iv)
         return value, err, iv
 

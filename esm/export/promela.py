@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 from ..base.errors import Diagnostic, SpecError
 from ..check.ltl import TableauTooLarge
+from ..lang.evaluate import MAX_SHIFT
 from ..lang.intervals import interval
 from .names import PromelaNames
 from .never import never_claim, uses_next
@@ -145,7 +146,7 @@ class _Translator:
                 # In a property (an `ltl` formula) there is no conditional expression: arithmetic.
                 return (f"({inner} * (1 - 2 * ({inner} < 0)))" if here is None
                         else f"({inner} < 0 -> (0 - {inner}) : {inner})")
-            return f"(!{inner})" if e.op == "not" else f"(0 - {inner})"
+            return {"not": f"(!{inner})", "~": f"(~{inner})"}.get(e.op, f"(0 - {inner})")
         if isinstance(e, Cond):
             cond, then, other = (self.expr(x, here, at) for x in (e.cond, e.then, e.other))
             if here is None:
@@ -241,6 +242,9 @@ class _Translator:
             right = f"(!{when} || {right})"
         if e.op in ("/", "%"):
             right = _all([right, f"({self.expr(e.right, here, at)} != 0)"])
+        if e.op in ("<<", ">>"):  # esm's shift counts: 0..63 (C's int has 32 bits: see docs/promela.md)
+            count = self.expr(e.right, here, at)
+            right = _all([right, f"(0 <= {count} && {count} <= {MAX_SHIFT})"])
         return _all([left, right])
 
     def index_ok(self, e: Select, here: Machine | None, at: int | None) -> str | None:

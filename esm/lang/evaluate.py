@@ -26,6 +26,16 @@ def _mod(a: int, b: int) -> int:
     return a - b * _div(a, b)
 
 
+MAX_SHIFT = 63  # a shift count lies within 0..MAX_SHIFT (as for a 64-bit integer); else a run-time error
+
+
+def shift_count(b: int) -> int:
+    """`b` as the count of `<<` or `>>`; raises EvalError outside 0..MAX_SHIFT."""
+    if not 0 <= b <= MAX_SHIFT:
+        raise EvalError(f"shift count {b} is outside 0..{MAX_SHIFT}")
+    return b
+
+
 _BINARY: dict[str, Callable[[int, int], int]] = {
     "=": lambda a, b: int(a == b),
     "!=": lambda a, b: int(a != b),
@@ -40,6 +50,12 @@ _BINARY: dict[str, Callable[[int, int], int]] = {
     "%": _mod,
     "min": min,
     "max": max,
+    # Two's complement on unbounded integers, as Python and (within their width) C and Promela.
+    "&": lambda a, b: a & b,
+    "|": lambda a, b: a | b,
+    "^": lambda a, b: a ^ b,
+    "<<": lambda a, b: a << shift_count(b),
+    ">>": lambda a, b: a >> shift_count(b),  # arithmetic: toward minus infinity, -1 >> 1 = -1
 }
 
 
@@ -82,6 +98,8 @@ def compile_expr(expr: Expr) -> Callable[[State], int]:
             return lambda s: 0 if arg(s) else 1
         if expr.op == "abs":
             return lambda s: abs(arg(s))
+        if expr.op == "~":
+            return lambda s: ~arg(s)
         return lambda s: -arg(s)
     if isinstance(expr, Cond):
         cond, then, other = compile_expr(expr.cond), compile_expr(expr.then), compile_expr(expr.other)

@@ -115,13 +115,14 @@ class Slot:
 
 @dataclass(frozen=True)
 class Unary:
-    op: str  # "not", "neg", "abs"
+    op: str  # "not", "neg", "abs", "~"
     arg: "Expr"
 
 
 @dataclass(frozen=True)
 class Binary:
     op: str  # "and" "or" "implies" "=" "!=" "<" "<=" ">" ">=" "+" "-" "*" "/" "%" "min" "max"
+    #          and the bitwise "&" "|" "^" "<<" ">>"
     left: "Expr"
     right: "Expr"
 

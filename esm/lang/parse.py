@@ -216,6 +216,9 @@ class _ToSyntax(Transformer_NonRecursive):
     def neg(self, meta, children):
         return S.UnaryOp("neg", children[0], _pos(meta))
 
+    def bitnot(self, meta, children):
+        return S.UnaryOp("~", children[0], _pos(meta))
+
     def not_(self, meta, children):
         return S.UnaryOp("not", children[0], _pos(meta))
 
@@ -662,8 +665,10 @@ def _syntax_error(exc: UnexpectedInput, source: str, filename: str) -> Diagnosti
         hint = "equality is a single `=`"
         if tok.value == "=":  # the lexer split `==`: point at its first `=`
             found, pos = "`==`", Pos(pos.line, pos.column - 1, pos.end_line, pos.end_column)
-    elif tok.value in ("||", "&&"):
+    elif tok.value in ("||", "&&") or (tok.value in ("|", "&") and start > 0 and source[start - 1] == tok.value):
         hint = "write `and` / `or`; `||` only joins the machines of a system"
+        if len(tok.value) == 1:  # `&` and `|` are bitwise operators: the second one is unexpected
+            found, pos = f"`{tok.value * 2}`", Pos(pos.line, pos.column - 1, pos.end_line, pos.end_column)
     elif tok.value == "!":
         hint = "`!` sends on a channel (`c!m`); for inequality write `!=`, for negation `not`"
     return Diagnostic("error", f"unexpected {found}", pos, hint, filename)

@@ -41,7 +41,7 @@ class BoolLit:
 
 @dataclass
 class UnaryOp:
-    op: str  # "not", "neg"
+    op: str  # "not", "neg", "~"
     arg: "Node"
     pos: Pos = NOWHERE
 

@@ -12,7 +12,9 @@ from . import syntax as S
 _IDENT = re.compile(r"[^\W\d]\w*")
 
 _PREC = {"implies": 1, "or": 2, "and": 3, "not": 4, "=": 5, "!=": 5, "<": 5, "<=": 5, ">": 5,
-         ">=": 5, "+": 6, "-": 6, "*": 7, "/": 7, "%": 7, "neg": 8}
+         ">=": 5, "|": 6, "^": 7, "&": 8, "<<": 9, ">>": 9, "+": 10, "-": 10, "*": 11, "/": 11,
+         "%": 11, "neg": 12, "~": 12}
+_ATOM = 13  # above every operator: parenthesise any operation
 _WORD = {"implies": "->"}
 
 
@@ -86,7 +88,7 @@ def _show(node, env: dict[str, int], outer: int) -> str:
         return f"{_name(node.machine, env)}@{_name(node.activity, env)}"
     if isinstance(node, S.UnaryOp):
         prec = _PREC[node.op]
-        text = ("not " if node.op == "not" else "-") + _show(node.arg, env, prec)
+        text = {"not": "not ", "~": "~"}.get(node.op, "-") + _show(node.arg, env, prec)
         return f"({text})" if prec < outer else text
     if isinstance(node, S.BinaryOp):
         prec = _PREC[node.op]
@@ -95,7 +97,7 @@ def _show(node, env: dict[str, int], outer: int) -> str:
         text = f"{_show(node.left, env, left_prec)} {_WORD.get(node.op, node.op)} {_show(node.right, env, right_prec)}"
         return f"({text})" if prec < outer else text
     if isinstance(node, S.Range):
-        return f"{_show(node.lo, env, 6)}..{_show(node.hi, env, 6)}"
+        return f"{_show(node.lo, env, _PREC['+'])}..{_show(node.hi, env, _PREC['+'])}"
     if isinstance(node, S.Quantifier):
         body = _show(node.body, {k: v for k, v in env.items() if k != node.var}, 0)
         rng = _show(node.range, env, 0)
@@ -114,7 +116,7 @@ def _show(node, env: dict[str, int], outer: int) -> str:
     if isinstance(node, S.Temporal):
         if node.op == "until":
             return f"{_show(node.args[0], env, 1)} until {_show(node.args[1], env, 0)}"
-        return f"{node.op} {_show(node.args[0], env, 9)}"
+        return f"{node.op} {_show(node.args[0], env, _ATOM)}"
     if isinstance(node, S.Operation):
         return _operation(node, env)
     raise TypeError(f"cannot unparse {node!r}")

@@ -28,7 +28,7 @@ from . import syntax as D
 BYTE = (0, 255)
 INT = (-32768, 32767)  # DiVinE's int
 TYPES = {"byte": BYTE, "int": INT}
-_ARITH = {"+", "-", "*", "/", "%"}
+_ARITH = {"+", "-", "*", "/", "%", "&", "|", "^", "<<", ">>"}  # esm's own operators, bitwise ones too
 _COMPARE = {"==": "=", "!=": "!=", "<": "<", "<=": "<=", ">": ">", ">=": ">="}
 
 
@@ -448,9 +448,9 @@ class Translation:
         if isinstance(e, D.Unary):
             if e.op == "not":
                 return _Typed(f"(not {self._condition(e.operand, scope, env)})", True)
-            if e.op == "-":
-                return _Typed(f"(-{self._integer(e.operand, scope, env).text})", False)
-            raise Refused(e.pos, f"the bitwise operator `{e.op}` is not in esm's language yet")
+            if e.op in ("-", "~"):
+                return _Typed(f"({e.op}{self._integer(e.operand, scope, env).text})", False)
+            raise Refused(e.pos, f"the operator `{e.op}` is not in esm's language")
         if isinstance(e, D.Binary):
             return self._binary(e, scope, env)
         raise Refused(e.pos, "an expression esm cannot translate")
@@ -477,7 +477,7 @@ class Translation:
         if op in _ARITH:
             left, right = self._integer(e.left, scope, env), self._integer(e.right, scope, env)
             return _Typed(f"({left.text} {op} {right.text})", False)
-        raise Refused(e.pos, f"the bitwise operator `{op}` is not in esm's language yet")
+        raise Refused(e.pos, f"the operator `{op}` is not in esm's language")
 
     # -- errors
 

@@ -6,7 +6,7 @@ from dataclasses import replace
 from ...base.errors import Pos, did_you_mean
 from .. import model as M
 from .. import syntax as S
-from ..evaluate import EvalError, evaluate
+from ..evaluate import MAX_SHIFT, EvalError, evaluate
 from ..limits import MAX_QUANTIFIED, MAX_VALUE_BITS
 from .common import INT, _Bail, _Instance, _Scope
 
@@ -37,8 +37,8 @@ class Expressions:
                 self._want(node.arg, t, M.BOOL, "`not`")
                 return _fold(M.Unary("not", arg)), M.BOOL
             arg, t = self.compile(node.arg, scope, INT)
-            self._want(node.arg, t, INT, "`-`")
-            return self._folded_int(M.Unary("neg", arg), node), INT
+            self._want(node.arg, t, INT, "`~`" if node.op == "~" else "`-`")
+            return self._folded_int(M.Unary("~" if node.op == "~" else "neg", arg), node), INT
         if isinstance(node, S.BinaryOp):
             return self._compile_binary(node, scope)
         if isinstance(node, S.InActivity):
@@ -130,6 +130,9 @@ class Expressions:
         if op in ("/", "%") and isinstance(right, M.Const) and right.value == 0:
             self.error("division by zero", node.right.pos)
             raise _Bail
+        if op in ("<<", ">>") and isinstance(right, M.Const) and not 0 <= right.value <= MAX_SHIFT:
+            self.error(f"shift count {right.value} is outside 0..{MAX_SHIFT}", node.right.pos)
+            raise _Bail
         return self._folded_int(M.Binary(op, left, right), node), INT
 
     def _folded_int(self, expr: M.Expr, node: S.Node) -> M.Expr:
@@ -166,12 +169,14 @@ class Expressions:
         if isinstance(e, M.Cond):
             return max(self._value_bits(e.then), self._value_bits(e.other))
         if isinstance(e, M.Unary):
-            return 1 if e.op == "not" else self._value_bits(e.arg)
-        if isinstance(e, M.Binary) and e.op in ("+", "-", "*", "/", "%", "min", "max"):
+            return 1 if e.op == "not" else self._value_bits(e.arg) + (e.op == "~")  # ~(2^k - 1) = -2^k
+        if isinstance(e, M.Binary) and e.op in ("+", "-", "*", "/", "%", "min", "max", "&", "|", "^",
+                                                "<<", ">>"):
             left, right = self._value_bits(e.left), self._value_bits(e.right)
             return {"+": max(left, right) + 1, "-": max(left, right) + 1, "*": left + right,
                     "/": left, "%": min(left, right), "min": max(left, right),
-                    "max": max(left, right)}[e.op]
+                    "max": max(left, right), "&": max(left, right), "|": max(left, right),
+                    "^": max(left, right), "<<": left + MAX_SHIFT, ">>": left}[e.op]
         return 1  # comparisons and connectives are 0 or 1
 
     def _comparable_value(self, node: S.BinaryOp, value: S.Node, known: S.Node, known_type: M.Type,

@@ -6,7 +6,7 @@ import itertools
 from ...base.errors import Pos, did_you_mean
 from .. import model as M
 from .. import syntax as S
-from ..evaluate import _div, _mod
+from ..evaluate import _BINARY, EvalError, _div, _mod
 from ..limits import MAX_CONST, MAX_CONST_BITS, MAX_EXPANSION, MAX_INT, MAX_NAMES
 from ..unparse import unparse
 from .common import _Bail
@@ -33,8 +33,16 @@ class Names:
                        did_you_mean(ident, [*env, *self.consts]) or
                        "indexes and bounds are built from numbers, constants and family indexes")
             raise _Bail
-        if isinstance(node, S.UnaryOp) and node.op == "neg":
-            return -self.const_int(node.arg, env)
+        if isinstance(node, S.UnaryOp) and node.op in ("neg", "~"):
+            value = self.const_int(node.arg, env)
+            return -value if node.op == "neg" else ~value
+        if isinstance(node, S.BinaryOp) and node.op in ("&", "|", "^", "<<", ">>"):
+            a, b = self.const_int(node.left, env), self.const_int(node.right, env)
+            try:
+                return self.within_const_limit(_BINARY[node.op](a, b), node)
+            except EvalError as exc:  # a shift count outside 0..63
+                self.error(f"{exc} in a constant expression", node.pos)
+                raise _Bail from None
         if isinstance(node, S.BinaryOp) and node.op in "+-*/%":
             a, b = self.const_int(node.left, env), self.const_int(node.right, env)
             if node.op in "/%" and b == 0:
