@@ -160,7 +160,6 @@ system async;"""
 
 
 REFUSED = [
-    ("process Q { state s; init s; trans s -> s { guard P.s; }; }", "another process's state in a guard"),
     ("byte a[2], n; channel {byte} c[1]; process Q { state s; init s; trans s -> s { sync c?a[n]; }, s -> s { sync c!1; }; }",
      "receiving into an array element chosen at run time"),
 ]
@@ -182,3 +181,11 @@ def test_bitwise_operators_keep_cs_meaning():
     text = import_dve(model, "m.dve")
     assert "(x & (if 1 = 1 then 1 else 0))" in text
     assert states(model) == 2  # x = 0 steps to 1, where x & 1 is 1 and the guard is false
+
+
+def test_another_processs_state_is_read_with_at():
+    model = """process A { state s, t; init s; trans s -> t { guard B.t; }; }
+process B { state s, t; init s; trans s -> t { guard A.s; }; }
+system async;"""
+    assert "s -> t : [B@t]" in import_dve(model, "m.dve")
+    assert states(model) == 3  # (s, s), then B steps (A is at s), then A (B is at t)

@@ -195,3 +195,71 @@ def test_a_negative_shift_count_is_a_run_time_error_on_both_engines():
 
 def test_bitwise_operators_on_spin(tmp_path):
     spin_agrees(esm.loads(SHIFTS.replace("x >= 0", "x > 99")).system(), tmp_path)
+
+
+# ---------------------------------------------------------------- guards reading activities
+
+TURNS = """
+const N = 3
+esm P[i : 0..N-1] {
+  activity s : {Wait, Work, Done} = if i = 0 then Work else Wait
+  actions {
+    Wait -> Work : [P[(i + N - 1) % N]@Done]
+    Work -> Done
+    Done -> Wait : [not P[(i + 1) % N]@Wait]
+  }
+}
+system Ring = P[0] || P[1] || P[2]
+property one_at_work : always count(P, Work) <= 1
+"""
+
+
+def _turns_by_hand(n: int = 3) -> tuple[int, int, bool]:
+    """TURNS's states, steps and whether `one_at_work` holds, by a search written out here."""
+    wait, work, done = range(3)
+    start = (work,) + (wait,) * (n - 1)
+    seen, frontier, steps = {start}, [start], 0
+    while frontier:
+        state = frontier.pop()
+        for i, s in enumerate(state):
+            to = {wait: work if state[(i + n - 1) % n] == done else None, work: done,
+                  done: wait if state[(i + 1) % n] != wait else None}[s]
+            if to is not None:
+                steps += 1
+                nxt = state[:i] + (to,) + state[i + 1:]
+                if nxt not in seen:
+                    seen.add(nxt)
+                    frontier.append(nxt)
+    return len(seen), steps, all(sum(s == work for s in state) <= 1 for state in seen)
+
+
+def test_a_guard_may_read_another_machines_activity():
+    system = esm.loads(TURNS).system()
+    states, steps, holds = _turns_by_hand()
+    assert both_engines(system) == (states, steps)
+    assert esm.Spec("t", TURNS, {"Ring": system}).check().verdict("one_at_work").holds is holds
+
+
+@pytest.mark.parametrize("order", ["A || B", "B || A"])
+def test_reading_activities_with_partial_order_reduction_keeps_the_deadlock(order):
+    # A may go only while B is Ready; B leaving Ready first strands A: a deadlock that a
+    # reduction taking A's step alone at (Wait, Ready) would miss.
+    text = ("esm A { activity s : {Wait, Done} = Wait\n actions { Wait -> Done : [B@Ready]\n Done -> Done } }\n"
+            "esm B { activity s : {Idle, Ready, Gone} = Idle\n actions { Idle -> Ready\n Ready -> Gone } }\n"
+            f"system S = {order}\n")
+    spec = esm.loads(text)
+    assert spec.check().exploration.deadlock is not None
+    assert spec.check(por=True).exploration.deadlock is not None
+
+
+def test_reading_activities_on_spin(tmp_path):
+    spin_agrees(esm.loads(TURNS).system(), tmp_path)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("system T = P[0]", "`P[0]` reads `P[2]@…`, but system `T` has no machine `P[2]`"),
+    ("esm Q { activity s : {A} = A\n actions { A -> A : [R@A] } }", "unknown machine `R`"),
+    ("esm Q { activity s : {A} = A\n actions { A -> A : [P[0]@Gone] } }", "`Gone` is not an activity of `P[0]`"),
+], ids=["not-in-the-system", "unknown-machine", "unknown-activity"])
+def test_a_guard_reading_a_machine_that_is_not_there_is_refused(text, message):
+    assert message in refused(TURNS.replace("property one_at_work : always count(P, Work) <= 1\n", "") + text + "\n")

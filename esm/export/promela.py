@@ -556,14 +556,31 @@ def _comment(text: str) -> str:
 
 def uses_part_two(system: System) -> bool:
     """Whether `system` needs the product form: shared variables, declared channels, sync
-    events, several or constant message fields, updates on a send or receive, time, or `end`."""
+    events, several or constant message fields, updates on a send or receive, time, `end`, or a
+    guard reading another machine's activity."""
     if system.shared or system.channels or system.syncs or system.timed:
         return True  # time (section 16): timers are slots and `tick` a move, as in esm
     if system.ends:
         return True  # `end F` (section 17): valid ends are told apart by the product's label
+    if _reads_other_activities(system):
+        return True  # SPIN refuses `P@label` in a process before P is declared
     return any(a.op in ("send", "receive") and (a.assignments or len(a.fields) > 1
                                                or any(f.kind == "match" for f in a.fields))
                for m in system.machines for a in m.actions)
+
+
+def _reads_other_activities(system: System) -> bool:
+    """Whether a machine's guard or update reads another machine's activity (`P@A`)."""
+    activities = {m.activity.slot for m in system.machines}
+    for m in system.machines:
+        foreign = activities - {m.activity.slot}
+        for a in m.actions:
+            exprs = [a.guard, *(e for _, e in a.assignments), *(f.expr for f in a.fields if f.expr is not None)]
+            if a.term is not None:
+                exprs.append(a.term)
+            if any(slots_read(e) & foreign for e in exprs):
+                return True
+    return False
 
 
 @dataclass

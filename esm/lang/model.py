@@ -167,6 +167,8 @@ Expr = Union[Const, Slot, Unary, Binary, Count, Cond, Select]
 TRUE = Const(1)
 # Machine-local numbering of shared variable k, before the system lays out its state.
 SHARED_BASE = 1 << 40
+# … and of the activity of the file's machine instance k (`P@A` in a guard), laid out likewise.
+ACTIVITY_BASE = 1 << 42
 Target = Union[int, Select]  # what an assignment writes: a slot, or an array member chosen at run time
 
 

@@ -443,8 +443,11 @@ class Translation:
             index = None if e.index is None else self._integer(e.index, scope, env).text
             return _Typed(env.read(var.esm_name, index) if env else _element(var.esm_name, index), False)
         if isinstance(e, D.InState):
-            raise Refused(e.pos, f"`{e.process}.{e.state}` (another process's state in a guard) is not in "
-                          "esm's language yet")
+            process = next((p for p in self.model.processes if p.name == e.process), None)
+            if process is None or e.state not in process.states:
+                raise Refused(e.pos, f"`{e.process}.{e.state}`: no process `{e.process}` with a state "
+                              f"`{e.state}`")
+            return _Typed(f"{self.process_names[e.process]}@{self._state_names(process)[e.state]}", True)
         if isinstance(e, D.Unary):
             if e.op == "not":
                 return _Typed(f"(not {self._condition(e.operand, scope, env)})", True)

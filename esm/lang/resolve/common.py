@@ -33,6 +33,7 @@ class _Instance:
     events: dict[str, Pos] = field(default_factory=dict)
     machine: Optional[M.Machine] = None
     broken: bool = False  # an action was dropped for an error: the machine is not what was written
+    activity_reads: dict[str, Pos] = field(default_factory=dict)  # machines whose `M@A` it reads, where
 
 
 @dataclass

@@ -432,10 +432,30 @@ class Expressions:
         return M.Select(slots, indexes[0], index, shown), first.type  # type: ignore[arg-type]
 
     def _compile_in_activity(self, node: S.InActivity, scope: _Scope):
+        if scope.machines is None:  # a machine's own guard or update reading a machine's activity
+            return self._machine_reads_activity(node, scope)
         inst = self._machine(node.machine, scope)
         activity = inst.machine.activity  # type: ignore[union-attr]
         code = self._activity_code(inst, node.activity, scope.env)
         return M.Binary("=", self._var_expr(activity, scope), M.Const(code)), M.BOOL
+
+    def _machine_reads_activity(self, node: S.InActivity, scope: _Scope):
+        """`P@A` inside machine M: M's own activity, or P's, in M's local numbering
+        (ACTIVITY_BASE + P's index among the file's machines), laid out by each system that has
+        both (`activity_reads` says where, so a system without P can say so)."""
+        mname = self.name_str(node.machine, scope.env)
+        inst = self.instances.get(mname)
+        if inst is None or not inst.decl.activities or mname in self.refused_machines:
+            if mname in self.refused_machines:
+                raise _Bail  # its declaration has the error
+            self.error(f"unknown machine `{mname}`", node.machine.pos, did_you_mean(mname, self.instances))
+            raise _Bail
+        code = self._activity_code(inst, node.activity, scope.env)
+        reader = self.instances[next(iter(scope.variables.values())).machine]
+        if inst is reader:
+            return M.Binary("=", M.Slot(0), M.Const(code)), M.BOOL
+        reader.activity_reads.setdefault(mname, node.pos)
+        return M.Binary("=", M.Slot(M.ACTIVITY_BASE + list(self.instances).index(mname)), M.Const(code)), M.BOOL
 
     def _compile_quantifier(self, node: S.Quantifier, scope: _Scope):
         self._fresh_bound_name(node.var, scope.env, node.pos)

@@ -101,8 +101,9 @@ class Systems:
         for cname, ch in channels.items():
             if ch.kind == "fifo":
                 slot_of[("queue", cname)] = ch.length_slot
+        activities = self._activity_slots(parts, name)
         for inst in parts:
-            m = _relocated(inst.machine, _layout(slot, end, lengths))  # type: ignore[arg-type]
+            m = _relocated(inst.machine, _layout(slot, end, lengths, activities))  # type: ignore[arg-type]
             for v_orig, v in zip(inst.variables.values(), m.variables):
                 slot_of[id(v_orig)] = v.slot
             slot += len(m.variables)
@@ -120,6 +121,23 @@ class Systems:
         self.lay_out_timers(system)  # type: ignore[attr-defined]
         system.fairness = self._fairness(system)
         return system
+
+    def _activity_slots(self, parts: list[_Instance], system: str) -> dict[int, int]:
+        """Where each machine's activity lies in the system's state, by the machine's index
+        among the file's; a machine whose guard reads one the system lacks is an error there."""
+        order = list(self.instances)
+        slots, at = {}, 0
+        for inst in parts:
+            slots[order.index(inst.name)] = at
+            at += len(inst.machine.variables)  # type: ignore[union-attr]
+        present = {inst.name for inst in parts}
+        for inst in parts:
+            for other, pos in inst.activity_reads.items():
+                if other not in present:
+                    self.error(f"`{inst.name}` reads `{other}@…`, but system `{system}` has no "
+                               f"machine `{other}`", pos, f"add `{other}` to system `{system}`")
+                    slots.setdefault(order.index(other), 0)  # the error stands; keep building
+        return slots
 
     def _channels(self, parts: list[_Instance], start: int) -> tuple[dict[str, M.Channel], list[M.Variable]]:
         """The system's fifo and broadcast channels; each fifo's queue laid out from `start`: its
@@ -467,15 +485,18 @@ def _balanced(op: str, parts: list[M.LtlFormula]) -> M.LtlFormula:
     return M.Temporal(op, (_balanced(op, parts[:mid]), _balanced(op, parts[mid:])))
 
 
-def _layout(offset: int, end: int, lengths: dict[int, int]):
+def _layout(offset: int, end: int, lengths: dict[int, int], activities: dict[int, int]):
     """Machine-local slot numbers → the system's: the machine's own variables from `offset`,
-    shared variable k at `end + k`, the length of the file's fifo channel j where it lies."""
+    shared variable k at `end + k`, the length of the file's fifo channel j where it lies, the
+    activity of the file's machine k where that machine's variables begin."""
     def slot(i: int) -> int:
         if i < M.SHARED_BASE:
             return i + offset
         if i < QUEUE_BASE:
             return end + i - M.SHARED_BASE
-        return lengths[i - QUEUE_BASE]
+        if i < M.ACTIVITY_BASE:
+            return lengths[i - QUEUE_BASE]
+        return activities[i - M.ACTIVITY_BASE]
     return slot
 
 
