@@ -49,7 +49,6 @@ LIMIT = 200_000 if HEAVY else SMALL
 # What the translation refuses today, each a construct esm's language lacks: a refusal of any
 # other kind is a new failure of the importer.
 KNOWN_REFUSALS = (
-    r"receiving into an array element chosen at run time is not in esm's language yet",
     r"committed states \(`commit .*`\) are not in esm's language yet",
     r"`system sync;` \(every process steps at once\) is not in esm's language",
     r"buffered channel `.*` is used by .*; an esm fifo channel joins one sender and one receiver",

@@ -160,8 +160,9 @@ system async;"""
 
 
 REFUSED = [
-    ("byte a[2], n; channel {byte} c[1]; process Q { state s; init s; trans s -> s { sync c?a[n]; }, s -> s { sync c!1; }; }",
-     "receiving into an array element chosen at run time"),
+    ("process Q { state s; init s; commit s; }", "committed states (`commit s`)"),
+    ("const byte K[2] = {1, 2};", "a constant array is not in esm's language"),
+    ("process Q { state s; init s; accept s; }", "accepting states belong to a property process"),
 ]
 
 
@@ -189,3 +190,13 @@ process B { state s, t; init s; trans s -> t { guard A.s; }; }
 system async;"""
     assert "s -> t : [B@t]" in import_dve(model, "m.dve")
     assert states(model) == 3  # (s, s), then B steps (A is at s), then A (B is at t)
+
+
+def test_a_receive_into_an_element_chosen_at_run_time():
+    model = """byte buf[2], n;
+channel c;
+process S { byte v = 1; state s; init s; trans s -> s { guard v < 3; sync c!v; effect v = v + 1; }; }
+process R { state w; init w; trans w -> w { guard n < 2; sync c?buf[n]; effect n = n + 1; }; }
+system async;"""
+    assert "c?buf[n]" in import_dve(model, "m.dve")
+    assert states(model) == 3  # buf = [0, 0], [1, 0], [1, 2]

@@ -263,3 +263,71 @@ def test_reading_activities_on_spin(tmp_path):
 ], ids=["not-in-the-system", "unknown-machine", "unknown-activity"])
 def test_a_guard_reading_a_machine_that_is_not_there_is_refused(text, message):
     assert message in refused(TURNS.replace("property one_at_work : always count(P, Work) <= 1\n", "") + text + "\n")
+
+
+# ---------------------------------------------------------------- receiving into a member chosen at run time
+
+FILLING = """
+esm Sender {
+  activity s : {A} = A
+  data v : 0..3 = 1
+  channels c
+  actions { A -> A : [v < 3] c!v { v := v + 1 } }
+}
+esm Store {
+  activity r : {W} = W
+  data buf[0..2] : 0..3 = 0
+  data n : 0..3 = 0
+  data seen : 0..3 = 0
+  channels c
+  actions { W -> W : [n < 3] c?buf[n] { n := n + 1, seen := buf[n] } }
+}
+system Fill = Sender || Store
+"""
+
+
+def test_a_receive_stores_into_the_member_its_index_chooses_before_the_step():
+    system = esm.loads(FILLING).system()
+    assert both_engines(system) == (3, 2)
+    graph = explore(system, deadlock=False, properties=[], keep_graph=True).graph
+    last = dict(zip((v.qualname for v in system.variables), graph.states[-1]))
+    # v = 1 went to buf[0], v = 2 to buf[1]; the update read the value just received.
+    assert [last[f"Store.buf[{k}]"] for k in range(3)] == [1, 2, 0]
+    assert (last["Store.n"], last["Store.seen"]) == (2, 2)
+
+
+def test_a_receive_into_a_member_out_of_range_is_a_run_time_error():
+    system = esm.loads(FILLING.replace("[n < 3] c?buf[n]", "c?buf[n]").replace("[v < 3]", "")
+                       .replace("v := v + 1", "v := (v + 1) % 4")).system()
+    ref = explore(system, deadlock=False, properties=[], stop_early=False)
+    vec = explore_vectorised(system, deadlock=False, properties=[], stop_early=False)
+    assert "index 3 is outside the range 0..2 of `Store.buf`" in ref.runtime_error.message
+    assert (ref.states, ref.transitions) == (vec.states, vec.transitions)
+    assert vec.runtime_error.message == ref.runtime_error.message
+
+
+def test_a_fifo_receive_into_a_member_chosen_at_run_time():
+    text = ("channel q : fifo 2\n" + FILLING.replace("channels c\n  actions { A -> A : [v < 3] c!v",
+                                                     "channels q\n  actions { A -> A : [v < 3] q!v")
+            .replace("channels c\n  actions { W -> W : [n < 3] c?buf[n]", "channels q\n  actions { W -> W : [n < 3] q?buf[n]"))
+    system = esm.loads(text).system()
+    states, _ = both_engines(system)
+    final = explore(system, deadlock=False, properties=[], keep_graph=True).graph.states
+    assert any(dict(zip((v.qualname for v in system.variables), s))["Store.buf[1]"] == 2 for s in final)
+    assert states > 3  # the queue lets the sender run ahead
+
+
+def test_a_receive_into_a_member_chosen_at_run_time_on_spin(tmp_path):
+    spin_agrees(esm.loads(FILLING).system(), tmp_path)
+
+
+def test_an_update_reading_an_array_at_a_run_time_index_sees_the_member_just_received():
+    # `c?y[1] { z := y[k] }` with k = 1: z takes the value received (it was an internal error).
+    text = ("esm S { activity s : {A} = A\n channels c\n actions { A -> A : c!2 } }\n"
+            "esm R { activity r : {W} = W\n data y[0..2] : 0..3 = 0\n data k : 0..2 = 1\n"
+            " data z : 0..3 = 0\n channels c\n actions { W -> W : c?y[1] { z := y[k] } } }\n"
+            "system Sys = S || R\n")
+    system = esm.loads(text).system()
+    assert both_engines(system) == (2, 2)
+    final = explore(system, deadlock=False, properties=[], keep_graph=True).graph.states[-1]
+    assert dict(zip((v.qualname for v in system.variables), final))["R.z"] == 2

@@ -29,15 +29,17 @@ from ..lang.model import (
     Action,
     Binary,
     Channel,
+    Cond,
     Const,
+    Count,
     Expr,
     Field,
+    Select,
     Slot,
     System,
     Target,
     Unary,
     fields_match,
-    map_slots,
 )
 from .timing import timed_moves
 
@@ -84,16 +86,53 @@ def _merge_updates(stored: list[tuple[int, Expr]], blocks: list[tuple[int, Expr]
     may overwrite a variable just received."""
     written = {s for s, _ in blocks}
     out = [(s, e) for s, e in stored if s not in written]
-    out += [(_received_index(s, received), map_slots(e, received.get)) for s, e in blocks]
+    seen = _received_slots(received)
+    out += [(_received_index(s, seen), _reading(e, seen)) for s, e in blocks]
     return tuple(out)
 
 
-def _received_index(target: Target, received: dict[int, Expr]) -> Target:
+def _received_index(target: Target, seen: dict[int, Expr]) -> Target:
     """An update's target whose run-time index reads a variable just received: the member it
     names is chosen by the value received (`c?x { seen[x] := true }`), as its right side is."""
-    if isinstance(target, int) or not received:
+    if isinstance(target, int) or not seen:
         return target
-    return dataclasses.replace(target, index=map_slots(target.index, received.get))
+    return dataclasses.replace(target, index=_reading(target.index, seen))
+
+
+def _reading(e: Expr, seen: dict[int, Expr]) -> Expr:
+    """`e` reading `seen[i]` for each slot i in it. A member of an array read at a run-time
+    index (`y[k]`) is an arm of a choice on the index, since a Select's members stay slots."""
+    if isinstance(e, Slot):
+        return seen.get(e.index, e)
+    if isinstance(e, Select):
+        index = _reading(e.index, seen)
+        out: Expr = e if index is e.index else Select(e.members, e.lo, index, e.name)
+        for k, slot in enumerate(e.slots):
+            if slot in seen:
+                out = Cond(Binary("=", index, Const(e.lo + k)), seen[slot], out)
+        return out
+    if isinstance(e, Unary):
+        return Unary(e.op, _reading(e.arg, seen))
+    if isinstance(e, Binary):
+        return Binary(e.op, _reading(e.left, seen), _reading(e.right, seen))
+    if isinstance(e, Cond):
+        return Cond(_reading(e.cond, seen), _reading(e.then, seen), _reading(e.other, seen))
+    if isinstance(e, Count):
+        return Count(tuple(_reading(a, seen) for a in e.args))
+    return e
+
+
+def _received_slots(received: dict) -> dict[int, Expr]:
+    """What an update block reads in each slot a message writes: the value received, or for a
+    member chosen at run time (`c?buf[n]`), that value where the index chose the slot."""
+    out: dict[int, Expr] = {}
+    for target, value in received.items():
+        if isinstance(target, int):
+            out[target] = value
+            continue
+        for k, slot in enumerate(target.slots):
+            out[slot] = Cond(Binary("=", target.index, Const(target.lo + k)), value, Slot(slot))
+    return out
 
 
 def _local_moves(system: System, syncs: set[str]) -> list[Move]:

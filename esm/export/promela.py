@@ -556,14 +556,17 @@ def _comment(text: str) -> str:
 
 def uses_part_two(system: System) -> bool:
     """Whether `system` needs the product form: shared variables, declared channels, sync
-    events, several or constant message fields, updates on a send or receive, time, `end`, or a
-    guard reading another machine's activity."""
+    events, several or constant message fields, updates on a send or receive, time, `end`, a
+    guard reading another machine's activity, or a receive into a member chosen at run time."""
     if system.shared or system.channels or system.syncs or system.timed:
         return True  # time (section 16): timers are slots and `tick` a move, as in esm
     if system.ends:
         return True  # `end F` (section 17): valid ends are told apart by the product's label
     if _reads_other_activities(system):
         return True  # SPIN refuses `P@label` in a process before P is declared
+    if any(f.kind == "target" and not isinstance(f.target, int) for m in system.machines for a in m.actions
+           for f in a.fields):
+        return True  # a receive into a member chosen at run time (`c?buf[n]`): an update of the step
     return any(a.op in ("send", "receive") and (a.assignments or len(a.fields) > 1
                                                or any(f.kind == "match" for f in a.fields))
                for m in system.machines for a in m.actions)

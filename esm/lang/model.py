@@ -303,7 +303,7 @@ class Field:
     label: str | None = None
     expr: "Expr | None" = None
     type: "Type | None" = None
-    target: int | None = None
+    target: "Target | None" = None  # a slot, or an array member chosen at run time (`c?buf[n]`)
 
 
 def fields_match(sent: tuple[Field, ...], received: tuple[Field, ...]) -> bool:

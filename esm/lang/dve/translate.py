@@ -377,13 +377,8 @@ class Translation:
             for v in sync.values:
                 if not isinstance(v, D.Name):
                     raise Refused(v.pos, "a receive stores into a variable", "write `c?x` or `c?a[i]`")
-                if v.index is not None:
-                    try:
-                        k = self.constant(v.index, self.consts)
-                    except Refused:
-                        raise Refused(v.pos, "receiving into an array element chosen at run time is not "
-                                      "in esm's language yet") from None
-                    targets.append(f"{self._var(v, scope).esm_name}[{k}]")
+                if v.index is not None:  # a member chosen at run time: in the state before the step
+                    targets.append(_element(self._var(v, scope).esm_name, self._integer(v.index, scope, {}).text))
                 else:
                     targets.append(self._var(v, scope).esm_name)
             message = _message(targets) if targets else "0"

@@ -368,7 +368,7 @@ class Machines:
             action.event = f.label
             if op.kind == "send" and f.kind == "value":
                 action.term, action.term_type = f.expr, f.type
-            if f.kind == "target":
+            if f.kind == "target" and isinstance(f.target, int):  # `c?buf[n]` keeps it in `fields`
                 action.target = f.target
 
     def _updates(self, inst: _Instance, items, env: dict[str, int], scope: _Scope,
@@ -442,7 +442,11 @@ class Machines:
     def _receive_field(self, inst: _Instance, op: S.Operation, node: S.Node, env: dict[str, int],
                        scope: _Scope) -> M.Field:
         """A variable takes the value; an event label is a command; any other constant (a number,
-        an enumeration value, a constant expression) must equal the value received."""
+        an enumeration value, a constant expression) must equal the value received. A member
+        chosen at run time (`c?buf[n]`) is chosen in the state before the step, as an update's."""
+        if isinstance(node, S.Qualified) and node.machine is None and self.runtime_indexed(node.name, scope):
+            select, vtype = self._runtime_member(inst, node.name, scope)
+            return M.Field("target", type=vtype, target=select)
         if isinstance(node, S.Qualified) and node.machine is None:
             name = self.name_str(node.name, env)
             var = inst.variables.get(name) or self.shared_variable(name)
@@ -467,18 +471,26 @@ class Machines:
     def _indexed_assignment(self, inst: _Instance, target: S.Name, value: S.Node, scope: _Scope
                             ) -> tuple[M.Select, M.Expr]:
         """`alpha[y[k] : e]`: the member written is chosen by k, in the state before the step."""
-        select, vtype = self.select(target, inst.variables, scope, {})
+        select, vtype = self._runtime_member(inst, target, scope)
         first = select.slots[0]  # the machine's own numbering, or a shared variable's
         var = (list(self.part2.shared.values())[first - M.SHARED_BASE] if first >= M.SHARED_BASE
                else list(inst.variables.values())[first])
-        if var.kind not in ("data", "shared"):
-            self.error(f"`{target.ident}` is not a data variable of `{inst.name}`", target.pos)
-            raise _Bail
         expr, etype = self.compile(value, replace(scope, subject=var), vtype)
         if not self.agree(vtype, etype):
             self.type_mismatch(value, vtype, etype, f"assignment to `{target.ident}[…]`", var)
         return select, expr
 
+
+    def _runtime_member(self, inst: _Instance, target: S.Name, scope: _Scope) -> tuple[M.Select, M.Type]:
+        """The member of a data or shared array that an index known at run time writes."""
+        select, vtype = self.select(target, inst.variables, scope, {})
+        first = select.slots[0]
+        var = (list(self.part2.shared.values())[first - M.SHARED_BASE] if first >= M.SHARED_BASE
+               else list(inst.variables.values())[first])
+        if var.kind not in ("data", "shared"):
+            self.error(f"`{target.ident}` is not a data variable of `{inst.name}`", target.pos)
+            raise _Bail
+        return select, vtype
 
     def _undeclared_event_like(self, inst: _Instance, msg: S.Qualified, env, scope) -> bool:
         """A bare name sent that is neither a variable, a constant nor an enumeration value is

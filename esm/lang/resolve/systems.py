@@ -510,7 +510,7 @@ def _relocated(m: M.Machine, slot) -> M.Machine:
     actions = []
     for a in m.actions:
         fields = tuple(replace(f, expr=_shift(f.expr, slot) if f.expr is not None else None,
-                               target=slot(f.target) if f.target is not None else None)
+                               target=M.map_target(f.target, slot) if f.target is not None else None)
                        for f in a.fields)
         actions.append(replace(
             a, guard=_shift(a.guard, slot), fields=fields,
