@@ -14,8 +14,11 @@
 - A rendezvous channel becomes a handshake channel for each pair of processes that can meet on
   it (`c_A_B`), since an ESM channel joins two machines; the product is the same, step for step.
   A buffered channel between one sender and one receiver becomes a `fifo` channel.
+- An array's initial values `{1, 0, 0}` are the spec's per-member `[1, 0, 0]`; bitwise operators,
+  `P.s` (as `P@s`) and a receive into an element chosen at run time (`c?buf[n]`) are esm's own.
 
-What the language cannot say yet is refused at its position with the construct named.
+What the language cannot say yet (committed states, property processes, `system sync`, channel
+arrays) is refused at its position with the construct named.
 """
 from __future__ import annotations
 
@@ -563,10 +566,12 @@ def _message(fields: list[str]) -> str:
 def _fold(op: str, a: int, b: int, pos: Pos) -> int:
     if op in ("/", "%") and b == 0:
         raise Refused(pos, "division by zero in a constant")
+    if op in ("<<", ">>") and not 0 <= b <= 63:
+        raise Refused(pos, f"shift count {b} in a constant is outside 0..63")
     table = {"+": a + b, "-": a - b, "*": a * b, "==": int(a == b), "!=": int(a != b),
              "<": int(a < b), "<=": int(a <= b), ">": int(a > b), ">=": int(a >= b),
              "and": int(bool(a and b)), "or": int(bool(a or b)), "imply": int(not a or bool(b)),
-             "|": a | b, "&": a & b, "^": a ^ b, "<<": a << b if 0 <= b < 64 else 0, ">>": a >> b if b >= 0 else 0}
+             "|": a | b, "&": a & b, "^": a ^ b, "<<": a << b, ">>": a >> b}
     if op in ("/", "%"):
         q = abs(a) // abs(b) * (1 if (a >= 0) == (b >= 0) else -1)
         return q if op == "/" else a - b * q
