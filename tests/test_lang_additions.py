@@ -160,8 +160,9 @@ def test_constants_may_use_bitwise_operators():
 
 @pytest.mark.parametrize("text, message", [
     ("x << 64 = 0", "shift count 64 is outside 0..63"),
-    ("(x = 1) & true", "`&`"),
-    ("~(x = 1)", "`~`"),
+    ("(x = 1) & true", "`&` needs an integer, not a boolean\n    property p : always ((x = 1) & true)\n"
+                       "                          ^~~~~\n    hint: write `and` / `or`"),
+    ("~(x = 1)", "`~` needs an integer, not a boolean"),
 ], ids=["long-shift", "boolean-and", "boolean-not"])
 def test_a_bitwise_operator_is_for_integers(text, message):
     shown = refused(f"shared x : 0..7 = 5\nesm P {{ activity s : {{A}} = A }}\nsystem S = P\n"

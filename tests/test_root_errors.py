@@ -117,7 +117,7 @@ def test_every_reserved_word_used_as_a_name_is_reported():
     ("", "property p : alway A@P\n", "alway", "unknown word `alway`", "did you mean `always`?"),
     ("", "system S = A | B\n", "|", "unexpected character '|'", "joined by `||`: `system S = A || B`"),
     ("", "system S = A, B\n", ", B", "unexpected `,`", "joined by `||`"),
-    ("", "property p : always A@P | B@R\n", "|", "unexpected character '|'", "write `and` / `or`"),
+    ("", "property p : always A@P | B@R\n", "A@P |", "`|` needs an integer, not a boolean", "write `and` / `or`"),
     ("", "property p : E<> A@Q\n", "E<>", "`E<>` is UPPAAL's notation", "write `reachable P`"),
     ("", "property p : A[] (A@P or A@Q)\n", "A[]", "`A[]` is UPPAAL's notation", "write `always P`"),
     ("", "property p : A<> A@Q\n", "A<>", "`A<>` is UPPAAL's notation", "write `eventually P`"),

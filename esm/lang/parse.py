@@ -607,7 +607,9 @@ def _expected_text(expected: set[str], parser: Lark) -> str:
 
 def _syntax_error(exc: UnexpectedInput, source: str, filename: str) -> Diagnostic:
     parser = _parser()
-    if isinstance(exc, UnexpectedCharacters):
+    stray = (isinstance(exc, UnexpectedToken) and exc.token.type in ("BITOR", "BITAND")
+             and source[exc.pos_in_stream - 1: exc.pos_in_stream] != exc.token.value)  # not `&&`
+    if isinstance(exc, UnexpectedCharacters) or stray:  # `A | B`: `|` is bitwise, in expressions only
         char = source[exc.pos_in_stream] if exc.pos_in_stream < len(source) else ""
         hint = None
         if char == "=" and source[exc.pos_in_stream: exc.pos_in_stream + 2] == "==":

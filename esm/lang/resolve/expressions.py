@@ -95,7 +95,10 @@ class Expressions:
 
     def _want(self, node: S.Node, got: M.Type, want: M.Type, what: str) -> None:
         if not want.same_as(got):
-            self.error(f"{what} needs {_kind(want)}, not {_kind(got)}", getattr(node, "pos", Pos()))
+            # `&`, `|` and `~` are bitwise: on conditions, C's and SPIN's users mean the connectives
+            hint = {"`&`": "write `and` / `or`", "`|`": "write `and` / `or`",
+                    "`~`": "write `not`"}.get(what) if isinstance(got, M.BoolType) else None
+            self.error(f"{what} needs {_kind(want)}, not {_kind(got)}", getattr(node, "pos", Pos()), hint)
             raise _Bail
 
     def _compile_binary(self, node: S.BinaryOp, scope: _Scope) -> tuple[M.Expr, M.Type]:
