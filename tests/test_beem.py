@@ -5,7 +5,7 @@ must have BEEM's numbers: the states of results.xml, and, where stat.xml lists t
 (esm's transitions, one for one) and the states and edges of every breadth-first level.
 
 `make test` checks the instances under SMALL states; `make test-all` (ESM_HEAVY=1) every one up
-to 200,000. Without the models (../shared/beem beside the repository, or $ESM_BEEM) the tests
+to 200,000 on both engines and up to 1,000,000 on the numpy engine. Without the models (../shared/beem beside the repository, or $ESM_BEEM) the tests
 are skipped."""
 from __future__ import annotations
 
@@ -44,7 +44,13 @@ def _beem() -> Path:
 BEEM = _beem()
 HEAVY = bool(os.environ.get("ESM_HEAVY"))
 SMALL = 5_000
-LIMIT = 200_000 if HEAVY else SMALL
+LIMIT = 200_000 if HEAVY else SMALL  # both engines up to here
+LARGE = 1_000_000 if HEAVY else SMALL  # the numpy engine alone up to here (the reference is slow)
+# Disagreements not yet explained, each with what is known; the test fails if one agrees.
+UNEXPLAINED = {
+    "anderson.1": "a byte assigned 256 (`next = next+1`, 538 steps): esm refuses the step as a "
+                  "run-time error and stores 347,036 states, BEEM counts 347,039",
+}
 
 # What the translation refuses today, each a construct esm's language lacks: a refusal of any
 # other kind is a new failure of the importer.
@@ -138,10 +144,11 @@ def levels(states: int, source: np.ndarray, target: np.ndarray) -> list[tuple[in
                     np.bincount(depth_of[source], minlength=count).tolist()))
 
 
-def measured(system, engine: str) -> tuple[int, int, list[tuple[int, int]]]:
-    """esm's states, transitions and (states, edges) per BFS level, on one engine."""
+def measured(system, engine: str, cap: int) -> tuple[int, int, list[tuple[int, int]]]:
+    """esm's states, transitions and (states, edges) per BFS level, on one engine, stopping
+    (and failing) past `cap` states."""
     run = explore if engine == "reference" else explore_vectorised
-    ex = run(system, deadlock=False, properties=[], keep_graph=True, max_states=4 * LIMIT)
+    ex = run(system, deadlock=False, properties=[], keep_graph=True, max_states=cap)
     assert ex.complete and ex.runtime_error is None, \
         f"{engine}: {ex.runtime_error.message if ex.runtime_error else 'incomplete'}"
     graph = ex.graph
@@ -154,8 +161,18 @@ def measured(system, engine: str) -> tuple[int, int, list[tuple[int, int]]]:
 
 
 def _counted() -> list[Instance]:
-    """The instances whose numbers are compared: published, and at most LIMIT states."""
-    return [i for i in INSTANCES if i.states is not None and i.states <= LIMIT]
+    """The instances whose numbers are compared: published, and at most LARGE states."""
+    return [i for i in INSTANCES if i.states is not None and i.states <= LARGE]
+
+
+def _runs() -> list:
+    """(instance, engine) of each comparison: both engines up to LIMIT states, numpy beyond."""
+    runs = []
+    for i in _counted():
+        for engine in ("reference", "numpy") if i.states <= LIMIT else ("numpy",):
+            marks = [pytest.mark.xfail(reason=UNEXPLAINED[i.name], strict=True)] if i.name in UNEXPLAINED else []
+            runs.append(pytest.param(i, engine, id=f"{i.name}-{engine}", marks=marks))
+    return runs
 
 
 def _imported() -> list[Instance]:
@@ -177,14 +194,13 @@ def test_an_instance_imports_or_is_refused_for_a_construct_known_missing(instanc
         assert esm.loads(text, f"{instance.path.name} (imported)").systems
 
 
-@pytest.mark.parametrize("engine", ["reference", "numpy"])
-@pytest.mark.parametrize("instance", _counted(), ids=[i.name for i in _counted()])
+@pytest.mark.parametrize("instance, engine", _runs())
 def test_an_instance_has_beems_numbers(instance, engine):
     text = imported(instance)
     if text is None:
         pytest.skip("refused: a construct esm's language lacks")
     system = esm.loads(text, f"{instance.path.name} (imported)").system()
-    states, transitions, by_level = measured(system, engine)
+    states, transitions, by_level = measured(system, engine, 2 * instance.states)
     assert states == instance.states
     if instance.stat is not None:
         published_states, edges, published_levels = _stat(instance.stat)
