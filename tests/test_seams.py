@@ -1,5 +1,5 @@
-"""The seam matrix: every spec of specs/ and examples/ through every command it fits, and the
-commands cross-checked against each other.
+"""The seam matrix: every spec of specs/ and examples/ (and the DVE models of specs/, through
+`esm import`) through every command it fits, and the commands cross-checked against each other.
 
 Rows are the systems of the spec files (found by glob: a new spec joins by being saved there);
 columns are the entries of COMMANDS (a new command joins by being added to that list, with the
@@ -38,7 +38,8 @@ from esm.check.verdicts import check
 from esm.lang.model import System
 
 ROOT = Path(__file__).resolve().parent.parent
-SPEC_FILES = sorted((ROOT / "specs").glob("*.esm")) + sorted((ROOT / "examples").glob("*.esm"))
+SPEC_FILES = (sorted((ROOT / "specs").glob("*.esm")) + sorted((ROOT / "examples").glob("*.esm"))
+              + sorted((ROOT / "specs").glob("*.dve")))  # a DVE model, read through `esm import`
 
 # The gaits and scenes that bind a spec (`esm animate SPEC --gait|--scene FILE`).
 BINDINGS: dict[str, list[str]] = {
