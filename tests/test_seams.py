@@ -110,21 +110,21 @@ def _step_key(step, target) -> tuple:
 
 def _engine_successors(system: System) -> dict[tuple, Counter]:
     """Every reachable state's outgoing steps, by the numpy engine where the state packs (its moves
-    are built apart from the product the simulator uses), else by the reference engine."""
+    are built apart from the product the simulator uses), else by the reference engine (the
+    simulator's own product: the cell then checks only the session's bookkeeping)."""
     try:
-        found = explore_vectorised(system, stop_early=False, keep_graph=True, deadlock=False)
-        graph = found.graph
+        graph = explore_vectorised(system, stop_early=False, keep_graph=True, deadlock=False).graph
         states = graph.states(range(len(graph.keys)))
-        out: dict[tuple, Counter] = {s: Counter() for s in states}
-        for src, move, dst in zip(graph.source.tolist(), graph.move.tolist(), graph.target.tolist()):
-            out[states[src]][_step_key(graph.step(move, states[src]), states[dst])] += 1
-        return out
+        edges = [(states[s], graph.step(m, states[s]), states[t])
+                 for s, m, t in zip(graph.source.tolist(), graph.move.tolist(), graph.target.tolist())]
     except NotPackable:
-        found = explore(system, stop_early=False, keep_graph=True, deadlock=False)
-        out = {s: Counter() for s in found.graph.states}
-        for src, step, dst in found.graph.edges:
-            out[found.graph.states[src]][_step_key(step, found.graph.states[dst])] += 1
-        return out
+        graph = explore(system, stop_early=False, keep_graph=True, deadlock=False).graph
+        states = graph.states
+        edges = [(states[s], step, states[t]) for s, step, t in graph.edges]
+    out: dict[tuple, Counter] = {s: Counter() for s in states}
+    for source, step, target in edges:
+        out[source][_step_key(step, target)] += 1
+    return out
 
 
 def simulate_offers_the_engines_successors(row: Row, tmp_path: Path) -> None:
@@ -151,7 +151,7 @@ def simulate_offers_the_engines_successors(row: Row, tmp_path: Path) -> None:
             if choice.after not in paths:
                 paths[choice.after] = paths[state] + [index]
                 queue.append(choice.after)
-        assert offered == expected[state], f"state {system.show_state(state) if hasattr(system, 'show_state') else state}"
+        assert offered == expected[state], f"state {state}"
     assert set(paths) == set(expected)
 
 
